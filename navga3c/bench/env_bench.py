@@ -1,0 +1,97 @@
+"""``navga3c bench env``: environment steps per second, one process and one process per core (issue bar §5)."""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import os
+import time
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from navga3c.envs import DEFAULT_ENV_ID
+
+
+def _run_steps(env: gym.Env, steps: int, rng: np.random.Generator) -> np.ndarray:
+    """Step with random actions, resetting at episode end; the duration of each step in seconds."""
+    times = np.empty(steps)
+    for i in range(steps):
+        action = int(rng.integers(env.action_space.n))
+        start = time.perf_counter()
+        _, _, terminated, truncated, _ = env.step(action)
+        times[i] = time.perf_counter() - start
+        if terminated or truncated:
+            env.reset()
+    return times
+
+
+def _worker(env_id: str, image_size: int, seconds: float, seed: int, barrier: Any, out: Any) -> None:
+    import navga3c  # noqa: F401  (registers the ids in the fresh process)
+
+    env = gym.make(env_id, image_size=image_size).unwrapped
+    env.reset(seed=seed)
+    rng = np.random.default_rng(seed)
+    _run_steps(env, 50, rng)
+    barrier.wait()
+    start, count = time.perf_counter(), 0
+    while time.perf_counter() - start < seconds:
+        _run_steps(env, 50, rng)
+        count += 50
+    out.put(count / (time.perf_counter() - start))
+    env.close()
+
+
+def parallel_steps_per_second(env_id: str, image_size: int, processes: int, seconds: float) -> float:
+    """Total steps/s of ``processes`` environments, each in its own process, run at the same time."""
+    ctx = mp.get_context("spawn")
+    barrier, out = ctx.Barrier(processes), ctx.Queue()
+    workers = [
+        ctx.Process(target=_worker, args=(env_id, image_size, seconds, seed, barrier, out)) for seed in range(processes)
+    ]
+    for w in workers:
+        w.start()
+    rates = [out.get(timeout=120 + 2 * seconds) for _ in workers]
+    for w in workers:
+        w.join(timeout=30)
+    return float(sum(rates))
+
+
+def bench_env(
+    env_id: str = DEFAULT_ENV_ID,
+    sizes: tuple[int, ...] = (64, 84),
+    steps: int = 2000,
+    seconds: float = 10.0,
+    processes: int | None = None,
+) -> tuple[list[dict[str, Any]], dict[str, Any]]:
+    """Rows per image size: median and p99 step time and steps/s in one process, steps/s with one per core."""
+    processes = processes or os.cpu_count() or 1
+    rows = []
+    for size in sizes:
+        env = gym.make(env_id, image_size=size).unwrapped
+        env.reset(seed=0)
+        rng = np.random.default_rng(0)
+        _run_steps(env, 100, rng)
+        times = _run_steps(env, steps, rng)
+        env.close()
+        one = steps / times.sum()
+        many = parallel_steps_per_second(env_id, size, processes, seconds)
+        rows.append(
+            {
+                "image": f"{size}x{size}",
+                "median_ms": float(np.median(times) * 1e3),
+                "p99_ms": float(np.percentile(times, 99) * 1e3),
+                "steps_per_s_1proc": float(one),
+                f"steps_per_s_{processes}proc": many,
+                "speedup": many / one,
+            }
+        )
+    return rows, {"env_id": env_id, "processes": processes}
+
+
+def main(json_path: Path | None = None, **kwargs: Any) -> None:
+    from navga3c.bench.report import report
+
+    rows, summary = bench_env(**kwargs)
+    report("navga3c bench env", rows, summary, json_path)

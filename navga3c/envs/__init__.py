@@ -1,0 +1,20 @@
+"""Gymnasium environments: one id per shipped map, ``navga3c/Corridor-v0`` being the default."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+
+from navga3c.sim.maps import shipped_maps
+
+DEFAULT_ENV_ID = "navga3c/Corridor-v0"
+
+
+def env_id(map_name: str) -> str:
+    """The Gymnasium id of a shipped map: ``corridor`` → ``navga3c/Corridor-v0``."""
+    return f"navga3c/{map_name.capitalize()}-v0"
+
+
+def register_envs() -> None:
+    for name in shipped_maps():
+        if env_id(name) not in gym.registry:
+            gym.register(env_id(name), entry_point="navga3c.envs.nav_env:CorridorEnv", kwargs={"map": name})

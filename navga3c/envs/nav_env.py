@@ -1,0 +1,232 @@
+"""Gymnasium environments of the paper's navigation task (§II-C): drive as far as possible, avoid walls.
+
+:class:`NavEnvBase` holds everything that does not depend on where the sensors come from: spaces,
+actions, observation, reward, labels, episode end, top-down rendering. :class:`CorridorEnv` drives the
+embedded MuJoCo simulator; the ROS environment drives a simulator or robot over topics.
+
+Actions: ``Discrete(21)``, angular velocity ``ACTIONS[a]`` rad/s (``linspace(-1.05, 1.05, 21)``, positive
+turns left) at ``FORWARD_SPEED`` = 0.2 m/s.
+
+Observation (a ``Dict``):
+  ``rgb``          uint8 (H, W, 3) camera image;
+  ``prev_reward``  float32 (1,), the reward of the previous step (0 after reset);
+  ``velocity``     float32 (2,), measured forward (m/s) and angular (rad/s) velocity;
+  ``prev_action``  float32 (21,), one-hot of the previous action (all zeros after reset).
+
+``info``: ``depth_label`` int64 (4, 16) in 0..7, ``position_label`` int in 0..255, ``pose`` float64
+(x, y, yaw), ``distance`` metres driven this episode, ``collision`` bool, ``lidar`` float64 ranges.
+"""
+
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from navga3c.envs.signals import RewardConfig, depth_label, position_label, step_reward
+from navga3c.envs.topdown import draw_topdown, map_image
+from navga3c.sim.maps import Map, load_map
+from navga3c.sim.scene import SimConfig
+from navga3c.sim.simulator import Simulator
+
+NUM_ACTIONS = 21
+ACTIONS = np.linspace(-1.05, 1.05, NUM_ACTIONS)
+FORWARD_SPEED = 0.2
+MAX_SPEED = 5.0  # bound of the velocity observation, far above what the actuators reach
+
+
+@dataclass
+class Sensed:
+    """What the robot senses after an action: the inputs of observation, reward and labels."""
+
+    rgb: np.ndarray
+    depth: np.ndarray
+    ranges: np.ndarray
+    pose: np.ndarray
+    velocity: np.ndarray
+    collided: bool = False
+
+
+def make_sim_config(sim: SimConfig | dict[str, Any] | None, image_size: int | tuple[int, int] | None) -> SimConfig:
+    """A :class:`SimConfig` from a config, a dict of its fields, and an ``image_size`` shortcut (square or (H, W))."""
+    fields = sim.model_dump() if isinstance(sim, SimConfig) else dict(sim or {})
+    if image_size is not None:
+        height, width = (image_size, image_size) if isinstance(image_size, int) else image_size
+        fields.update(image_height=height, image_width=width)
+    return SimConfig(**fields)
+
+
+class NavEnvBase(gym.Env, ABC):
+    """The navigation task over any source of sensor readings (see the module docstring)."""
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
+
+    def __init__(
+        self,
+        map: str | Path | Map = "corridor",
+        sim: SimConfig | dict[str, Any] | None = None,
+        image_size: int | tuple[int, int] | None = None,
+        reward: RewardConfig | dict[str, Any] | None = None,
+        max_steps: int = 1000,
+        random_start: bool = False,
+        render_mode: str | None = None,
+    ) -> None:
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+        if not isinstance(max_steps, int) or max_steps < 1:
+            raise ValueError(f"max_steps must be a positive integer, got {max_steps!r}")
+        self.world = map if isinstance(map, Map) else load_map(map)
+        self.sim_config = make_sim_config(sim, image_size)
+        self.reward_config = reward if isinstance(reward, RewardConfig) else RewardConfig(**(reward or {}))
+        self.max_steps = max_steps
+        self.random_start = random_start
+        self.render_mode = render_mode
+        h, w = self.sim_config.image_height, self.sim_config.image_width
+        rc = self.reward_config
+        self.observation_space = gym.spaces.Dict(
+            {
+                "rgb": gym.spaces.Box(0, 255, (h, w, 3), np.uint8),
+                "prev_reward": gym.spaces.Box(
+                    -(rc.collision_penalty + rc.proximity_weight), rc.progress_weight, (1,), np.float32
+                ),
+                "velocity": gym.spaces.Box(-MAX_SPEED, MAX_SPEED, (2,), np.float32),
+                "prev_action": gym.spaces.Box(0.0, 1.0, (NUM_ACTIONS,), np.float32),
+            }
+        )
+        self.action_space = gym.spaces.Discrete(NUM_ACTIONS)
+        self._nominal_step = FORWARD_SPEED * self.sim_config.control_period
+        self._start_cells = self._clear_cells()
+        self._map_picture: np.ndarray | None = None
+        self._steps = 0
+        self._distance = 0.0
+        self._trajectory: list[tuple[float, float]] = []
+        self._last: Sensed | None = None
+
+    # -- what a concrete environment provides ------------------------------------------------------
+    @abstractmethod
+    def _place(self, pose: tuple[float, float, float]) -> Sensed:
+        """Put the robot at rest at ``pose`` and sense."""
+
+    @abstractmethod
+    def _drive(self, linear: float, angular: float) -> Sensed:
+        """Command the velocities for one control period and sense (``collided`` set if a wall was hit)."""
+
+    # -- the task ----------------------------------------------------------------------------------
+    def _clear_cells(self) -> list[tuple[int, int]]:
+        """Free cells whose eight neighbours are free too: safe random start positions."""
+        free = self.world.free_mask()
+        rows, cols = free.shape
+        return [
+            (r, c) for r in range(1, rows - 1) for c in range(1, cols - 1) if free[r - 1 : r + 2, c - 1 : c + 2].all()
+        ]
+
+    def _start_pose(self, options: dict[str, Any] | None) -> tuple[float, float, float]:
+        if options and "pose" in options:
+            x, y, yaw = (float(v) for v in options["pose"])
+            return x, y, yaw
+        random_start = (options or {}).get("random_start", self.random_start)
+        if not random_start:
+            return self.world.start_pose
+        r, c = self._start_cells[int(self.np_random.integers(len(self._start_cells)))]
+        x, y = self.world.cell_center(r, c)
+        return x, y, float(self.np_random.uniform(-math.pi, math.pi))
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        """Start an episode at the map's start pose, a random clear pose (``random_start``) or ``options['pose']``."""
+        super().reset(seed=seed)
+        sensed = self._place(self._start_pose(options))
+        self._steps, self._distance = 0, 0.0
+        self._trajectory = [(float(sensed.pose[0]), float(sensed.pose[1]))]
+        self._last = sensed
+        return self._observation(sensed, 0.0, None), self._info(sensed)
+
+    def step(self, action: Any) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
+        if self._last is None:
+            raise RuntimeError("call reset() before step()")
+        if not self.action_space.contains(action):
+            raise ValueError(f"invalid action {action!r}: expected an integer in 0..{NUM_ACTIONS - 1}")
+        action = int(action)
+        before = self._last.pose
+        sensed = self._drive(FORWARD_SPEED, float(ACTIONS[action]))
+        moved = math.hypot(sensed.pose[0] - before[0], sensed.pose[1] - before[1])
+        self._steps += 1
+        self._distance += moved
+        self._trajectory.append((float(sensed.pose[0]), float(sensed.pose[1])))
+        self._last = sensed
+        reward = step_reward(
+            moved,
+            self._nominal_step,
+            sensed.ranges,
+            sensed.collided,
+            self.sim_config.robot_radius,
+            self.reward_config,
+        )
+        truncated = self._steps >= self.max_steps and not sensed.collided
+        return self._observation(sensed, reward, action), reward, sensed.collided, truncated, self._info(sensed)
+
+    def _observation(self, sensed: Sensed, reward: float, action: int | None) -> dict[str, np.ndarray]:
+        prev_action = np.zeros(NUM_ACTIONS, dtype=np.float32)
+        if action is not None:
+            prev_action[action] = 1.0
+        return {
+            "rgb": sensed.rgb,
+            "prev_reward": np.array([reward], dtype=np.float32),
+            "velocity": sensed.velocity.astype(np.float32),
+            "prev_action": prev_action,
+        }
+
+    def _info(self, sensed: Sensed) -> dict[str, Any]:
+        x, y = float(sensed.pose[0]), float(sensed.pose[1])
+        return {
+            "depth_label": depth_label(sensed.depth),
+            "position_label": position_label(x, y, self.world.width, self.world.height),
+            "pose": sensed.pose.copy(),
+            "distance": self._distance,
+            "collision": sensed.collided,
+            "lidar": sensed.ranges,
+        }
+
+    @property
+    def last_depth(self) -> np.ndarray | None:
+        """The depth image (metres) of the latest observation."""
+        return None if self._last is None else self._last.depth
+
+    def render(self, predicted_cell: int | None = None) -> np.ndarray | None:
+        """Top-down view of the map with the robot and its trajectory (``rgb_array`` mode)."""
+        if self.render_mode != "rgb_array" or self._last is None:
+            return None
+        if self._map_picture is None:
+            self._map_picture = map_image(self.world)
+        pose = tuple(float(v) for v in self._last.pose)
+        return draw_topdown(
+            self.world, self._map_picture, self._trajectory, pose, self.sim_config.robot_radius, predicted_cell
+        )
+
+
+class CorridorEnv(NavEnvBase):
+    """The navigation task on the embedded MuJoCo simulator (registered as ``navga3c/<Map>-v0``)."""
+
+    def __init__(self, map: str | Path | Map = "corridor", **kwargs: Any) -> None:
+        super().__init__(map, **kwargs)
+        self.sim = Simulator(self.world, self.sim_config)
+
+    def _sense(self, collided: bool) -> Sensed:
+        rgb, depth = self.sim.render()
+        return Sensed(rgb, depth, self.sim.lidar(), self.sim.pose, self.sim.velocity, collided)
+
+    def _place(self, pose: tuple[float, float, float]) -> Sensed:
+        self.sim.reset(pose)
+        return self._sense(self.sim.in_collision())
+
+    def _drive(self, linear: float, angular: float) -> Sensed:
+        return self._sense(self.sim.step(linear, angular))
+
+    def close(self) -> None:
+        self.sim.close()
