@@ -42,3 +42,11 @@ def bench_env(
     from navga3c.bench.env_bench import main
 
     main(json_path, env_id=env_id, steps=steps, seconds=seconds, processes=processes)
+
+
+# ROS 1 commands (issue 5): defined in navga3c/ros/cli.py, which imports ROS only when a command runs.
+from navga3c.ros.cli import bench_ros, ros_drive, ros_sim  # noqa: E402
+
+app.command("ros-sim")(ros_sim)
+app.command("ros-drive")(ros_drive)
+bench_app.command("ros")(bench_ros)

@@ -19,9 +19,9 @@ fi
 
 # ROS 1 from Debian (DESIGN §6): rospy is not on PyPI, so the Debian packages are installed (once; later runs
 # only check) and their dist-packages folder is appended to the venv's path by a .pth file, after the venv's
-# own packages, which therefore win over Debian's.
+# own packages, which therefore win over Debian's. python3-netifaces is needed by rosgraph but not declared.
 ROS_PACKAGES="python3-rospy python3-rosmaster python3-std-msgs python3-sensor-msgs python3-geometry-msgs
-  python3-nav-msgs python3-std-srvs python3-rostopic python3-rosservice python3-rosnode python3-rosparam"
+  python3-nav-msgs python3-std-srvs python3-netifaces python3-rostopic python3-rosservice python3-rosnode python3-rosparam"
 missing=""
 for pkg in $ROS_PACKAGES; do
     dpkg-query -W -f='${db:Status-Abbrev}' "$pkg" 2>/dev/null | grep -q '^ii' || missing="$missing $pkg"

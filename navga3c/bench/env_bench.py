@@ -5,6 +5,8 @@ from __future__ import annotations
 import multiprocessing as mp
 import os
 import time
+from collections.abc import Callable
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -27,35 +29,43 @@ def _run_steps(env: gym.Env, steps: int, rng: np.random.Generator) -> np.ndarray
     return times
 
 
-def _worker(env_id: str, image_size: int, seconds: float, seed: int, barrier: Any, out: Any) -> None:
+def make_registered_env(env_id: str, image_size: int) -> gym.Env:
+    """A registered environment, made in a fresh process."""
     import navga3c  # noqa: F401  (registers the ids in the fresh process)
 
-    env = gym.make(env_id, image_size=image_size).unwrapped
+    return gym.make(env_id, image_size=image_size).unwrapped
+
+
+def _worker(make_env: Callable[[], gym.Env], seconds: float, seed: int, barrier: Any, out: Any) -> None:
+    env = make_env()
     env.reset(seed=seed)
     rng = np.random.default_rng(seed)
     _run_steps(env, 50, rng)
     barrier.wait()
-    start, count = time.perf_counter(), 0
+    start, times = time.perf_counter(), []
     while time.perf_counter() - start < seconds:
-        _run_steps(env, 50, rng)
-        count += 50
-    out.put(count / (time.perf_counter() - start))
+        times.append(_run_steps(env, 50, rng))
+    out.put((50 * len(times) / (time.perf_counter() - start), np.concatenate(times)))
     env.close()
+
+
+def parallel_step_times(makers: list[Callable[[], gym.Env]], seconds: float) -> tuple[float, np.ndarray]:
+    """Run one environment per maker (picklable), each in its own process, all at the same time: their
+    total steps/s and the duration in seconds of every step."""
+    ctx = mp.get_context("spawn")
+    barrier, out = ctx.Barrier(len(makers)), ctx.Queue()
+    workers = [ctx.Process(target=_worker, args=(m, seconds, seed, barrier, out)) for seed, m in enumerate(makers)]
+    for w in workers:
+        w.start()
+    results = [out.get(timeout=120 + 2 * seconds) for _ in workers]
+    for w in workers:
+        w.join(timeout=30)
+    return float(sum(rate for rate, _ in results)), np.concatenate([times for _, times in results])
 
 
 def parallel_steps_per_second(env_id: str, image_size: int, processes: int, seconds: float) -> float:
     """Total steps/s of ``processes`` environments, each in its own process, run at the same time."""
-    ctx = mp.get_context("spawn")
-    barrier, out = ctx.Barrier(processes), ctx.Queue()
-    workers = [
-        ctx.Process(target=_worker, args=(env_id, image_size, seconds, seed, barrier, out)) for seed in range(processes)
-    ]
-    for w in workers:
-        w.start()
-    rates = [out.get(timeout=120 + 2 * seconds) for _ in workers]
-    for w in workers:
-        w.join(timeout=30)
-    return float(sum(rates))
+    return parallel_step_times([partial(make_registered_env, env_id, image_size)] * processes, seconds)[0]
 
 
 def bench_env(

@@ -52,6 +52,19 @@ class Sensed:
     collided: bool = False
 
 
+def observation(rgb: np.ndarray, velocity: np.ndarray, reward: float, action: int | None) -> dict[str, np.ndarray]:
+    """The observation dict (see the module docstring) after ``action`` earned ``reward`` (None after reset)."""
+    prev_action = np.zeros(NUM_ACTIONS, dtype=np.float32)
+    if action is not None:
+        prev_action[action] = 1.0
+    return {
+        "rgb": rgb,
+        "prev_reward": np.array([reward], dtype=np.float32),
+        "velocity": velocity.astype(np.float32),
+        "prev_action": prev_action,
+    }
+
+
 def make_sim_config(sim: SimConfig | dict[str, Any] | None, image_size: int | tuple[int, int] | None) -> SimConfig:
     """A :class:`SimConfig` from a config, a dict of its fields, and an ``image_size`` shortcut (square or (H, W))."""
     fields = sim.model_dump() if isinstance(sim, SimConfig) else dict(sim or {})
@@ -172,15 +185,7 @@ class NavEnvBase(gym.Env, ABC):
         return self._observation(sensed, reward, action), reward, sensed.collided, truncated, self._info(sensed)
 
     def _observation(self, sensed: Sensed, reward: float, action: int | None) -> dict[str, np.ndarray]:
-        prev_action = np.zeros(NUM_ACTIONS, dtype=np.float32)
-        if action is not None:
-            prev_action[action] = 1.0
-        return {
-            "rgb": sensed.rgb,
-            "prev_reward": np.array([reward], dtype=np.float32),
-            "velocity": sensed.velocity.astype(np.float32),
-            "prev_action": prev_action,
-        }
+        return observation(sensed.rgb, sensed.velocity, reward, action)
 
     def _info(self, sensed: Sensed) -> dict[str, Any]:
         x, y = float(sensed.pose[0]), float(sensed.pose[1])

@@ -1,0 +1,61 @@
+"""``navga3c bench ros``: steps/s over ROS, one master per env, against the embedded env (issue 5's bar).
+
+Both runs use the same number of environment processes, random actions and image size, one after the
+other in one invocation. Over ROS each process is an agent's :class:`~navga3c.ros.launcher.ManagedRosEnv`
+with its own ``rosmaster`` and simulator node; the step time is the agent's (command out, sensors in).
+The bar: ROS steps/s at least half the embedded ones.
+"""
+
+from __future__ import annotations
+
+from functools import partial
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from navga3c.bench.env_bench import make_registered_env, parallel_step_times
+from navga3c.envs import DEFAULT_ENV_ID
+
+BAR = 0.5
+
+
+def make_ros_env(image_size: int, base_port: int) -> gym.Env:
+    """An agent's env over ROS, with its own master and simulator (made in the worker process)."""
+    import navga3c  # noqa: F401  (rendering defaults before MuJoCo is imported)
+    from navga3c.ros.launcher import ManagedRosEnv
+
+    return ManagedRosEnv("corridor", image_size=image_size, base_port=base_port)
+
+
+def _row(backend: str, processes: int, rate: float, times: np.ndarray) -> dict[str, Any]:
+    return {
+        "backend": backend,
+        "processes": processes,
+        "steps_per_s": rate,
+        "median_ms": float(np.median(times) * 1e3),
+        "p99_ms": float(np.percentile(times, 99) * 1e3),
+        "steps": int(times.size),
+    }
+
+
+def bench_ros(
+    image_size: int = 84, processes: int = 3, seconds: float = 10.0, base_port: int = 11411
+) -> tuple[list[dict[str, Any]], dict[str, Any]]:
+    """Rows for the embedded env and the env over ROS, and the ratio of their steps/s."""
+    embedded = parallel_step_times([partial(make_registered_env, DEFAULT_ENV_ID, image_size)] * processes, seconds)
+    ros = parallel_step_times(
+        [partial(make_ros_env, image_size, base_port + 10 * i) for i in range(processes)], seconds
+    )
+    rows = [_row("embedded", processes, *embedded), _row("ros (one master each)", processes, *ros)]
+    ratio = ros[0] / embedded[0]
+    summary = {"image": f"{image_size}x{image_size}", "ros_over_embedded": ratio, "bar": BAR, "passes": ratio >= BAR}
+    return rows, summary
+
+
+def main(json_path: Path | None = None, **kwargs: Any) -> None:
+    from navga3c.bench.report import report
+
+    rows, summary = bench_ros(**kwargs)
+    report("navga3c bench ros", rows, summary, json_path)

@@ -1,0 +1,28 @@
+"""ROS 1 side of the paper's "OpenAI-Gym-Gazebo with ROS Multimaster" (§II-B, Fig. 2).
+
+- :mod:`navga3c.ros.interface`: the Gazebo-turtlebot topics and services, and message ↔ array conversion;
+- :mod:`navga3c.ros.sim_node`: the embedded simulator as a lock-step ROS node with that interface;
+- :mod:`navga3c.ros.env`: :class:`~navga3c.ros.env.RosNavEnv`, the navigation task over those topics only;
+- :mod:`navga3c.ros.launcher`: one ``rosmaster`` and one simulator node per environment, supervised;
+- :mod:`navga3c.ros.drive`: a policy driving a robot (or the simulator node) from live topics.
+
+ROS 1 comes from Debian's packages (``scripts/setup.sh``), not from PyPI; :func:`require_ros` says so
+clearly where they are missing. See ``docs/ros.md``.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+
+
+class RosError(RuntimeError):
+    """A ROS master, simulator node or topic that does not answer as it should; the message says which."""
+
+
+def require_ros() -> None:
+    """Raise a clear error if Debian's rospy is not importable from this interpreter."""
+    if importlib.util.find_spec("rospy") is None:
+        raise RosError(
+            "rospy (ROS 1 from Debian) is not importable: run `bash scripts/setup.sh`, which installs "
+            "python3-rospy and friends and links /usr/lib/python3/dist-packages into .venv"
+        )

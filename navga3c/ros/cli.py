@@ -1,0 +1,91 @@
+"""``navga3c ros-sim``, ``navga3c ros-drive`` and ``navga3c bench ros`` (registered in :mod:`navga3c.cli`).
+
+Nothing here imports rospy at import time, so ``navga3c --help`` works without ROS.
+"""
+
+from __future__ import annotations
+
+import tempfile
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+MasterOption = Annotated[str, typer.Option(help="ROS master URI")]
+JsonOption = Annotated[Path | None, typer.Option("--json", help="write the results to this JSON file")]
+
+
+def _fail(message: str) -> typer.Exit:
+    typer.secho(f"error: {message}", fg="red", err=True)
+    return typer.Exit(1)
+
+
+def ros_sim(
+    port: Annotated[int, typer.Option(help="port of the ROS master (started here if none answers)")] = 11311,
+    map: Annotated[str, typer.Option(help="shipped map name or path of a map .yaml file")] = "corridor",
+    image_size: Annotated[int, typer.Option(help="camera image side in pixels")] = 84,
+    home: Annotated[Path | None, typer.Option(help="ROS_HOME for the master and node logs")] = None,
+) -> None:
+    """Run the simulator as a ROS node with a Gazebo turtlebot's topics and services (see docs/ros.md)."""
+    from navga3c.ros import RosError
+    from navga3c.ros.launcher import port_is_free, start_master
+    from navga3c.ros.master import master_uri, wait_for_master
+    from navga3c.ros.sim_node import SimNodeSpec, run_sim_node
+    from navga3c.sim.scene import SimConfig
+
+    uri, master = master_uri(port), None
+    home = home or Path(tempfile.gettempdir()) / f"navga3c-ros-sim-{port}"
+    try:
+        spec = SimNodeSpec(master_uri=uri, map=map, sim=SimConfig(image_width=image_size, image_height=image_size))
+        try:
+            wait_for_master(uri, 0.5)
+            typer.echo(f"simulator node on the running master {uri}")
+        except RosError:
+            if not port_is_free(port):
+                raise RosError(f"port {port} is in use by something that is not a ROS master") from None
+            _, master = start_master([port], home)
+            typer.echo(f"started a ROS master on {uri} (pid {master.pid}, logs in {home})")
+        run_sim_node(spec, home / f"ros-{port}")
+    except (RosError, ValueError) as err:
+        raise _fail(str(err)) from None
+    except KeyboardInterrupt:
+        pass
+    finally:
+        if master is not None:
+            master.stop()
+
+
+def ros_drive(
+    run_dir: Annotated[Path, typer.Argument(help="run folder written by navga3c train")],
+    master: MasterOption = "http://localhost:11311",
+    steps: Annotated[int, typer.Option(help="control periods to drive at most")] = 1000,
+    period: Annotated[float, typer.Option(help="seconds per command on a robot; 0: lock-step with the sim")] = 0.0,
+    device: Annotated[str, typer.Option(help="torch device")] = "cpu",
+) -> None:
+    """Drive with a trained policy on live topics (camera, odometry, scan in; /cmd_vel out) until a wall is hit."""
+    from navga3c.ros import RosError
+    from navga3c.ros.drive import Driver, load_policy
+
+    try:
+        trained = load_policy(run_dir, device)
+        driver = Driver(master, sim=trained.sim, reward=trained.reward)
+        result = driver.drive(trained, steps, period)
+    except (RosError, NotImplementedError, FileNotFoundError, ValueError) as err:
+        raise _fail(str(err)) from None
+    typer.echo(
+        f"drove {result.steps} steps, {result.distance:.2f} m, reward {result.total_reward:.2f}"
+        + (", stopped at a wall" if result.collided else "")
+    )
+
+
+def bench_ros(
+    image_size: Annotated[int, typer.Option(help="camera image side in pixels")] = 84,
+    processes: Annotated[int, typer.Option(help="environment processes (ROS: one master each)")] = 3,
+    seconds: Annotated[float, typer.Option(help="duration of each run")] = 10.0,
+    base_port: Annotated[int, typer.Option(help="first port tried for the masters")] = 11411,
+    json_path: JsonOption = None,
+) -> None:
+    """Steps/s over ROS (one master per env) against the embedded env, same processes, in one run."""
+    from navga3c.bench.ros_bench import main
+
+    main(json_path, image_size=image_size, processes=processes, seconds=seconds, base_port=base_port)

@@ -1,0 +1,147 @@
+"""The drive node: a trained policy driving a robot from live topics (the paper's reason for ROS, §I, §II-B).
+
+Camera, odometry and scan in, ``/cmd_vel`` out, as on a real turtlebot. Each control period the node
+assembles the observation the network was trained on (``rgb``, ``prev_reward``, ``velocity``,
+``prev_action``, the same layout and the same lidar-based reward as the environments), asks the policy
+for an action and publishes its Twist. It starts with a stop command and stops the robot when it ends:
+after ``steps`` periods, or at the first contact with a wall (bumper, or lidar without one).
+
+``period=0`` is lock-step: the next observation is the first set of sensor messages after the command
+(the simulator node's way). With ``period > 0`` (a robot), a command is held for that many seconds and
+the next observation takes the newest message of each topic.
+
+A policy is any callable ``policy(obs, state) -> (action, state)``; :func:`load_policy` makes one from
+a training run.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from geometry_msgs.msg import Twist
+from nav_msgs.msg import Odometry
+from sensor_msgs.msg import Image, LaserScan, Range
+
+from navga3c.envs.nav_env import ACTIONS, FORWARD_SPEED, NUM_ACTIONS, observation
+from navga3c.envs.signals import RewardConfig, step_reward
+from navga3c.ros import RosError
+from navga3c.ros.env import contact
+from navga3c.ros.interface import Topics, image_array, odom_pose_velocity, scan_ranges, twist_msg
+from navga3c.ros.master import init_process_node
+from navga3c.ros.sync import SensorSync, lockstep_publisher
+from navga3c.sim.scene import SimConfig
+
+Policy = Callable[[dict[str, np.ndarray], Any], tuple[int, Any]]
+
+
+@dataclass
+class TrainedPolicy:
+    """A policy with its initial recurrent state and the settings it was trained with."""
+
+    policy: Policy
+    initial_state: Any
+    sim: SimConfig = field(default_factory=SimConfig)
+    reward: RewardConfig = field(default_factory=RewardConfig)
+
+
+def load_policy(run_dir: Path, device: str = "cpu") -> TrainedPolicy:
+    """The policy of a training run's latest checkpoint (to be written with the trainer's checkpoint format)."""
+    raise NotImplementedError(
+        f"cannot drive with {run_dir}: navga3c.ros.drive.load_policy does not read training checkpoints yet"
+    )
+
+
+@dataclass
+class DriveResult:
+    steps: int
+    distance: float
+    collided: bool
+    total_reward: float
+    actions: list[int]
+
+
+class Driver:
+    """Subscriptions and the command publisher of a drive node on the master at ``master_uri``."""
+
+    def __init__(
+        self,
+        master_uri: str,
+        topics: Topics | None = None,
+        sim: SimConfig | None = None,
+        reward: RewardConfig | None = None,
+        timeout: float = 5.0,
+    ) -> None:
+        self.topics, self.sim, self.reward = topics or Topics(), sim or SimConfig(), reward or RewardConfig()
+        self.timeout = timeout
+        init_process_node(master_uri, "navga3c_drive", timeout=timeout)
+        t = self.topics
+        sensors: dict[str, type] = {t.rgb: Image, t.odom: Odometry, t.scan: LaserScan}
+        if t.bumper:
+            sensors[t.bumper] = Range
+        self._sensors = SensorSync(sensors, master_uri)
+        self._cmd = lockstep_publisher(t.cmd_vel, Twist)
+        deadline = time.monotonic() + timeout
+        while self._sensors.unconnected() or self._cmd.get_num_connections() == 0:
+            if time.monotonic() > deadline:
+                missing = self._sensors.unconnected() + ([t.cmd_vel] if self._cmd.get_num_connections() == 0 else [])
+                raise RosError(f"after {timeout:g} s on {master_uri} nothing is connected on {', '.join(missing)}")
+            time.sleep(0.01)
+        self._after: dict[str, int] = {}
+
+    def _sense(self) -> dict[str, Any]:
+        messages = self._sensors.wait(self._after, self.timeout, same_stamp=False)
+        self._after = {name: m.header.stamp.to_nsec() for name, m in messages.items()}
+        return messages
+
+    def _observation(self, messages: dict[str, Any], reward: float, action: int | None) -> dict[str, np.ndarray]:
+        rgb = image_array(messages[self.topics.rgb], self.topics.rgb)
+        expected = (self.sim.image_height, self.sim.image_width, 3)
+        if rgb.shape != expected:
+            raise RosError(f"{self.topics.rgb}: a {rgb.shape} image; the policy was trained on {expected}")
+        _, velocity = odom_pose_velocity(messages[self.topics.odom])
+        return observation(rgb, velocity, reward, action)
+
+    def drive(self, trained: TrainedPolicy, steps: int, period: float = 0.0) -> DriveResult:
+        """Drive for at most ``steps`` control periods (see the module docstring); the robot is stopped after."""
+        if steps < 1 or period < 0:
+            raise ValueError(f"steps must be ≥ 1 and period ≥ 0, got steps={steps}, period={period}")
+        t, nominal = self.topics, FORWARD_SPEED * self.sim.control_period
+        state, actions, total, distance, collided = trained.initial_state, [], 0.0, 0.0, False
+        try:
+            self._cmd.publish(twist_msg(0.0, 0.0))
+            messages = self._sense()
+            obs = self._observation(messages, 0.0, None)
+            pose, _ = odom_pose_velocity(messages[t.odom])
+            for _ in range(steps):
+                action, state = trained.policy(obs, state)
+                if not 0 <= int(action) < NUM_ACTIONS:
+                    raise ValueError(f"the policy chose action {action!r}; actions are 0..{NUM_ACTIONS - 1}")
+                action = int(action)
+                sent = time.monotonic()
+                self._cmd.publish(twist_msg(FORWARD_SPEED, ACTIONS[action]))
+                actions.append(action)
+                if period > 0:
+                    time.sleep(max(0.0, sent + period - time.monotonic()))
+                messages = self._sense()
+                before, (pose, _) = pose, odom_pose_velocity(messages[t.odom])
+                moved = math.hypot(pose[0] - before[0], pose[1] - before[1])
+                ranges = scan_ranges(messages[t.scan])
+                collided = contact(messages, t, ranges, self.sim.robot_radius)
+                reward = step_reward(moved, nominal, ranges, collided, self.sim.robot_radius, trained.reward)
+                total, distance = total + reward, distance + moved
+                obs = self._observation(messages, reward, action)
+                if collided:
+                    break
+        finally:
+            self._cmd.publish(twist_msg(0.0, 0.0))
+        return DriveResult(len(actions), distance, collided, total, actions)
+
+    def close(self) -> None:
+        self._sensors.unregister()
+        self._cmd.unregister()
