@@ -44,6 +44,98 @@ def bench_env(
     main(json_path, env_id=env_id, steps=steps, seconds=seconds, processes=processes)
 
 
+def _fail(message: str, code: int = 1) -> typer.Exit:
+    typer.secho(f"error: {message}", fg="red", err=True)
+    return typer.Exit(code)
+
+
+@app.command()
+def train(
+    model: Annotated[str | None, typer.Option(help="Table I preset: none d1 d2 p d1d2 d1p d2p d1d2p [d2p]")] = None,
+    map: Annotated[str | None, typer.Option(help="shipped map name or map .yaml path [corridor]")] = None,
+    frames: Annotated[int | None, typer.Option(help="frame budget [2000000]")] = None,
+    minutes: Annotated[float | None, typer.Option(help="wall-clock limit in minutes")] = None,
+    agents: Annotated[int | None, typer.Option(help="agent processes [3]")] = None,
+    predictors: Annotated[int | None, typer.Option(help="predictor threads [2]")] = None,
+    trainers: Annotated[int | None, typer.Option(help="trainer threads [2]")] = None,
+    dynamic: Annotated[bool | None, typer.Option(help="GA3C's dynamic adjustment of the counts")] = None,
+    image_size: Annotated[int | None, typer.Option(help="square camera image side [84]")] = None,
+    seed: Annotated[int | None, typer.Option(help="random seed [0]")] = None,
+    device: Annotated[str | None, typer.Option(help="torch device: cpu, cuda, cuda:1 [cpu]")] = None,
+    backend: Annotated[str | None, typer.Option(help="embedded or ros [embedded]")] = None,
+    run_dir: Annotated[Path | None, typer.Option(help="run folder [runs/<model>-<map>-s<seed>-<time>]")] = None,
+    resume: Annotated[Path | None, typer.Option(help="continue the run in this folder")] = None,
+    set_: Annotated[
+        list[str] | None, typer.Option("--set", help="any other config field, KEY=VALUE (see docs/training.md)")
+    ] = None,
+) -> None:
+    """Train NavGA3C with GA3C (default: the paper's best model d2p, 3 agents, 2 predictors, 2 trainers)."""
+    import time
+
+    import yaml
+    from pydantic import ValidationError
+
+    from navga3c.ga3c.checkpoint import CheckpointError
+    from navga3c.ga3c.config import TrainConfig
+    from navga3c.ga3c.server import GA3C, TrainingError
+
+    given = {
+        "model": model, "map": map, "frames": frames, "agents": agents, "predictors": predictors,
+        "trainers": trainers, "dynamic": dynamic, "image_size": image_size, "seed": seed, "device": device,
+        "backend": backend, "time_limit": None if minutes is None else minutes * 60,
+    }  # fmt: skip
+    overrides = {k: v for k, v in given.items() if v is not None}
+    for item in set_ or []:
+        key, sep, value = item.partition("=")
+        if not sep:
+            raise _fail(f"--set {item!r}: expected KEY=VALUE", 2)
+        overrides[key.replace("-", "_")] = yaml.safe_load(value)
+    try:
+        if resume is not None:
+            folder = resume
+            config = TrainConfig(**{**TrainConfig.load(folder / "config.yaml").model_dump(), **overrides})
+        else:
+            config = TrainConfig(**overrides)
+            stamp = time.strftime("%Y%m%d-%H%M%S")
+            folder = run_dir or Path("runs") / f"{config.model}-{Path(config.map).stem}-s{config.seed}-{stamp}"
+        typer.echo(f"run folder {folder}")
+        reason = GA3C(config, folder, resume=resume is not None).run()
+    except ValidationError as err:
+        raise _fail(f"invalid training config:\n{err}", 2) from None
+    except (CheckpointError, TrainingError, FileNotFoundError, ValueError) as err:
+        raise _fail(str(err)) from None
+    typer.echo(reason)
+
+
+@app.command("eval")
+def eval_(
+    run_dir: Annotated[Path, typer.Argument(help="run folder written by navga3c train")],
+    episodes: Annotated[int, typer.Option(help="episodes to drive")] = 20,
+    greedy: Annotated[bool, typer.Option(help="take the most likely action instead of sampling")] = False,
+    random_policy: Annotated[bool, typer.Option(help="drive with uniformly random actions (baseline)")] = False,
+    random_start: Annotated[bool | None, typer.Option(help="random start poses [as in training]")] = None,
+    seed: Annotated[int, typer.Option(help="seed of starts and sampling")] = 12345,
+    video: Annotated[Path | None, typer.Option(help="video of the first episode (.mp4 or .gif)")] = None,
+    device: Annotated[str, typer.Option(help="torch device")] = "cpu",
+) -> None:
+    """Drive episodes with a run's latest checkpoint; print and write eval.json (reward, distance, collisions,
+    depth and position accuracy)."""
+    from navga3c.ga3c.checkpoint import CheckpointError
+    from navga3c.ga3c.evaluate import evaluate
+
+    if video is None and not random_policy:
+        video = run_dir / "eval.mp4"
+    try:
+        metrics = evaluate(run_dir, episodes, greedy, random_policy, random_start, seed, video, device)
+    except (CheckpointError, FileNotFoundError) as err:
+        raise _fail(str(err)) from None
+    for key, value in metrics.items():
+        if key != "per_episode":
+            typer.echo(f"{key}: {value:.4f}" if isinstance(value, float) else f"{key}: {value}")
+    if video is not None:
+        typer.echo(f"video: {video}")
+
+
 # ROS 1 commands (issue 5): defined in navga3c/ros/cli.py, which imports ROS only when a command runs.
 from navga3c.ros.cli import bench_ros, ros_drive, ros_sim  # noqa: E402
 

@@ -85,7 +85,7 @@ class NavEnvBase(gym.Env, ABC):
         sim: SimConfig | dict[str, Any] | None = None,
         image_size: int | tuple[int, int] | None = None,
         reward: RewardConfig | dict[str, Any] | None = None,
-        max_steps: int = 1000,
+        max_steps: int = 2000,
         random_start: bool = False,
         render_mode: str | None = None,
     ) -> None:
@@ -197,6 +197,11 @@ class NavEnvBase(gym.Env, ABC):
             "collision": sensed.collided,
             "lidar": sensed.ranges,
         }
+
+    @property
+    def steps(self) -> int:
+        """Steps taken in the current episode."""
+        return self._steps
 
     @property
     def last_depth(self) -> np.ndarray | None:

@@ -1,0 +1,55 @@
+"""Checkpoints: written atomically (temporary file, fsync, rename), the last K kept, loaded weights-only."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Any
+
+import torch
+
+PREFIX, SUFFIX = "ckpt-", ".pt"
+
+
+class CheckpointError(RuntimeError):
+    """A checkpoint that is missing or cannot be read."""
+
+
+class Checkpoints:
+    def __init__(self, folder: Path, keep: int) -> None:
+        self.folder, self.keep = folder, keep
+
+    def paths(self) -> list[Path]:
+        """Existing checkpoints, oldest first."""
+        if not self.folder.is_dir():
+            return []
+        return sorted(p for p in self.folder.iterdir() if p.name.startswith(PREFIX) and p.suffix == SUFFIX)
+
+    def save(self, payload: dict[str, Any], frames: int) -> Path:
+        self.folder.mkdir(parents=True, exist_ok=True)
+        path = self.folder / f"{PREFIX}{frames:012d}{SUFFIX}"
+        temporary = path.with_suffix(".tmp")
+        with temporary.open("wb") as f:
+            torch.save(payload, f)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(temporary, path)
+        for old in self.paths()[: -self.keep]:
+            old.unlink()
+        return path
+
+    def latest(self) -> Path:
+        paths = self.paths()
+        if not paths:
+            raise CheckpointError(f"no checkpoint in {self.folder}")
+        return paths[-1]
+
+
+def load_checkpoint(path: Path, device: torch.device | str = "cpu") -> dict[str, Any]:
+    """Read a checkpoint (tensors and plain values only) with a clear error if it is missing or damaged."""
+    if not path.is_file():
+        raise CheckpointError(f"{path}: no such checkpoint")
+    try:
+        return torch.load(path, map_location=device, weights_only=True)
+    except Exception as err:
+        raise CheckpointError(f"{path}: cannot be read as a checkpoint ({type(err).__name__}: {err})") from err

@@ -1,0 +1,80 @@
+"""Training configuration: the paper's settings as defaults, the rest chosen here and documented.
+
+From the paper (§II-C): 3 agents, 2 predictors, 2 trainers; training batch 50; RMSProp without momentum,
+learning rate 0.0005. Not in the paper (our choices): unroll length 20, discount 0.99, entropy weight 0.01,
+value-loss weight 0.5, RMSProp decay 0.99 and ε 0.1 (GA3C's), gradient-norm clip 40, image 84 × 84,
+control period 0.1 s and episode limit 2,000 steps, 40 m (env defaults). ``train_batch`` counts frames, as
+GA3C's TRAINING_MIN_BATCH_SIZE does: a trainer concatenates whole rollouts until it holds at least 50.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Literal
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, field_validator
+
+from navga3c.model.presets import PRESETS, AuxWeights, preset
+
+
+class TrainConfig(BaseModel):
+    model_config = ConfigDict(extra="forbid", validate_assignment=True)
+
+    model: str = Field("d2p", description="Table I preset: " + ", ".join(PRESETS))
+    map: str = Field("corridor", description="shipped map name or map file path")
+    image_size: int = Field(84, ge=16, le=256, description="square camera image side in pixels")
+    max_steps: int = Field(2000, ge=1, description="episode step limit (2,000 steps of 0.1 s: 40 m)")
+    random_start: bool = Field(False, description="start episodes at random clear poses instead of the map start")
+    backend: Literal["embedded", "ros"] = Field("embedded", description="simulator in-process or behind ROS")
+
+    agents: int = Field(3, ge=1, le=64)
+    predictors: int = Field(2, ge=1, le=16)
+    trainers: int = Field(2, ge=1, le=16)
+    dynamic: bool = Field(False, description="GA3C's dynamic adjustment of the three counts")
+    adjust_period: float = Field(20.0, gt=0, description="seconds between dynamic adjustments")
+
+    frames: int = Field(2_000_000, ge=1, description="budget of environment frames")
+    time_limit: float | None = Field(None, gt=0, description="stop after this many seconds of wall-clock time")
+    unroll: int = Field(20, ge=1, le=200, description="steps per rollout (t_max)")
+    train_batch: int = Field(50, ge=1, description="minimum frames per optimiser step")
+    predict_batch: int | None = Field(None, ge=1, description="largest prediction batch (default: agents)")
+
+    gamma: float = Field(0.99, gt=0, le=1)
+    entropy_beta: float = Field(0.01, ge=0)
+    value_weight: float = Field(0.5, ge=0)
+    log_epsilon: float = Field(1e-6, gt=0)
+    lr: float = Field(5e-4, gt=0)
+    rmsprop_alpha: float = Field(0.99, gt=0, lt=1)
+    rmsprop_eps: float = Field(0.1, gt=0)
+    grad_clip: float = Field(40.0, gt=0)
+
+    seed: int = 0
+    device: str = "cpu"
+    torch_threads: int = Field(1, ge=1, description="intra-op threads of the predictors and trainers")
+    checkpoint_every: float = Field(300.0, gt=0, description="seconds between checkpoints")
+    keep_checkpoints: int = Field(3, ge=1)
+    log_every: float = Field(10.0, gt=0, description="seconds between TensorBoard points")
+
+    @field_validator("model")
+    @classmethod
+    def _known_preset(cls, name: str) -> str:
+        preset(name)
+        return name
+
+    @property
+    def aux(self) -> AuxWeights:
+        return preset(self.model)
+
+    @property
+    def max_predict_batch(self) -> int:
+        return self.predict_batch or self.agents
+
+    def save(self, path: Path) -> None:
+        path.write_text(yaml.safe_dump(self.model_dump(), sort_keys=False))
+
+    @classmethod
+    def load(cls, path: Path) -> TrainConfig:
+        if not path.is_file():
+            raise FileNotFoundError(f"{path}: no training config (is this a run folder?)")
+        return cls(**yaml.safe_load(path.read_text()))

@@ -1,0 +1,282 @@
+"""The GA3C server: wires agents, predictors and trainers around the shared model, supervises them,
+logs, checkpoints and stops cleanly (paper Fig. 2 and §II-C; GA3C's Server and ThreadDynamicAdjustment).
+
+Faults: an agent process that dies is reported and replaced while training goes on; SIGINT or SIGTERM
+stops every worker within seconds, writes a final checkpoint and leaves no process behind; a NaN loss
+stops the run with :class:`TrainingError` before the weights change, so the last checkpoint stays good.
+"""
+
+from __future__ import annotations
+
+import copy
+import multiprocessing as mp
+import random
+import signal
+import threading
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from types import FrameType
+from typing import Any
+
+import torch
+
+from navga3c.ga3c.agent import run_agent
+from navga3c.ga3c.checkpoint import Checkpoints, load_checkpoint
+from navga3c.ga3c.config import TrainConfig
+from navga3c.ga3c.link import ServerLink
+from navga3c.ga3c.stats import RunLog, Stats
+from navga3c.ga3c.workers import Predictor, SharedModel, Trainer, Worker
+
+LOOP_SECONDS = 0.25
+JOIN_SECONDS = 5.0
+RESTART_WINDOW, MAX_RESTARTS_IN_WINDOW = 60.0, 10  # more agent deaths than this in a minute end the run
+MAX_COUNTS = {"agents": 32, "predictors": 8, "trainers": 8}
+
+
+class TrainingError(RuntimeError):
+    """Training cannot go on (a NaN loss, a crashed predictor or trainer); the message says why."""
+
+
+def resolve_device(name: str) -> torch.device:
+    device = torch.device(name)
+    if device.type == "cuda" and not torch.cuda.is_available():
+        raise ValueError(f"--device {name}: CUDA is not available on this machine; use --device cpu")
+    return device
+
+
+@dataclass
+class AgentHandle:
+    key: int
+    process: Any
+    stop: Any
+
+
+@dataclass
+class Counts:
+    agents: int
+    predictors: int
+    trainers: int
+
+
+class CountAdjuster:
+    """GA3C's dynamic adjustment: try ±1 on one count each period, keep it if frames/s went up."""
+
+    def __init__(self, seed: int) -> None:
+        self._rng = random.Random(seed)
+        self._best_fps = 0.0
+        self._before: Counts | None = None
+
+    def next_counts(self, fps: float, counts: Counts) -> Counts:
+        if self._before is not None and fps < self._best_fps:
+            counts = self._before  # the last change did not help: undo it
+        else:
+            self._best_fps = fps
+        self._before = counts
+        kind = self._rng.choice(list(MAX_COUNTS))
+        value = getattr(counts, kind) + self._rng.choice((-1, 1))
+        changed = copy.copy(counts)
+        setattr(changed, kind, min(max(value, 1), MAX_COUNTS[kind]))
+        return changed
+
+
+class GA3C:
+    """One training run in ``run_dir``; ``resume`` continues from its latest checkpoint."""
+
+    def __init__(self, config: TrainConfig, run_dir: Path, resume: bool = False) -> None:
+        self.config, self.run_dir = config, run_dir
+        self.device = resolve_device(config.device)
+        torch.set_num_threads(config.torch_threads)
+        torch.manual_seed(config.seed)
+        self.shared = SharedModel(config, self.device)
+        self.checkpoints = Checkpoints(run_dir / "checkpoints", config.keep_checkpoints)
+        self._next_key = 0
+        counters: dict[str, Any] = {}
+        if resume:
+            payload = load_checkpoint(self.checkpoints.latest(), self.device)
+            self.shared.net.load_state_dict(payload["model"])
+            self.shared.optimizer.load_state_dict(payload["optimizer"])
+            self.shared.version = payload["updates"]
+            torch.set_rng_state(payload["torch_rng"])
+            self._next_key = payload["next_agent_key"]
+            counters = {k: payload[k] for k in ("frames", "updates", "episodes", "seconds")}
+        self.stats = Stats(**counters)
+        self._ctx = mp.get_context("spawn")
+        self.link = ServerLink(self._ctx)
+        self.agents: list[AgentHandle] = []
+        self.predictors: list[Worker] = []
+        self.trainers: list[Worker] = []
+        self.agent_restarts = 0
+        self._restart_times: list[float] = []
+        self._errors: list[tuple[str, BaseException]] = []
+        self._signal: int | None = None
+
+    # -- workers -----------------------------------------------------------------------------------
+    def _on_error(self, name: str, error: BaseException) -> None:
+        self._errors.append((name, error))
+
+    def _start_agent(self) -> AgentHandle:
+        key = self._next_key
+        self._next_key += 1
+        link = self.link.connect(key)
+        stop = self._ctx.Event()
+        seed = self.config.seed * 100_003 + key
+        process = self._ctx.Process(
+            target=run_agent, args=(key, seed, self.config, link, stop), name=f"navga3c-agent-{key}", daemon=True
+        )
+        process.start()
+        return AgentHandle(key, process, stop)
+
+    def _stop_agents(self, handles: list[AgentHandle]) -> None:
+        for handle in handles:
+            handle.stop.set()
+        deadline = time.monotonic() + JOIN_SECONDS
+        for handle in handles:
+            handle.process.join(timeout=max(0.0, deadline - time.monotonic()))
+            if handle.process.is_alive():
+                handle.process.kill()  # our own child, which did not stop in time
+                handle.process.join(timeout=JOIN_SECONDS)
+            self.link.disconnect(handle.key)
+
+    def _stop_threads(self, threads: list[Worker]) -> None:
+        for thread in threads:
+            thread.stop_event.set()
+        for thread in threads:
+            thread.join(timeout=JOIN_SECONDS)
+
+    def set_counts(self, counts: Counts) -> None:
+        """Start or stop agents, predictors and trainers to reach ``counts``."""
+        while len(self.agents) < counts.agents:
+            self.agents.append(self._start_agent())
+        if len(self.agents) > counts.agents:
+            self._stop_agents(self.agents[counts.agents :])
+            del self.agents[counts.agents :]
+        self._resize_threads(self.predictors, counts.predictors, self._new_predictor)
+        self._resize_threads(self.trainers, counts.trainers, self._new_trainer)
+
+    def _resize_threads(self, threads: list[Worker], count: int, make: Any) -> None:
+        while len(threads) < count:
+            thread = make(len(threads))
+            thread.start()
+            threads.append(thread)
+        if len(threads) > count:
+            self._stop_threads(threads[count:])
+            del threads[count:]
+
+    def _new_predictor(self, index: int) -> Worker:
+        batch = self.config.max_predict_batch
+        return Predictor(f"predictor-{index}", self.shared, self.link, batch, self.stats, self._on_error)
+
+    def _new_trainer(self, index: int) -> Worker:
+        return Trainer(f"trainer-{index}", self.shared, self.link, self.config, self.stats, self._on_error)
+
+    @property
+    def counts(self) -> Counts:
+        return Counts(len(self.agents), len(self.predictors), len(self.trainers))
+
+    def _replace_dead_agents(self, log: RunLog) -> None:
+        for i, handle in enumerate(self.agents):
+            if handle.process.is_alive():
+                continue
+            log.console.print(
+                f"[red]agent {handle.key} (pid {handle.process.pid}) died with exit code {handle.process.exitcode};"
+                " starting a replacement[/red]"
+            )
+            self.link.disconnect(handle.key)
+            now = time.monotonic()
+            self._restart_times = [t for t in self._restart_times if now - t < RESTART_WINDOW] + [now]
+            if len(self._restart_times) > MAX_RESTARTS_IN_WINDOW:
+                raise TrainingError(
+                    f"agents keep dying ({len(self._restart_times)} in a minute); see their errors above"
+                )
+            self.agents[i] = self._start_agent()
+            self.agent_restarts += 1
+
+    # -- checkpoints -------------------------------------------------------------------------------
+    def save_checkpoint(self) -> Path:
+        shared = self.shared
+        with shared.lock:
+            payload = {
+                "model": {k: v.detach().clone() for k, v in shared.net.state_dict().items()},
+                "optimizer": copy.deepcopy(shared.optimizer.state_dict()),
+                "updates": shared.version,
+            }
+        payload.update(
+            frames=self.stats.frames,
+            episodes=self.stats.episodes,
+            seconds=self.stats.seconds,
+            next_agent_key=self._next_key,
+            torch_rng=torch.get_rng_state(),
+            config=self.config.model_dump(),
+        )
+        return self.checkpoints.save(payload, self.stats.frames)
+
+    # -- the run -----------------------------------------------------------------------------------
+    def _handle_signal(self, signum: int, frame: FrameType | None) -> None:
+        self._signal = signum
+
+    def run(self) -> str:
+        """Train until the frame budget, the time limit or a signal; return why it stopped."""
+        config = self.config
+        self.run_dir.mkdir(parents=True, exist_ok=True)
+        config.save(self.run_dir / "config.yaml")
+        log = RunLog(self.run_dir, config.frames, self.stats)
+        in_main_thread = threading.current_thread() is threading.main_thread()
+        previous = (
+            {s: signal.signal(s, self._handle_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+            if in_main_thread
+            else {}
+        )
+        adjuster = CountAdjuster(config.seed) if config.dynamic else None
+        started = time.monotonic()
+        last_point = last_checkpoint = last_adjust = started
+        adjust_frames = self.stats.frames
+        failed = True
+        try:
+            self.set_counts(Counts(config.agents, config.predictors, config.trainers))
+            while True:
+                time.sleep(LOOP_SECONDS)
+                for report in self.link.episodes():
+                    log.episode(report)
+                if self._errors:
+                    name, error = self._errors[0]
+                    raise TrainingError(f"{name} failed: {type(error).__name__}: {error}") from error
+                self._replace_dead_agents(log)
+                now = time.monotonic()
+                if self.stats.frames >= config.frames:
+                    reason = f"frame budget of {config.frames} reached"
+                    break
+                if config.time_limit is not None and now - started >= config.time_limit:
+                    reason = f"time limit of {config.time_limit:.0f} s reached"
+                    break
+                if self._signal is not None:
+                    reason = f"stopped by {signal.Signals(self._signal).name}"
+                    break
+                if now - last_point >= config.log_every:
+                    rates = self.stats.rates()
+                    log.write_point(rates, self.stats.summary())
+                    log.update(rates, self.stats.summary())
+                    last_point = now
+                if now - last_checkpoint >= config.checkpoint_every:
+                    self.save_checkpoint()
+                    last_checkpoint = now
+                if adjuster is not None and now - last_adjust >= config.adjust_period:
+                    fps = (self.stats.frames - adjust_frames) / (now - last_adjust)
+                    self.set_counts(adjuster.next_counts(fps, self.counts))
+                    log.console.print(f"dynamic adjustment: {fps:.0f} fps, now {self.counts}")
+                    last_adjust, adjust_frames = now, self.stats.frames
+            failed = False
+        finally:
+            self._stop_agents(self.agents)
+            self._stop_threads(self.predictors + self.trainers)
+            self.agents, self.predictors, self.trainers = [], [], []
+            for report in self.link.episodes():
+                log.episode(report)
+            self.link.close()
+            if not failed:
+                path = self.save_checkpoint()
+                log.console.print(f"{reason}; final checkpoint {path}")
+            log.close()
+            for s, handler in previous.items():
+                signal.signal(s, handler)
+        return reason

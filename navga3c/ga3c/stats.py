@@ -1,0 +1,155 @@
+"""What a person watches during training: counters, rates, losses, policy lag, episode results.
+
+:class:`Stats` is filled by the worker threads; :class:`RunLog` turns it into a live progress line (rich),
+TensorBoard scalars and one CSV row per episode, all in the run folder.
+"""
+
+from __future__ import annotations
+
+import csv
+import threading
+import time
+from collections import deque
+from pathlib import Path
+from typing import Any
+
+from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+from torch.utils.tensorboard import SummaryWriter
+
+from navga3c.ga3c.link import EpisodeReport
+
+EPISODE_WINDOW = 20
+EPISODE_FIELDS = ("episode", "frames", "seconds", "agent", "reward", "length", "distance", "collision")
+
+
+class Stats:
+    """Thread-safe counters and recent values; ``frames`` counts frames trained on."""
+
+    def __init__(self, frames: int = 0, updates: int = 0, episodes: int = 0, seconds: float = 0.0) -> None:
+        self._lock = threading.Lock()
+        self.frames, self.updates, self.episodes, self.predictions = frames, updates, episodes, 0
+        self.seconds_before = seconds  # wall-clock time of earlier sittings of a resumed run
+        self.started = time.monotonic()
+        self.losses: dict[str, float] = {}
+        self.lags: deque[float] = deque(maxlen=50)
+        self.recent: deque[EpisodeReport] = deque(maxlen=EPISODE_WINDOW)
+        self._last_rates = (self.started, self.frames, self.predictions, self.updates)
+
+    @property
+    def seconds(self) -> float:
+        return self.seconds_before + time.monotonic() - self.started
+
+    def add_predictions(self, count: int) -> None:
+        with self._lock:
+            self.predictions += count
+
+    def add_update(self, frames: int, losses: dict[str, float], lag: float) -> None:
+        with self._lock:
+            self.frames += frames
+            self.updates += 1
+            self.losses = losses
+            self.lags.append(lag)
+
+    def add_episode(self, report: EpisodeReport) -> int:
+        with self._lock:
+            self.episodes += 1
+            self.recent.append(report)
+            return self.episodes
+
+    def rates(self) -> dict[str, float]:
+        """Frames, predictions and updates per second since the previous call."""
+        with self._lock:
+            now = time.monotonic()
+            then, frames, predictions, updates = self._last_rates
+            self._last_rates = (now, self.frames, self.predictions, self.updates)
+            dt = max(now - then, 1e-9)
+            return {
+                "fps": (self.frames - frames) / dt,
+                "pps": (self.predictions - predictions) / dt,
+                "tps": (self.updates - updates) / dt,
+            }
+
+    def summary(self) -> dict[str, float]:
+        """Means over the recent episodes and updates, and the latest losses."""
+        with self._lock:
+            out: dict[str, float] = dict(self.losses)
+            if self.lags:
+                out["policy_lag"] = sum(self.lags) / len(self.lags)
+            if self.recent:
+                n = len(self.recent)
+                out["episode_reward"] = sum(e.reward for e in self.recent) / n
+                out["episode_distance"] = sum(e.distance for e in self.recent) / n
+                out["episode_length"] = sum(e.length for e in self.recent) / n
+                out["collision_rate"] = sum(e.collision for e in self.recent) / n
+            return out
+
+
+class RunLog:
+    """Progress line, TensorBoard and ``episodes.csv`` of one run folder."""
+
+    def __init__(self, run_dir: Path, total_frames: int, stats: Stats) -> None:
+        self.stats = stats
+        self.writer = SummaryWriter(str(run_dir / "tensorboard"))
+        path = run_dir / "episodes.csv"
+        new = not path.exists()
+        self._csv_file = path.open("a", newline="")
+        self._csv = csv.writer(self._csv_file)
+        if new:
+            self._csv.writerow(EPISODE_FIELDS)
+        self.console = Console(stderr=True)
+        self._progress = Progress(
+            TextColumn("[bold]frames"),
+            BarColumn(bar_width=24),
+            MofNCompleteColumn(),
+            TimeElapsedColumn(),
+            TextColumn("{task.fields[line]}"),
+            console=self.console,
+            refresh_per_second=2,
+            disable=not self.console.is_terminal,
+        )
+        self._task = self._progress.add_task("train", total=total_frames, completed=stats.frames, line="")
+        self._progress.start()
+        self._last_line = ""
+
+    def episode(self, report: EpisodeReport) -> None:
+        number = self.stats.add_episode(report)
+        row: list[Any] = [number, self.stats.frames, round(self.stats.seconds, 2), report.agent]
+        row += [round(report.reward, 4), report.length, round(report.distance, 4), int(report.collision)]
+        self._csv.writerow(row)
+
+    def line(self, rates: dict[str, float], summary: dict[str, float]) -> str:
+        parts = [f"{rates['fps']:.0f} fps", f"{rates['pps']:.0f} pred/s", f"{rates['tps']:.1f} train/s"]
+        for key, label in (
+            ("policy_lag", "lag"),
+            ("episode_reward", "reward"),
+            ("episode_distance", "dist"),
+            ("policy_loss", "π"),
+            ("value_loss", "V"),
+            ("entropy", "H"),
+            ("d1_loss", "D1"),
+            ("d2_loss", "D2"),
+            ("p_loss", "P"),
+        ):
+            if key in summary:
+                parts.append(f"{label} {summary[key]:.2f}")
+        return " | ".join(parts)
+
+    def update(self, rates: dict[str, float], summary: dict[str, float]) -> None:
+        self._last_line = self.line(rates, summary)
+        self._progress.update(self._task, completed=self.stats.frames, line=self._last_line)
+
+    def write_point(self, rates: dict[str, float], summary: dict[str, float]) -> None:
+        """A TensorBoard point of everything, and a plain log line when there is no live progress bar."""
+        step = self.stats.frames
+        for key, value in {**rates, **summary}.items():
+            self.writer.add_scalar(key, value, step)
+        self.writer.flush()
+        self._csv_file.flush()
+        if not self.console.is_terminal:
+            self.console.print(f"frames {step} | {self.line(rates, summary)}", highlight=False, soft_wrap=True)
+
+    def close(self) -> None:
+        self._progress.stop()
+        self.writer.close()
+        self._csv_file.close()

@@ -1,0 +1,209 @@
+"""Predictor and trainer threads around the one shared network (GA3C's ThreadPredictor, ThreadTrainer).
+
+Predictors take one request, drain the queue up to the largest batch, run one forward pass without
+gradients and reply. Trainers concatenate rollouts until they hold ``train_batch`` frames, pad them to
+one length with a mask, recompute the forward pass with the current weights and step RMSProp.
+
+Several trainers collect and collate in parallel; the forward, backward and optimiser step run under
+one lock, since PyTorch's autograd refuses weights changed in place by another thread's step. Predictors
+do not take the lock: they read the weights as they are (GA3C's policy lag, measured in ``Stats``).
+"""
+
+from __future__ import annotations
+
+import threading
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from navga3c.ga3c.config import TrainConfig
+from navga3c.ga3c.link import Prediction, Rollout, ServerLink
+from navga3c.ga3c.stats import Stats
+from navga3c.model.losses import LossConfig, Targets, navga3c_loss
+from navga3c.model.network import LSTMState, NavGA3CNet
+from navga3c.model.presets import AuxWeights
+
+POLL_SECONDS = 0.1
+
+
+class NonFiniteLoss(RuntimeError):
+    """A loss, gradient, weight or policy became NaN or infinite: training cannot go on."""
+
+
+class SharedModel:
+    """The network all threads share, its RMSProp optimiser, the training lock and the weights version."""
+
+    def __init__(self, config: TrainConfig, device: torch.device) -> None:
+        self.device = device
+        self.aux: AuxWeights = config.aux
+        self.net = NavGA3CNet(config.image_size, config.image_size, aux=self.aux).to(device)
+        self.optimizer = torch.optim.RMSprop(
+            self.net.parameters(), lr=config.lr, alpha=config.rmsprop_alpha, eps=config.rmsprop_eps, momentum=0.0
+        )
+        self.lock = threading.Lock()
+        self.version = 0  # optimiser steps so far
+
+
+class Worker(threading.Thread):
+    """A thread that loops until told to stop and hands any exception to ``on_error``."""
+
+    def __init__(self, name: str, on_error: Callable[[str, BaseException], None]) -> None:
+        super().__init__(name=name, daemon=True)
+        self.stop_event = threading.Event()
+        self._on_error = on_error
+
+    def run(self) -> None:
+        try:
+            while not self.stop_event.is_set():
+                self.step()
+        except BaseException as err:  # reported to the server, which stops the run with the message
+            self._on_error(self.name, err)
+
+    def step(self) -> None:
+        raise NotImplementedError
+
+
+def _stack_states(states: list[tuple[np.ndarray, ...]], device: torch.device) -> LSTMState:
+    return LSTMState(*(torch.from_numpy(np.stack(parts)).to(device) for parts in zip(*states, strict=True)))
+
+
+class Predictor(Worker):
+    def __init__(
+        self, name: str, shared: SharedModel, link: ServerLink, max_batch: int, stats: Stats, on_error: Callable
+    ) -> None:
+        super().__init__(name, on_error)
+        self.shared, self.link, self.max_batch, self.stats = shared, link, max_batch, stats
+
+    def step(self) -> None:
+        batch = self.link.requests(self.max_batch, POLL_SECONDS)
+        if not batch:
+            return
+        keys, observations, states = zip(*batch, strict=True)
+        device = self.shared.device
+
+        def stacked(key: str) -> torch.Tensor:
+            return torch.from_numpy(np.stack([o[key] for o in observations]))[None].to(device)
+
+        version = self.shared.version
+        with torch.inference_mode():
+            out, new_state = self.shared.net(
+                stacked("rgb"),
+                stacked("prev_reward"),
+                stacked("velocity"),
+                stacked("prev_action"),
+                _stack_states(list(states), device),
+                with_aux=False,
+            )
+            probs = torch.softmax(out.logits[0], dim=-1).cpu().numpy()
+            if not np.isfinite(probs).all():
+                raise NonFiniteLoss(f"the policy is not finite at weights version {self.shared.version}")
+            values = out.value[0].cpu().numpy()
+            new_states = [s.cpu().numpy() for s in new_state]
+        for i, key in enumerate(keys):
+            state = tuple(s[i] for s in new_states)
+            self.link.reply(key, Prediction(probs[i], float(values[i]), state, version))  # type: ignore[arg-type]
+        self.stats.add_predictions(len(batch))
+
+
+@dataclass
+class Batch:
+    """Rollouts padded to one length T, time-major (T, B, ...), with the mask of real steps."""
+
+    rgb: torch.Tensor
+    prev_reward: torch.Tensor
+    velocity: torch.Tensor
+    prev_action: torch.Tensor
+    state: LSTMState
+    targets: Targets
+    versions: np.ndarray  # (T, B), -1 on padding
+    frames: int
+
+
+def collate(rollouts: list[Rollout], device: torch.device) -> Batch:
+    """Pad rollouts to the longest and stack them time-major; padding is zeros and masked out."""
+    steps, count = max(len(r) for r in rollouts), len(rollouts)
+
+    def padded(field: str, fill: float = 0) -> np.ndarray:
+        first = getattr(rollouts[0], field)
+        out = np.full((steps, count, *first.shape[1:]), fill, dtype=first.dtype)
+        for b, rollout in enumerate(rollouts):
+            out[: len(rollout), b] = getattr(rollout, field)
+        return out
+
+    def tensor(array: np.ndarray) -> torch.Tensor:
+        return torch.from_numpy(array).to(device)
+
+    mask = np.zeros((steps, count), dtype=np.float32)
+    for b, rollout in enumerate(rollouts):
+        mask[: len(rollout), b] = 1
+    targets = Targets(
+        actions=tensor(padded("actions")),
+        rewards=tensor(padded("rewards")),
+        bootstrap=tensor(np.array([r.bootstrap for r in rollouts], dtype=np.float32)),
+        mask=tensor(mask),
+        depth=tensor(padded("depth")),
+        position=tensor(padded("position")),
+    )
+    return Batch(
+        rgb=tensor(padded("rgb")),
+        prev_reward=tensor(padded("prev_reward")),
+        velocity=tensor(padded("velocity")),
+        prev_action=tensor(padded("prev_action")),
+        state=_stack_states([r.initial_state for r in rollouts], device),
+        targets=targets,
+        versions=padded("versions", fill=-1),
+        frames=int(mask.sum()),
+    )
+
+
+class Trainer(Worker):
+    def __init__(
+        self,
+        name: str,
+        shared: SharedModel,
+        link: ServerLink,
+        config: TrainConfig,
+        stats: Stats,
+        on_error: Callable,
+    ) -> None:
+        super().__init__(name, on_error)
+        self.shared, self.link, self.stats = shared, link, stats
+        self.train_batch, self.grad_clip = config.train_batch, config.grad_clip
+        self.loss_config = LossConfig(config.gamma, config.entropy_beta, config.value_weight, config.log_epsilon)
+
+    def step(self) -> None:
+        rollouts: list[Rollout] = []
+        frames = 0
+        while frames < self.train_batch:
+            rollout = self.link.rollout(POLL_SECONDS)
+            if self.stop_event.is_set():
+                return
+            if rollout is not None:
+                rollouts.append(rollout)
+                frames += len(rollout)
+        batch = collate(rollouts, self.shared.device)
+        self.train(batch)
+
+    def train(self, batch: Batch) -> None:
+        shared = self.shared
+        with shared.lock:
+            out, _ = shared.net(batch.rgb, batch.prev_reward, batch.velocity, batch.prev_action, batch.state)
+            loss, parts = navga3c_loss(out, batch.targets, shared.aux, self.loss_config)
+            if not torch.isfinite(loss):
+                raise NonFiniteLoss(f"loss is {loss.item()} at update {shared.version} ({parts})")
+            shared.optimizer.zero_grad(set_to_none=True)
+            loss.backward()
+            grad_norm = torch.nn.utils.clip_grad_norm_(shared.net.parameters(), self.grad_clip)
+            if not torch.isfinite(grad_norm):
+                raise NonFiniteLoss(f"gradient norm is {grad_norm.item()} at update {shared.version}")
+            shared.optimizer.step()
+            if not all(bool(torch.isfinite(p).all()) for p in shared.net.parameters()):
+                raise NonFiniteLoss(f"weights became non-finite at update {shared.version}; lower the learning rate")
+            shared.version += 1
+            version = shared.version
+        real = batch.versions >= 0
+        lag = float(np.mean(version - 1 - batch.versions[real]))
+        parts["grad_norm"] = float(grad_norm)
+        self.stats.add_update(batch.frames, parts, lag)

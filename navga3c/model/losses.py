@@ -1,0 +1,88 @@
+"""A3C losses with GA3C's log(π + ε) and the supervised auxiliary cross-entropies scaled by β (paper §II-A).
+
+All tensors are time-major (T, B); ``mask`` is 1 on real steps and 0 on the padding of short rollouts.
+Every term is a mean over real steps (and over the 64 cells for depth).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+import torch.nn.functional as F
+
+from navga3c.model.network import NetOutput
+from navga3c.model.presets import AuxWeights
+
+
+@dataclass(frozen=True)
+class LossConfig:
+    gamma: float = 0.99
+    entropy_beta: float = 0.01
+    value_weight: float = 0.5
+    log_epsilon: float = 1e-6
+
+
+@dataclass
+class Targets:
+    """What a batch of rollouts provides to the loss: actions, rewards, bootstrap values and labels."""
+
+    actions: torch.Tensor  # (T, B) int64
+    rewards: torch.Tensor  # (T, B)
+    bootstrap: torch.Tensor  # (B,) V of the state after each rollout's last step (0 if terminal)
+    mask: torch.Tensor  # (T, B)
+    depth: torch.Tensor  # (T, B, 64) int64
+    position: torch.Tensor  # (T, B) int64
+
+
+def nstep_returns(rewards: torch.Tensor, bootstrap: torch.Tensor, mask: torch.Tensor, gamma: float) -> torch.Tensor:
+    """R_t = r_t + γ R_{t+1}, with R after a rollout's last real step equal to its bootstrap value."""
+    returns = torch.empty_like(rewards)
+    running = bootstrap
+    for t in reversed(range(rewards.shape[0])):
+        running = torch.where(mask[t] > 0, rewards[t] + gamma * running, bootstrap)
+        returns[t] = running
+    return returns
+
+
+def _masked_mean(x: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+    return (x * mask).sum() / mask.sum().clamp(min=1)
+
+
+def _cross_entropy(logits: torch.Tensor, labels: torch.Tensor) -> torch.Tensor:
+    """Per-element cross-entropy of (..., C) logits against (...) labels."""
+    return F.cross_entropy(logits.flatten(0, -2), labels.flatten(), reduction="none").view(labels.shape)
+
+
+def navga3c_loss(
+    out: NetOutput, targets: Targets, aux: AuxWeights, config: LossConfig
+) -> tuple[torch.Tensor, dict[str, float]]:
+    """Total loss and its parts (policy, value, entropy, each auxiliary loss and accuracy) for logging."""
+    mask = targets.mask
+    returns = nstep_returns(targets.rewards, targets.bootstrap, mask, config.gamma)
+    probs = F.softmax(out.logits, dim=-1)
+    log_probs = torch.log(probs + config.log_epsilon)
+    advantage = returns - out.value
+    chosen = log_probs.gather(-1, targets.actions.unsqueeze(-1)).squeeze(-1)
+    policy_loss = -_masked_mean(chosen * advantage.detach(), mask)
+    entropy = _masked_mean(-(probs * log_probs).sum(-1), mask)
+    value_loss = _masked_mean(advantage.pow(2), mask)
+    total = policy_loss - config.entropy_beta * entropy + config.value_weight * value_loss
+    parts = {"policy_loss": policy_loss.item(), "value_loss": value_loss.item(), "entropy": entropy.item()}
+    for name, logits, labels, beta in (
+        ("d1", out.d1, targets.depth, aux.d1),
+        ("d2", out.d2, targets.depth, aux.d2),
+        ("p", out.p, targets.position, aux.p),
+    ):
+        if logits is None:
+            continue
+        loss = _cross_entropy(logits, labels)
+        correct = (logits.argmax(-1) == labels).float()
+        if loss.dim() == 3:  # depth: mean over the 64 cells
+            loss, correct = loss.mean(-1), correct.mean(-1)
+        loss = _masked_mean(loss, mask)
+        total = total + beta * loss
+        parts[f"{name}_loss"] = loss.item()
+        parts[f"{name}_accuracy"] = _masked_mean(correct, mask).item()
+    parts["total_loss"] = total.item()
+    return total, parts

@@ -1,0 +1,115 @@
+"""NavGA3C: the NavA3C network of Mirowski et al. as the paper modifies it (Fig. 1, §II-A).
+
+    rgb ─ conv 16×8×8/4 ─ conv 32×4×4/2 ─ fc 256 ─┬──────────────────────────── D1 (fc 128 → 64 × 8)
+                                                  ├─ LSTM1 (64) ◀ r_{t-1}
+                                                  └─ LSTM2 (256) ◀ LSTM1, v_t, a_{t-1} ─┬─ π (21), V
+                                                                                        ├─ D2 (fc 128 → 64 × 8)
+                                                                                        └─ P  (fc 128 → 256)
+
+Inputs are time-major: (T, B, ...). The auxiliary heads exist only when their β is non-zero.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import torch
+from torch import nn
+
+from navga3c.envs.signals import DEPTH_CLASSES, DEPTH_COLS, DEPTH_ROWS, POSITION_GRID
+from navga3c.model import LSTM1_SIZE, LSTM2_SIZE
+from navga3c.model.presets import AuxWeights
+
+DEPTH_CELLS = DEPTH_ROWS * DEPTH_COLS
+POSITIONS = POSITION_GRID * POSITION_GRID
+ENCODER_SIZE, AUX_HIDDEN = 256, 128
+
+
+class LSTMState(NamedTuple):
+    """Hidden and cell states of both LSTMs, each (B, size)."""
+
+    h1: torch.Tensor
+    c1: torch.Tensor
+    h2: torch.Tensor
+    c2: torch.Tensor
+
+
+class NetOutput(NamedTuple):
+    """Per-step outputs, each (T, B, ...); auxiliary logits are None when the head is absent."""
+
+    logits: torch.Tensor  # (T, B, actions)
+    value: torch.Tensor  # (T, B)
+    d1: torch.Tensor | None  # (T, B, 64, 8)
+    d2: torch.Tensor | None  # (T, B, 64, 8)
+    p: torch.Tensor | None  # (T, B, 256)
+
+
+def _aux_head(inputs: int, outputs: int) -> nn.Sequential:
+    return nn.Sequential(nn.Linear(inputs, AUX_HIDDEN), nn.ReLU(), nn.Linear(AUX_HIDDEN, outputs))
+
+
+class NavGA3CNet(nn.Module):
+    def __init__(
+        self,
+        image_height: int = 84,
+        image_width: int = 84,
+        num_actions: int = 21,
+        velocity_size: int = 2,
+        aux: AuxWeights | None = None,
+    ) -> None:
+        super().__init__()
+        aux = aux or AuxWeights()
+        self.num_actions = num_actions
+        self.conv = nn.Sequential(
+            nn.Conv2d(3, 16, kernel_size=8, stride=4), nn.ReLU(), nn.Conv2d(16, 32, kernel_size=4, stride=2), nn.ReLU()
+        )
+        with torch.no_grad():
+            conv_size = self.conv(torch.zeros(1, 3, image_height, image_width)).numel()
+        self.fc = nn.Linear(conv_size, ENCODER_SIZE)
+        self.lstm1 = nn.LSTMCell(ENCODER_SIZE + 1, LSTM1_SIZE)
+        self.lstm2 = nn.LSTMCell(ENCODER_SIZE + LSTM1_SIZE + velocity_size + num_actions, LSTM2_SIZE)
+        self.policy = nn.Linear(LSTM2_SIZE, num_actions)
+        self.value = nn.Linear(LSTM2_SIZE, 1)
+        self.d1 = _aux_head(ENCODER_SIZE, DEPTH_CELLS * DEPTH_CLASSES) if aux.d1 else None
+        self.d2 = _aux_head(LSTM2_SIZE, DEPTH_CELLS * DEPTH_CLASSES) if aux.d2 else None
+        self.p = _aux_head(LSTM2_SIZE, POSITIONS) if aux.p else None
+
+    def initial_state(self, batch: int, device: torch.device | str | None = None) -> LSTMState:
+        def zeros(size: int) -> torch.Tensor:
+            return torch.zeros(batch, size, device=device)
+
+        return LSTMState(zeros(LSTM1_SIZE), zeros(LSTM1_SIZE), zeros(LSTM2_SIZE), zeros(LSTM2_SIZE))
+
+    def encode(self, rgb: torch.Tensor) -> torch.Tensor:
+        """uint8 images (N, H, W, 3) → encoder features (N, 256)."""
+        x = rgb.permute(0, 3, 1, 2).float().div_(255.0)
+        return torch.relu(self.fc(self.conv(x).flatten(1)))
+
+    def forward(
+        self,
+        rgb: torch.Tensor,
+        prev_reward: torch.Tensor,
+        velocity: torch.Tensor,
+        prev_action: torch.Tensor,
+        state: LSTMState,
+        with_aux: bool = True,
+    ) -> tuple[NetOutput, LSTMState]:
+        """Unroll over T steps from ``state``; returns the outputs and the state after the last step.
+
+        ``with_aux=False`` skips the auxiliary heads (the predictors need only π and V).
+        """
+        steps, batch = rgb.shape[:2]
+        features = self.encode(rgb.reshape(steps * batch, *rgb.shape[2:])).view(steps, batch, -1)
+        h1, c1, h2, c2 = state
+        outputs = []
+        for t in range(steps):
+            h1, c1 = self.lstm1(torch.cat([features[t], prev_reward[t]], dim=1), (h1, c1))
+            h2, c2 = self.lstm2(torch.cat([features[t], h1, velocity[t], prev_action[t]], dim=1), (h2, c2))
+            outputs.append(h2)
+        top = torch.stack(outputs)
+        shape = (steps, batch, DEPTH_CELLS, DEPTH_CLASSES)
+        d1 = self.d1(features).view(shape) if with_aux and self.d1 is not None else None
+        d2 = self.d2(top).view(shape) if with_aux and self.d2 is not None else None
+        p = self.p(top) if with_aux and self.p is not None else None
+        output = NetOutput(self.policy(top), self.value(top).squeeze(-1), d1, d2, p)
+        return output, LSTMState(h1, c1, h2, c2)

@@ -1,0 +1,105 @@
+"""The agent's LSTM-state and rollout handling, with a real environment, link and predictor in one process."""
+
+import threading
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from navga3c.envs.nav_env import CorridorEnv
+from navga3c.ga3c.agent import _loop
+from navga3c.ga3c.config import TrainConfig
+from navga3c.ga3c.link import ServerLink
+from navga3c.ga3c.stats import Stats
+from navga3c.ga3c.workers import Predictor, SharedModel
+from navga3c.model.network import LSTMState
+
+WALL_AHEAD = """name: wall-ahead
+cell_size: 0.4
+wall_height: 1.0
+legend:
+  W: [0.5, 0.5, 0.5]
+grid: |
+  WWWWW
+  W.>WW
+  W...W
+  WWWWW
+"""
+
+
+def collect(env: CorridorEnv, unroll: int, rollouts: int):
+    """Run the agent loop against a real predictor until ``rollouts`` rollouts arrived."""
+    config = TrainConfig(model="d2p", image_size=32)
+    torch.manual_seed(0)
+    shared = SharedModel(config, torch.device("cpu"))
+    link = ServerLink()
+    agent_link = link.connect(0)
+    errors = []
+    predictor = Predictor("predictor-0", shared, link, 4, Stats(), lambda name, err: errors.append(err))
+    predictor.start()
+    stop = threading.Event()
+    got = []
+
+    def consume():  # the trainer's side; the agent loop runs here, in the thread that owns the GL context
+        while len(got) < rollouts:
+            rollout = link.rollout(timeout=30)
+            if rollout is None:
+                break
+            got.append(rollout)
+        stop.set()
+
+    consumer = threading.Thread(target=consume)
+    consumer.start()
+    _loop(env, np.random.default_rng(0), 0, unroll, agent_link, stop, 0)
+    consumer.join(timeout=10)
+    predictor.stop_event.set()
+    predictor.join(timeout=10)
+    assert not errors and len(got) == rollouts
+    return shared.net, got, link.episodes()
+
+
+def _final_state(net, rollout) -> LSTMState:
+    def t(a):
+        return torch.from_numpy(a)[:, None]
+
+    state = LSTMState(*(torch.from_numpy(s)[None] for s in rollout.initial_state))
+    with torch.no_grad():
+        out, final = net(t(rollout.rgb), t(rollout.prev_reward), t(rollout.velocity), t(rollout.prev_action), state)
+    return out, final
+
+
+def test_state_is_carried_between_rollouts_and_zeroed_at_episode_end():
+    env = CorridorEnv("corridor", image_size=32, max_steps=7)
+    net, rollouts, reports = collect(env, unroll=3, rollouts=6)
+    assert [len(r) for r in rollouts] == [3, 3, 1, 3, 3, 1], "rollouts are cut at the episode end"
+    starts = [0, 3]
+    for i, rollout in enumerate(rollouts):
+        is_zero = all(not s.any() for s in rollout.initial_state)
+        assert is_zero == (i in starts), f"rollout {i} starts {'an' if i in starts else 'inside an'} episode"
+    for before, after in zip(rollouts, rollouts[1:], strict=False):
+        if not all(not s.any() for s in after.initial_state):
+            out, final = _final_state(net, before)
+            for carried, computed in zip(after.initial_state, final, strict=True):
+                np.testing.assert_allclose(carried, computed[0].numpy(), rtol=1e-4, atol=1e-5)
+            # The bootstrap of a rollout cut by length is V of the next step's observation.
+            next_out, _ = _final_state(net, after)
+            assert before.bootstrap == pytest.approx(next_out.value[0, 0].item(), rel=1e-4, abs=1e-5)
+    assert rollouts[2].bootstrap != 0, "a truncated episode bootstraps from V"
+    assert [r.length for r in reports] == [7, 7] and not any(r.collision for r in reports)
+    # prev_action of the first step of an episode is all zeros; later steps carry the taken action.
+    assert rollouts[0].prev_action[0].sum() == 0
+    np.testing.assert_array_equal(rollouts[0].prev_action[1].argmax(), rollouts[0].actions[0])
+    env.close()
+
+
+def test_a_collision_ends_the_rollout_with_zero_bootstrap(tmp_path: Path):
+    path = tmp_path / "wall.yaml"
+    path.write_text(WALL_AHEAD)
+    env = CorridorEnv(path, image_size=32, max_steps=100)
+    _, rollouts, reports = collect(env, unroll=10, rollouts=2)
+    for rollout in rollouts:
+        assert len(rollout) < 10 and rollout.bootstrap == 0.0
+        assert rollout.rewards[-1] == -env.reward_config.collision_penalty
+    assert reports[0].collision
+    env.close()

@@ -1,0 +1,178 @@
+"""The GA3C system for real: agent processes, predictor and trainer threads, checkpoints, faults."""
+
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+from procs import alive, descendants, own_descendants
+
+from navga3c.ga3c.agent import zero_state
+from navga3c.ga3c.checkpoint import CheckpointError, Checkpoints, load_checkpoint
+from navga3c.ga3c.config import TrainConfig
+from navga3c.ga3c.link import ServerLink
+from navga3c.ga3c.server import GA3C, TrainingError, resolve_device
+from navga3c.ga3c.stats import Stats
+from navga3c.ga3c.workers import NonFiniteLoss, SharedModel, Trainer, collate
+
+SMALL = {"image_size": 32, "agents": 2, "predictors": 1, "trainers": 1, "log_every": 1.0, "unroll": 10}
+
+
+def wait_for(condition, seconds: float) -> bool:
+    deadline = time.monotonic() + seconds
+    while time.monotonic() < deadline:
+        if condition():
+            return True
+        time.sleep(0.1)
+    return False
+
+
+def test_trains_checkpoints_resumes_and_leaves_no_process(tmp_path: Path):
+    run = tmp_path / "run"
+    config = TrainConfig(model="d1d2p", frames=600, **SMALL)
+    before = own_descendants()
+    reason = GA3C(config, run).run()
+    assert "frame budget" in reason
+    assert (run / "config.yaml").is_file() and TrainConfig.load(run / "config.yaml") == config
+    rows = (run / "episodes.csv").read_text().splitlines()
+    assert rows[0].startswith("episode,frames") and len(rows) > 1
+    assert any((run / "tensorboard").iterdir())
+    first = load_checkpoint(Checkpoints(run / "checkpoints", 3).latest())
+    assert first["frames"] >= 600 and first["updates"] > 0
+    assert own_descendants() <= before, "agents are gone"
+
+    resumed = GA3C(TrainConfig(**{**config.model_dump(), "frames": 1200}), run, resume=True)
+    assert resumed.stats.frames == first["frames"] and resumed.shared.version == first["updates"]
+    torch.testing.assert_close(resumed.shared.net.state_dict()["policy.weight"], first["model"]["policy.weight"])
+    resumed.run()
+    second = load_checkpoint(Checkpoints(run / "checkpoints", 3).latest())
+    assert second["frames"] >= 1200 and second["updates"] > first["updates"]
+    assert second["next_agent_key"] >= first["next_agent_key"] + 2, "resumed agents get fresh seeds"
+    assert own_descendants() <= before
+
+
+def test_a_killed_agent_is_replaced_and_training_goes_on(tmp_path: Path):
+    config = TrainConfig(model="none", frames=10**9, time_limit=60, **SMALL)
+    ga3c = GA3C(config, tmp_path / "run")
+    thread = threading.Thread(target=ga3c.run)
+    thread.start()
+    try:
+        assert wait_for(lambda: ga3c.stats.updates >= 2, 40), "training started"
+        victim = ga3c.agents[0].process.pid
+        os.kill(victim, signal.SIGKILL)
+        assert wait_for(lambda: ga3c.agent_restarts == 1, 10)
+        assert victim not in {a.process.pid for a in ga3c.agents} and len(ga3c.agents) == 2
+        frames = ga3c.stats.frames
+        assert wait_for(lambda: ga3c.stats.frames > frames + 100, 30), "training goes on"
+    finally:
+        ga3c._signal = signal.SIGTERM  # ask the run loop to stop, as the signal handler would
+        thread.join(timeout=30)
+    assert not thread.is_alive()
+    assert not alive({victim})
+
+
+def test_sigterm_stops_within_seconds_with_a_final_checkpoint_and_no_orphans(tmp_path: Path):
+    run = tmp_path / "run"
+    command = [sys.executable, "-m", "navga3c", "train", "--model", "d2", "--frames", "100000000",
+               "--image-size", "32", "--agents", "2", "--run-dir", str(run)]  # fmt: skip
+    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        assert wait_for(lambda: (run / "episodes.csv").is_file() and len(descendants(process.pid)) >= 2, 60)
+        assert wait_for(lambda: len((run / "episodes.csv").read_text().splitlines()) > 2, 60)
+        family = descendants(process.pid)
+        started = time.monotonic()
+        process.send_signal(signal.SIGTERM)
+        output, _ = process.communicate(timeout=20)
+        assert time.monotonic() - started < 10
+    finally:
+        if process.poll() is None:
+            process.kill()
+    assert process.returncode == 0, output
+    assert "stopped by SIGTERM" in output
+    assert load_checkpoint(Checkpoints(run / "checkpoints", 3).latest())["frames"] > 0
+    assert wait_for(lambda: not alive(family), 5), "no process outlives the run"
+
+
+def test_nan_loss_stops_with_a_clear_message_and_keeps_the_weights(tmp_path: Path):
+    config = TrainConfig(model="d2p", **SMALL)
+    shared = SharedModel(config, torch.device("cpu"))
+    trainer = Trainer("trainer-0", shared, ServerLink(), config, Stats(), on_error=lambda *a: None)
+    rollout = _rollout(config, length=5)
+    rollout.rewards[2] = np.nan
+    before = {k: v.clone() for k, v in shared.net.state_dict().items()}
+    with pytest.raises(NonFiniteLoss, match="loss is nan"):
+        trainer.train(collate([rollout], shared.device))
+    for key, value in shared.net.state_dict().items():
+        torch.testing.assert_close(value, before[key])
+    assert shared.version == 0
+
+    # In a whole run: an absurd learning rate makes the loss non-finite; the run stops with the reason.
+    run = tmp_path / "run"
+    bad = TrainConfig(model="d2p", frames=10**9, time_limit=120, lr=1e12, rmsprop_eps=1e-30, **SMALL)
+    with pytest.raises(TrainingError, match=r"(trainer|predictor)-0 failed: NonFiniteLoss"):
+        GA3C(bad, run).run()
+    assert not Checkpoints(run / "checkpoints", 3).paths(), "no checkpoint of broken weights"
+
+
+def test_missing_or_corrupt_checkpoint_gives_a_clear_error(tmp_path: Path):
+    with pytest.raises(CheckpointError, match="no checkpoint in"):
+        GA3C(TrainConfig(**SMALL), tmp_path / "empty", resume=True)
+    broken = tmp_path / "ckpt-000000000001.pt"
+    broken.write_bytes(b"not a checkpoint")
+    with pytest.raises(CheckpointError, match="cannot be read as a checkpoint"):
+        load_checkpoint(broken)
+
+
+def test_checkpoints_are_atomic_and_the_last_k_are_kept(tmp_path: Path):
+    checkpoints = Checkpoints(tmp_path, keep=2)
+    for frames in (10, 20, 30):
+        checkpoints.save({"frames": frames, "w": torch.ones(3)}, frames)
+    assert [p.name for p in checkpoints.paths()] == ["ckpt-000000000020.pt", "ckpt-000000000030.pt"]
+    assert not list(tmp_path.glob("*.tmp"))
+    assert load_checkpoint(checkpoints.latest())["frames"] == 30
+
+
+def _rollout(config: TrainConfig, length: int):
+    from navga3c.ga3c.link import Rollout
+
+    rng = np.random.default_rng(0)
+    size = config.image_size
+    return Rollout(
+        rgb=rng.integers(0, 256, (length, size, size, 3), dtype=np.uint8),
+        prev_reward=np.zeros((length, 1), np.float32),
+        velocity=np.zeros((length, 2), np.float32),
+        prev_action=np.zeros((length, 21), np.float32),
+        actions=rng.integers(0, 21, length),
+        rewards=np.ones(length, np.float32),
+        depth=rng.integers(0, 8, (length, 64)),
+        position=rng.integers(0, 256, length),
+        versions=np.zeros(length, np.int64),
+        initial_state=zero_state(),
+        bootstrap=0.0,
+    )
+
+
+def test_collate_pads_and_masks_short_rollouts():
+    config = TrainConfig(**SMALL)
+    batch = collate([_rollout(config, 4), _rollout(config, 2)], torch.device("cpu"))
+    assert batch.rgb.shape == (4, 2, 32, 32, 3) and batch.frames == 6
+    torch.testing.assert_close(batch.targets.mask, torch.tensor([[1.0, 1], [1, 1], [1, 0], [1, 0]]))
+    assert (batch.rgb[2:, 1] == 0).all() and (batch.versions[2:, 1] == -1).all()
+
+
+def test_bad_config_values_are_refused():
+    with pytest.raises(ValueError, match="unknown model preset 'd3'"):
+        TrainConfig(model="d3")
+    with pytest.raises(ValueError, match="agents"):
+        TrainConfig(agents=0)
+    with pytest.raises(ValueError, match="image_size"):
+        TrainConfig(image_size=8)
+    if not torch.cuda.is_available():
+        with pytest.raises(ValueError, match="CUDA is not available"):
+            resolve_device("cuda")

@@ -1,0 +1,188 @@
+import numpy as np
+import pytest
+import torch
+
+from navga3c.model.losses import LossConfig, Targets, navga3c_loss, nstep_returns
+from navga3c.model.network import NavGA3CNet
+from navga3c.model.presets import PRESETS, AuxWeights
+
+T, B, SIZE = 3, 2, 40
+UPDATES, LR = 150, 5e-4
+
+
+def inputs(steps: int = T, batch: int = B, seed: int = 0):
+    g = torch.Generator().manual_seed(seed)
+    rgb = torch.randint(0, 256, (steps, batch, SIZE, SIZE, 3), dtype=torch.uint8, generator=g)
+    prev_reward = torch.rand(steps, batch, 1, generator=g)
+    velocity = torch.rand(steps, batch, 2, generator=g)
+    prev_action = torch.nn.functional.one_hot(torch.randint(0, 21, (steps, batch), generator=g), 21).float()
+    return rgb, prev_reward, velocity, prev_action
+
+
+def targets(steps: int = T, batch: int = B, seed: int = 0) -> Targets:
+    g = torch.Generator().manual_seed(seed)
+    return Targets(
+        actions=torch.randint(0, 21, (steps, batch), generator=g),
+        rewards=torch.rand(steps, batch, generator=g),
+        bootstrap=torch.rand(batch, generator=g),
+        mask=torch.ones(steps, batch),
+        depth=torch.randint(0, 8, (steps, batch, 64), generator=g),
+        position=torch.randint(0, 256, (steps, batch), generator=g),
+    )
+
+
+@pytest.mark.parametrize("name", list(PRESETS))
+def test_output_shapes_for_every_preset(name: str):
+    aux = PRESETS[name]
+    net = NavGA3CNet(SIZE, SIZE, aux=aux)
+    out, state = net(*inputs(), net.initial_state(B))
+    assert out.logits.shape == (T, B, 21) and out.value.shape == (T, B)
+    assert (out.d1 is not None) == (aux.d1 > 0) and (net.d1 is not None) == (aux.d1 > 0)
+    assert (out.d2 is not None) == (aux.d2 > 0) and (out.p is not None) == (aux.p > 0)
+    for head in (out.d1, out.d2):
+        assert head is None or head.shape == (T, B, 64, 8)
+    assert out.p is None or out.p.shape == (T, B, 256)
+    assert [s.shape for s in state] == [(B, 64), (B, 64), (B, 256), (B, 256)]
+    quiet, _ = net(*inputs(), net.initial_state(B), with_aux=False)
+    assert quiet.d1 is None and quiet.d2 is None and quiet.p is None
+    torch.testing.assert_close(quiet.logits, out.logits)
+
+
+def test_table_one_betas():
+    assert PRESETS["d1d2"] == AuxWeights(d1=10, d2=5)
+    assert PRESETS["d1p"] == AuxWeights(d1=10, p=5)
+    assert PRESETS["d2p"] == AuxWeights(d2=1, p=1)
+    assert PRESETS["d1d2p"] == AuxWeights(d1=10, d2=3.33, p=3.33)
+
+
+def _grads(net: NavGA3CNet, loss: torch.Tensor) -> dict[str, bool]:
+    net.zero_grad(set_to_none=True)
+    loss.backward()
+    return {n: p.grad is not None and bool(p.grad.abs().sum() > 0) for n, p in net.named_parameters()}
+
+
+def _prefixes(grads: dict[str, bool]) -> set[str]:
+    return {name.split(".")[0] for name, has in grads.items() if has}
+
+
+def test_gradients_reach_exactly_the_enabled_heads():
+    torch.manual_seed(0)
+    net = NavGA3CNet(SIZE, SIZE, aux=PRESETS["d1d2p"])
+    config = LossConfig()
+    out, _ = net(*inputs(), net.initial_state(B))
+    _, parts = navga3c_loss(out, targets(), PRESETS["d1d2p"], config)
+    assert {"d1_loss", "d2_loss", "p_loss", "d1_accuracy", "policy_loss"} <= set(parts)
+    ce = torch.nn.functional.cross_entropy
+    t = targets()
+    # D1 sits on the encoder: its loss trains the encoder and the D1 head only.
+    out, _ = net(*inputs(), net.initial_state(B))
+    assert _prefixes(_grads(net, ce(out.d1.flatten(0, 2), t.depth.flatten()))) == {"conv", "fc", "d1"}
+    # D2 and P sit on LSTM2: they also train both LSTMs, never the policy, value or the other heads.
+    out, _ = net(*inputs(), net.initial_state(B))
+    assert _prefixes(_grads(net, ce(out.d2.flatten(0, 2), t.depth.flatten()))) == {"conv", "fc", "lstm1", "lstm2", "d2"}
+    out, _ = net(*inputs(), net.initial_state(B))
+    assert _prefixes(_grads(net, ce(out.p.flatten(0, 1), t.position.flatten()))) == {
+        "conv",
+        "fc",
+        "lstm1",
+        "lstm2",
+        "p",
+    }
+    # The A3C part alone trains everything but the auxiliary heads.
+    out, _ = net(*inputs(), net.initial_state(B))
+    a3c, _ = navga3c_loss(out._replace(d1=None, d2=None, p=None), t, AuxWeights(), config)
+    assert _prefixes(_grads(net, a3c)) == {"conv", "fc", "lstm1", "lstm2", "policy", "value"}
+    # Without heads (preset none) the whole loss touches no auxiliary parameter, as there is none.
+    bare = NavGA3CNet(SIZE, SIZE, aux=PRESETS["none"])
+    out, _ = bare(*inputs(), bare.initial_state(B))
+    loss, _ = navga3c_loss(out, t, AuxWeights(), config)
+    assert _prefixes(_grads(bare, loss)) == {"conv", "fc", "lstm1", "lstm2", "policy", "value"}
+
+
+def test_unrolling_at_once_equals_stepping_with_the_carried_state():
+    torch.manual_seed(1)
+    net = NavGA3CNet(SIZE, SIZE, aux=PRESETS["d2p"])
+    x = inputs(steps=4, batch=2)
+    whole, final = net(*x, net.initial_state(2))
+    state = net.initial_state(2)
+    for t in range(4):
+        step, state = net(*(v[t : t + 1] for v in x), state)
+        torch.testing.assert_close(step.logits[0], whole.logits[t])
+        torch.testing.assert_close(step.p[0], whole.p[t])
+    for a, b in zip(state, final, strict=True):
+        torch.testing.assert_close(a, b)
+
+
+def test_nstep_returns_by_hand():
+    rewards = torch.tensor([[1.0, 1.0], [2.0, 7.0], [3.0, 9.0]])
+    mask = torch.tensor([[1.0, 1.0], [1.0, 0.0], [1.0, 0.0]])  # column 1 is a rollout of one step
+    bootstrap = torch.tensor([4.0, 10.0])
+    returns = nstep_returns(rewards, bootstrap, mask, gamma=0.5)
+    # column 0: R2 = 3 + .5·4 = 5, R1 = 2 + .5·5 = 4.5, R0 = 1 + .5·4.5 = 3.25; column 1: R0 = 1 + .5·10 = 6
+    torch.testing.assert_close(returns[:, 0], torch.tensor([3.25, 4.5, 5.0]))
+    assert returns[0, 1].item() == pytest.approx(6.0)
+
+
+def test_padding_does_not_change_the_loss_or_its_gradients():
+    torch.manual_seed(2)
+    net = NavGA3CNet(SIZE, SIZE, aux=PRESETS["d1d2p"])
+    t = targets()
+    t.mask[1:, 1] = 0  # rollout 1 has one real step
+    x = inputs()
+
+    def loss_and_grads(x, t):
+        out, _ = net(*x, net.initial_state(B))
+        loss, _ = navga3c_loss(out, t, PRESETS["d1d2p"], LossConfig())
+        net.zero_grad()
+        loss.backward()
+        return loss.item(), [p.grad.clone() for p in net.parameters()]
+
+    base_loss, base_grads = loss_and_grads(x, t)
+    # Scramble every input and target on the padded steps.
+    noisy_x = [v.clone() for v in x]
+    for v in noisy_x:
+        v[1:, 1] = v[1:, 1].flip(0) + (7 if v.dtype == torch.uint8 else 3.0)
+    t.rewards[1:, 1] = 100.0
+    t.actions[1:, 1] = 20 - t.actions[1:, 1]
+    t.depth[1:, 1] = 7 - t.depth[1:, 1]
+    t.position[1:, 1] = 255 - t.position[1:, 1]
+    loss, grads = loss_and_grads(noisy_x, t)
+    assert loss == pytest.approx(base_loss, rel=1e-6)
+    for a, b in zip(grads, base_grads, strict=True):
+        torch.testing.assert_close(a, b, rtol=1e-5, atol=1e-7)
+
+
+def test_policy_gradient_learns_a_contextual_bandit():
+    """The right action is told by the image's colour; A3C with RMSProp must find it within seconds."""
+    torch.manual_seed(3)
+    rng = np.random.default_rng(3)
+    net = NavGA3CNet(SIZE, SIZE, aux=PRESETS["d2p"])
+    optimizer = torch.optim.RMSprop(net.parameters(), lr=LR, alpha=0.99, eps=1e-5)
+    correct = {0: 3, 1: 17}  # red image → action 3, blue image → action 17
+    batch = 32
+
+    def contexts(n: int):
+        colour = rng.integers(0, 2, n)
+        rgb = np.zeros((1, n, SIZE, SIZE, 3), dtype=np.uint8)
+        rgb[0, colour == 0, ..., 0] = 255
+        rgb[0, colour == 1, ..., 2] = 255
+        zeros = torch.zeros(1, n, 1), torch.zeros(1, n, 2), torch.zeros(1, n, 21)
+        return colour, (torch.from_numpy(rgb), *zeros)
+
+    for _ in range(UPDATES):
+        colour, x = contexts(batch)
+        out, _ = net(*x, net.initial_state(batch))
+        actions = torch.distributions.Categorical(logits=out.logits[0]).sample()
+        rewards = torch.tensor([float(a == correct[c]) for a, c in zip(actions.tolist(), colour, strict=True)])
+        t = Targets(actions[None], rewards[None], torch.zeros(batch), torch.ones(1, batch),
+                    torch.zeros(1, batch, 64, dtype=torch.long), torch.zeros(1, batch, dtype=torch.long))  # fmt: skip
+        loss, _ = navga3c_loss(out, t, PRESETS["d2p"], LossConfig(entropy_beta=0.001))
+        optimizer.zero_grad()
+        loss.backward()
+        optimizer.step()
+    colour, x = contexts(200)
+    with torch.no_grad():
+        out, _ = net(*x, net.initial_state(200))
+    chosen = out.logits[0].argmax(-1).numpy()
+    accuracy = np.mean([a == correct[c] for a, c in zip(chosen, colour, strict=True)])
+    assert accuracy > 0.95
