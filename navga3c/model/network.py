@@ -66,8 +66,10 @@ class NavGA3CNet(nn.Module):
         with torch.no_grad():
             conv_size = self.conv(torch.zeros(1, 3, image_height, image_width)).numel()
         self.fc = nn.Linear(conv_size, ENCODER_SIZE)
-        self.lstm1 = nn.LSTMCell(ENCODER_SIZE + 1, LSTM1_SIZE)
-        self.lstm2 = nn.LSTMCell(ENCODER_SIZE + LSTM1_SIZE + velocity_size + num_actions, LSTM2_SIZE)
+        # Each LSTM's inputs over the whole unroll are known before it runs (LSTM2 takes LSTM1's outputs),
+        # so both run as whole-sequence nn.LSTM calls rather than a Python loop over steps.
+        self.lstm1 = nn.LSTM(ENCODER_SIZE + 1, LSTM1_SIZE)
+        self.lstm2 = nn.LSTM(ENCODER_SIZE + LSTM1_SIZE + velocity_size + num_actions, LSTM2_SIZE)
         self.policy = nn.Linear(LSTM2_SIZE, num_actions)
         self.value = nn.Linear(LSTM2_SIZE, 1)
         self.d1 = _aux_head(ENCODER_SIZE, DEPTH_CELLS * DEPTH_CLASSES) if aux.d1 else None
@@ -100,16 +102,12 @@ class NavGA3CNet(nn.Module):
         """
         steps, batch = rgb.shape[:2]
         features = self.encode(rgb.reshape(steps * batch, *rgb.shape[2:])).view(steps, batch, -1)
-        h1, c1, h2, c2 = state
-        outputs = []
-        for t in range(steps):
-            h1, c1 = self.lstm1(torch.cat([features[t], prev_reward[t]], dim=1), (h1, c1))
-            h2, c2 = self.lstm2(torch.cat([features[t], h1, velocity[t], prev_action[t]], dim=1), (h2, c2))
-            outputs.append(h2)
-        top = torch.stack(outputs)
+        h1, c1, h2, c2 = (s.unsqueeze(0) for s in state)
+        low, (h1, c1) = self.lstm1(torch.cat([features, prev_reward], dim=2), (h1, c1))
+        top, (h2, c2) = self.lstm2(torch.cat([features, low, velocity, prev_action], dim=2), (h2, c2))
         shape = (steps, batch, DEPTH_CELLS, DEPTH_CLASSES)
         d1 = self.d1(features).view(shape) if with_aux and self.d1 is not None else None
         d2 = self.d2(top).view(shape) if with_aux and self.d2 is not None else None
         p = self.p(top) if with_aux and self.p is not None else None
         output = NetOutput(self.policy(top), self.value(top).squeeze(-1), d1, d2, p)
-        return output, LSTMState(h1, c1, h2, c2)
+        return output, LSTMState(h1[0], c1[0], h2[0], c2[0])
