@@ -17,7 +17,7 @@ from navga3c.ga3c.agent import zero_state
 from navga3c.ga3c.checkpoint import CheckpointError, Checkpoints, load_checkpoint
 from navga3c.ga3c.config import TrainConfig
 from navga3c.ga3c.link import ServerLink
-from navga3c.ga3c.server import GA3C, TrainingError, resolve_device
+from navga3c.ga3c.server import GA3C, CountAdjuster, Counts, TrainingError, resolve_device
 from navga3c.ga3c.stats import Stats
 from navga3c.ga3c.workers import NonFiniteLoss, SharedModel, Trainer, collate
 
@@ -176,3 +176,34 @@ def test_bad_config_values_are_refused():
     if not torch.cuda.is_available():
         with pytest.raises(ValueError, match="CUDA is not available"):
             resolve_device("cuda")
+
+
+def test_dynamic_adjustment_keeps_changes_that_help_and_undoes_the_others():
+    adjuster = CountAdjuster(seed=0)
+    start = Counts(3, 2, 2)
+    first = adjuster.next_counts(400.0, start)
+    assert sum(abs(getattr(first, k) - getattr(start, k)) for k in ("agents", "predictors", "trainers")) == 1
+    better = adjuster.next_counts(500.0, first)  # the change helped: keep it and try another from there
+    assert sum(abs(getattr(better, k) - getattr(first, k)) for k in ("agents", "predictors", "trainers")) <= 1
+    worse = adjuster.next_counts(100.0, better)  # this one hurt: go back to `first`, then try one step from it
+    assert sum(abs(getattr(worse, k) - getattr(first, k)) for k in ("agents", "predictors", "trainers")) <= 1
+
+
+def test_counts_change_while_training(tmp_path: Path):
+    config = TrainConfig(model="none", frames=10**9, time_limit=60, **SMALL)
+    ga3c = GA3C(config, tmp_path / "run")
+    thread = threading.Thread(target=ga3c.run)
+    thread.start()
+    try:
+        assert wait_for(lambda: ga3c.stats.updates >= 1, 40)
+        old = [a.process.pid for a in ga3c.agents]
+        ga3c.set_counts(Counts(3, 2, 2))
+        assert ga3c.counts == Counts(3, 2, 2) and all(t.is_alive() for t in ga3c.predictors + ga3c.trainers)
+        ga3c.set_counts(Counts(1, 1, 1))
+        assert ga3c.counts == Counts(1, 1, 1) and not alive(set(old[1:]))
+        updates = ga3c.stats.updates
+        assert wait_for(lambda: ga3c.stats.updates > updates, 30), "training goes on with one of each"
+    finally:
+        ga3c._signal = signal.SIGTERM
+        thread.join(timeout=30)
+    assert not thread.is_alive()

@@ -108,6 +108,7 @@ class GA3C:
         self.trainers: list[Worker] = []
         self.agent_restarts = 0
         self._restart_times: list[float] = []
+        self._workers_lock = threading.RLock()
         self._errors: list[tuple[str, BaseException]] = []
         self._signal: int | None = None
 
@@ -145,14 +146,15 @@ class GA3C:
             thread.join(timeout=JOIN_SECONDS)
 
     def set_counts(self, counts: Counts) -> None:
-        """Start or stop agents, predictors and trainers to reach ``counts``."""
-        while len(self.agents) < counts.agents:
-            self.agents.append(self._start_agent())
-        if len(self.agents) > counts.agents:
-            self._stop_agents(self.agents[counts.agents :])
-            del self.agents[counts.agents :]
-        self._resize_threads(self.predictors, counts.predictors, self._new_predictor)
-        self._resize_threads(self.trainers, counts.trainers, self._new_trainer)
+        """Start or stop agents, predictors and trainers to reach ``counts`` (from any thread)."""
+        with self._workers_lock:
+            while len(self.agents) < counts.agents:
+                self.agents.append(self._start_agent())
+            if len(self.agents) > counts.agents:
+                self._stop_agents(self.agents[counts.agents :])
+                del self.agents[counts.agents :]
+            self._resize_threads(self.predictors, counts.predictors, self._new_predictor)
+            self._resize_threads(self.trainers, counts.trainers, self._new_trainer)
 
     def _resize_threads(self, threads: list[Worker], count: int, make: Any) -> None:
         while len(threads) < count:
@@ -175,22 +177,23 @@ class GA3C:
         return Counts(len(self.agents), len(self.predictors), len(self.trainers))
 
     def _replace_dead_agents(self, log: RunLog) -> None:
-        for i, handle in enumerate(self.agents):
-            if handle.process.is_alive():
-                continue
-            log.console.print(
-                f"[red]agent {handle.key} (pid {handle.process.pid}) died with exit code {handle.process.exitcode};"
-                " starting a replacement[/red]"
-            )
-            self.link.disconnect(handle.key)
-            now = time.monotonic()
-            self._restart_times = [t for t in self._restart_times if now - t < RESTART_WINDOW] + [now]
-            if len(self._restart_times) > MAX_RESTARTS_IN_WINDOW:
-                raise TrainingError(
-                    f"agents keep dying ({len(self._restart_times)} in a minute); see their errors above"
-                )
-            self.agents[i] = self._start_agent()
-            self.agent_restarts += 1
+        with self._workers_lock:
+            for i, handle in enumerate(self.agents):
+                if not handle.process.is_alive() and not handle.stop.is_set():
+                    self._replace_agent(i, handle, log)
+
+    def _replace_agent(self, i: int, handle: AgentHandle, log: RunLog) -> None:
+        log.console.print(
+            f"[red]agent {handle.key} (pid {handle.process.pid}) died with exit code {handle.process.exitcode};"
+            " starting a replacement[/red]"
+        )
+        self.link.disconnect(handle.key)
+        now = time.monotonic()
+        self._restart_times = [t for t in self._restart_times if now - t < RESTART_WINDOW] + [now]
+        if len(self._restart_times) > MAX_RESTARTS_IN_WINDOW:
+            raise TrainingError(f"agents keep dying ({len(self._restart_times)} in a minute); see their errors above")
+        self.agents[i] = self._start_agent()
+        self.agent_restarts += 1
 
     # -- checkpoints -------------------------------------------------------------------------------
     def save_checkpoint(self) -> Path:
