@@ -44,6 +44,35 @@ def bench_env(
     main(json_path, env_id=env_id, steps=steps, seconds=seconds, processes=processes)
 
 
+@bench_app.command("train")
+def bench_train(
+    model: Annotated[str, typer.Option(help="Table I preset")] = "d2p",
+    image_size: Annotated[int, typer.Option(help="square camera image side")] = 84,
+    agents: Annotated[int, typer.Option(help="agent processes")] = 3,
+    predictors: Annotated[int, typer.Option(help="predictor threads")] = 2,
+    trainers: Annotated[int, typer.Option(help="trainer threads")] = 2,
+    seconds: Annotated[float, typer.Option(help="measured seconds of each training run")] = 60.0,
+    warmup: Annotated[float, typer.Option(help="seconds of each training run before measuring")] = 20.0,
+    try_counts: Annotated[
+        list[str] | None, typer.Option("--try", help="more counts to run, AGENTS,PREDICTORS,TRAINERS (repeatable)")
+    ] = None,
+    json_path: JsonOption = None,
+) -> None:
+    """Training frames/s against the bound cores / (env + prediction + training ms per frame)."""
+    from navga3c.bench.train_bench import main
+    from navga3c.ga3c.config import TrainConfig
+    from navga3c.ga3c.server import Counts
+
+    config = TrainConfig(model=model, image_size=image_size, agents=agents, predictors=predictors, trainers=trainers)
+    extra = []
+    for item in try_counts or []:
+        try:
+            extra.append(Counts(*(int(v) for v in item.split(","))))
+        except (TypeError, ValueError):
+            raise _fail(f"--try {item!r}: expected AGENTS,PREDICTORS,TRAINERS such as 4,1,1", 2) from None
+    main(json_path, config, seconds=seconds, warmup=warmup, extra_counts=extra)
+
+
 def _fail(message: str, code: int = 1) -> typer.Exit:
     typer.secho(f"error: {message}", fg="red", err=True)
     return typer.Exit(code)

@@ -13,7 +13,7 @@ import pytest
 import torch
 from procs import alive, descendants, own_descendants
 
-from navga3c.ga3c.agent import zero_state
+from navga3c.bench.train_bench import synthetic_rollout
 from navga3c.ga3c.checkpoint import CheckpointError, Checkpoints, load_checkpoint
 from navga3c.ga3c.config import TrainConfig
 from navga3c.ga3c.link import ServerLink
@@ -71,7 +71,7 @@ def test_a_killed_agent_is_replaced_and_training_goes_on(tmp_path: Path):
         frames = ga3c.stats.frames
         assert wait_for(lambda: ga3c.stats.frames > frames + 100, 30), "training goes on"
     finally:
-        ga3c._signal = signal.SIGTERM  # ask the run loop to stop, as the signal handler would
+        ga3c.request_stop()
         thread.join(timeout=30)
     assert not thread.is_alive()
     assert not alive({victim})
@@ -139,23 +139,9 @@ def test_checkpoints_are_atomic_and_the_last_k_are_kept(tmp_path: Path):
 
 
 def _rollout(config: TrainConfig, length: int):
-    from navga3c.ga3c.link import Rollout
-
-    rng = np.random.default_rng(0)
-    size = config.image_size
-    return Rollout(
-        rgb=rng.integers(0, 256, (length, size, size, 3), dtype=np.uint8),
-        prev_reward=np.zeros((length, 1), np.float32),
-        velocity=np.zeros((length, 2), np.float32),
-        prev_action=np.zeros((length, 21), np.float32),
-        actions=rng.integers(0, 21, length),
-        rewards=np.ones(length, np.float32),
-        depth=rng.integers(0, 8, (length, 64)),
-        position=rng.integers(0, 256, length),
-        versions=np.zeros(length, np.int64),
-        initial_state=zero_state(),
-        bootstrap=0.0,
-    )
+    rollout = synthetic_rollout(config.image_size, length, np.random.default_rng(0))
+    rollout.rewards[:] = 1.0
+    return rollout
 
 
 def test_collate_pads_and_masks_short_rollouts():
@@ -204,6 +190,6 @@ def test_counts_change_while_training(tmp_path: Path):
         updates = ga3c.stats.updates
         assert wait_for(lambda: ga3c.stats.updates > updates, 30), "training goes on with one of each"
     finally:
-        ga3c._signal = signal.SIGTERM
+        ga3c.request_stop()
         thread.join(timeout=30)
     assert not thread.is_alive()

@@ -110,7 +110,7 @@ class GA3C:
         self._restart_times: list[float] = []
         self._workers_lock = threading.RLock()
         self._errors: list[tuple[str, BaseException]] = []
-        self._signal: int | None = None
+        self._stop_reason: str | None = None
 
     # -- workers -----------------------------------------------------------------------------------
     def _on_error(self, name: str, error: BaseException) -> None:
@@ -215,8 +215,12 @@ class GA3C:
         return self.checkpoints.save(payload, self.stats.frames)
 
     # -- the run -----------------------------------------------------------------------------------
+    def request_stop(self, reason: str = "stopped on request") -> None:
+        """Ask the run to stop at its next check (within a quarter of a second); safe from any thread."""
+        self._stop_reason = reason
+
     def _handle_signal(self, signum: int, frame: FrameType | None) -> None:
-        self._signal = signum
+        self.request_stop(f"stopped by {signal.Signals(signum).name}")
 
     def run(self) -> str:
         """Train until the frame budget, the time limit or a signal; return why it stopped."""
@@ -252,8 +256,8 @@ class GA3C:
                 if config.time_limit is not None and now - started >= config.time_limit:
                     reason = f"time limit of {config.time_limit:.0f} s reached"
                     break
-                if self._signal is not None:
-                    reason = f"stopped by {signal.Signals(self._signal).name}"
+                if self._stop_reason is not None:
+                    reason = self._stop_reason
                     break
                 if now - last_point >= config.log_every:
                     rates = self.stats.rates()

@@ -1,0 +1,165 @@
+"""``navga3c bench train``: how close training runs to this machine's limit (throughput issue).
+
+In one run it measures (a) the environment alone, one process per core; (b) the network alone:
+prediction ms per frame at the batch sizes the predictors see and training ms per frame at the
+trainers' batch; (c) the bound ``frames/s ≤ cores / (env ms + prediction ms + training ms)``; (d) full
+NavGA3C training for a fixed time at the given counts and at each extra set of counts to try.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import tempfile
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from navga3c.bench.env_bench import parallel_steps_per_second
+from navga3c.envs import env_id
+from navga3c.ga3c.config import TrainConfig
+from navga3c.ga3c.link import Rollout, ServerLink
+from navga3c.ga3c.server import GA3C, Counts
+from navga3c.ga3c.stats import Stats
+from navga3c.ga3c.workers import SharedModel, Trainer, collate
+from navga3c.model import LSTM1_SIZE, LSTM2_SIZE
+from navga3c.model.network import NavGA3CNet
+
+CLOCK_TICKS = os.sysconf("SC_CLK_TCK")
+
+
+def prediction_ms_per_frame(net: NavGA3CNet, size: int, batch: int, repeats: int = 200) -> float:
+    x = [
+        torch.randint(0, 256, (1, batch, size, size, 3), dtype=torch.uint8),
+        torch.zeros(1, batch, 1),
+        torch.zeros(1, batch, 2),
+        torch.zeros(1, batch, net.num_actions),
+    ]
+    state = net.initial_state(batch)
+    with torch.inference_mode():
+        for _ in range(10):
+            net(*x, state, with_aux=False)
+        start = time.perf_counter()
+        for _ in range(repeats):
+            net(*x, state, with_aux=False)
+    return (time.perf_counter() - start) / repeats / batch * 1e3
+
+
+def synthetic_rollout(size: int, t: int, rng: np.random.Generator) -> Rollout:
+    """A rollout of ``t`` steps of random images, actions and labels, for timing and tests."""
+    return Rollout(
+        rgb=rng.integers(0, 256, (t, size, size, 3), dtype=np.uint8),
+        prev_reward=np.zeros((t, 1), np.float32),
+        velocity=np.zeros((t, 2), np.float32),
+        prev_action=np.eye(21, dtype=np.float32)[rng.integers(0, 21, t)],
+        actions=rng.integers(0, 21, t),
+        rewards=rng.random(t).astype(np.float32),
+        depth=rng.integers(0, 8, (t, 64)),
+        position=rng.integers(0, 256, t),
+        versions=np.zeros(t, np.int64),
+        initial_state=tuple(np.zeros(n, np.float32) for n in (LSTM1_SIZE, LSTM1_SIZE, LSTM2_SIZE, LSTM2_SIZE)),
+        bootstrap=0.0,
+    )
+
+
+def training_ms_per_frame(config: TrainConfig, repeats: int = 20) -> tuple[float, int]:
+    """Collate + forward + backward + step over full rollouts at the trainers' batch; (ms/frame, frames)."""
+    shared = SharedModel(config, torch.device(config.device))
+    trainer = Trainer("bench", shared, ServerLink(), config, Stats(), lambda *a: None)
+    rng = np.random.default_rng(0)
+    count = math.ceil(config.train_batch / config.unroll)
+    rollouts = [synthetic_rollout(config.image_size, config.unroll, rng) for _ in range(count)]
+    frames = sum(len(r) for r in rollouts)
+    for _ in range(3):
+        trainer.train(collate(rollouts, shared.device))
+    start = time.perf_counter()
+    for _ in range(repeats):
+        trainer.train(collate(rollouts, shared.device))
+    return (time.perf_counter() - start) / repeats / frames * 1e3, frames
+
+
+def _cpu_seconds(pids: list[int]) -> float:
+    total = 0.0
+    for pid in pids:
+        try:
+            fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        total += (int(fields[11]) + int(fields[12])) / CLOCK_TICKS  # utime + stime
+    return total
+
+
+def training_run(config: TrainConfig, seconds: float, warmup: float) -> dict[str, float]:
+    """Train for ``warmup + seconds``; frames/s, CPU cores busy and policy lag over the last ``seconds``."""
+    with tempfile.TemporaryDirectory() as folder:
+        ga3c = GA3C(config.model_copy(update={"time_limit": warmup + seconds + 30, "frames": 10**12}), Path(folder))
+        thread = threading.Thread(target=ga3c.run)
+        thread.start()
+        time.sleep(warmup)
+        pids = [os.getpid()] + [a.process.pid for a in ga3c.agents]
+        frames0, cpu0, t0 = ga3c.stats.frames, _cpu_seconds(pids), time.monotonic()
+        time.sleep(seconds)
+        frames1, cpu1, t1 = ga3c.stats.frames, _cpu_seconds(pids), time.monotonic()
+        lag = ga3c.stats.summary().get("policy_lag", float("nan"))
+        ga3c.request_stop()
+        thread.join(timeout=60)
+    return {
+        "train_fps": (frames1 - frames0) / (t1 - t0),
+        "cpu_cores_busy": (cpu1 - cpu0) / (t1 - t0),
+        "policy_lag": lag,
+    }
+
+
+def bench_train(
+    config: TrainConfig, seconds: float = 60.0, warmup: float = 20.0, extra_counts: list[Counts] | None = None
+) -> tuple[list[dict[str, Any]], dict[str, Any]]:
+    torch.set_num_threads(config.torch_threads)
+    cores = os.cpu_count() or 1
+    size = config.image_size
+    env_fps = parallel_steps_per_second(env_id("corridor"), size, cores, seconds=10)
+    env_ms = cores / env_fps * 1e3  # per step of one core, under the same load as training
+    net = NavGA3CNet(size, size, aux=config.aux)
+    batches = sorted({1, max(1, config.agents // 2), config.agents})
+    predict = {b: prediction_ms_per_frame(net, size, b) for b in batches}
+    predict_ms = min(predict.values())
+    train_ms, train_frames = training_ms_per_frame(config)
+    bound_fps = cores / (env_ms + predict_ms + train_ms) * 1e3
+    rows: list[dict[str, Any]] = []
+    for counts in [Counts(config.agents, config.predictors, config.trainers), *(extra_counts or [])]:
+        run_config = config.model_copy(update=vars(counts))
+        result = training_run(run_config, seconds, warmup)
+        rows.append(
+            {"agents": counts.agents, "predictors": counts.predictors, "trainers": counts.trainers}
+            | {k: float(v) for k, v in result.items()}
+            | {"ratio_to_bound": result["train_fps"] / bound_fps}
+        )
+    best = max(rows, key=lambda r: r["train_fps"])
+    summary = {
+        "model": config.model,
+        "image_size": size,
+        "cores": cores,
+        "env_fps": env_fps,
+        "env_ms_per_step": env_ms,
+        "predict_ms_per_frame": {str(b): v for b, v in predict.items()},
+        "train_ms_per_frame": train_ms,
+        "train_batch_frames": train_frames,
+        "bound_fps": bound_fps,
+        "train_fps": rows[0]["train_fps"],
+        "ratio_to_bound": rows[0]["ratio_to_bound"],
+        "cpu_cores_busy": rows[0]["cpu_cores_busy"],
+        "policy_lag_mean": rows[0]["policy_lag"],
+        "best_counts": {k: best[k] for k in ("agents", "predictors", "trainers")},
+        "best_train_fps": best["train_fps"],
+    }
+    return rows, summary
+
+
+def main(json_path: Path | None, config: TrainConfig, **kwargs: Any) -> None:
+    from navga3c.bench.report import report
+
+    rows, summary = bench_train(config, **kwargs)
+    report("navga3c bench train", rows, summary, json_path)
