@@ -22,7 +22,11 @@ import pytest
 
 def require_ros() -> None:
     """Skip the module without ROS on a developer's machine; fail it in CI (``CI`` set), where a skip would hide it."""
-    missing = [name for name, ok in (("rospy", importlib.util.find_spec("rospy")), ("rosmaster", shutil.which("rosmaster"))) if not ok]
+    missing = [
+        name
+        for name, ok in (("rospy", importlib.util.find_spec("rospy")), ("rosmaster", shutil.which("rosmaster")))
+        if not ok
+    ]
     if not missing:
         return
     message = f"ROS 1 is not installed ({', '.join(missing)} missing): run `bash scripts/setup.sh`"

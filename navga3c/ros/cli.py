@@ -73,7 +73,7 @@ def ros_drive(
     except (RosError, NotImplementedError, FileNotFoundError, ValueError) as err:
         raise _fail(str(err)) from None
     typer.echo(
-        f"drove {result.steps} steps, {result.distance:.2f} m, reward {result.total_reward:.2f}"
+        f"drove {result.steps} steps, {result.distance:.2f} m, reward {sum(result.rewards):.2f}"
         + (", stopped at a wall" if result.collided else "")
     )
 

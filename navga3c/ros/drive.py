@@ -59,11 +59,14 @@ def load_policy(run_dir: Path, device: str = "cpu") -> TrainedPolicy:
 
 @dataclass
 class DriveResult:
+    """What a drive did: control periods, metres, whether it ended at a wall, actions and rewards, policy state."""
+
     steps: int
     distance: float
     collided: bool
-    total_reward: float
     actions: list[int]
+    rewards: list[float]
+    state: Any
 
 
 class Driver:
@@ -94,7 +97,14 @@ class Driver:
             time.sleep(0.01)
         self._after: dict[str, int] = {}
 
-    def _sense(self) -> dict[str, Any]:
+    def _act(self, linear: float, angular: float, period: float) -> dict[str, Any]:
+        """Publish a command and return the sensor messages that follow it: the next lock-step set
+        (``period=0``), or once the command has been held ``period`` s, the newest message of each topic."""
+        sent = time.monotonic()
+        if period == 0:
+            self._sensors.clear()  # only what answers this command
+        self._cmd.publish(twist_msg(linear, angular))
+        time.sleep(max(0.0, sent + period - time.monotonic()))
         messages = self._sensors.wait(self._after, self.timeout, same_stamp=False)
         self._after = {name: m.header.stamp.to_nsec() for name, m in messages.items()}
         return messages
@@ -112,10 +122,9 @@ class Driver:
         if steps < 1 or period < 0:
             raise ValueError(f"steps must be ≥ 1 and period ≥ 0, got steps={steps}, period={period}")
         t, nominal = self.topics, FORWARD_SPEED * self.sim.control_period
-        state, actions, total, distance, collided = trained.initial_state, [], 0.0, 0.0, False
+        state, actions, rewards, distance, collided = trained.initial_state, [], [], 0.0, False
         try:
-            self._cmd.publish(twist_msg(0.0, 0.0))
-            messages = self._sense()
+            messages = self._act(0.0, 0.0, period)
             obs = self._observation(messages, 0.0, None)
             pose, _ = odom_pose_velocity(messages[t.odom])
             for _ in range(steps):
@@ -123,24 +132,21 @@ class Driver:
                 if not 0 <= int(action) < NUM_ACTIONS:
                     raise ValueError(f"the policy chose action {action!r}; actions are 0..{NUM_ACTIONS - 1}")
                 action = int(action)
-                sent = time.monotonic()
-                self._cmd.publish(twist_msg(FORWARD_SPEED, ACTIONS[action]))
+                messages = self._act(FORWARD_SPEED, ACTIONS[action], period)
                 actions.append(action)
-                if period > 0:
-                    time.sleep(max(0.0, sent + period - time.monotonic()))
-                messages = self._sense()
                 before, (pose, _) = pose, odom_pose_velocity(messages[t.odom])
                 moved = math.hypot(pose[0] - before[0], pose[1] - before[1])
                 ranges = scan_ranges(messages[t.scan])
                 collided = contact(messages, t, ranges, self.sim.robot_radius)
                 reward = step_reward(moved, nominal, ranges, collided, self.sim.robot_radius, trained.reward)
-                total, distance = total + reward, distance + moved
+                rewards.append(reward)
+                distance += moved
                 obs = self._observation(messages, reward, action)
                 if collided:
                     break
         finally:
             self._cmd.publish(twist_msg(0.0, 0.0))
-        return DriveResult(len(actions), distance, collided, total, actions)
+        return DriveResult(len(actions), distance, collided, actions, rewards, state)
 
     def close(self) -> None:
         self._sensors.unregister()

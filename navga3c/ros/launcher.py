@@ -96,8 +96,10 @@ class RosProcess:
 
 
 def port_is_free(port: int) -> bool:
-    """Whether nothing listens on (or holds) loopback ``port``."""
+    """Whether nothing listens on loopback ``port`` (probed as ``rosmaster`` binds: connections of a master
+    that just stopped, left in TIME_WAIT, do not count)."""
     with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as probe:
+        probe.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
         try:
             probe.bind(("127.0.0.1", port))
         except OSError:
@@ -300,6 +302,7 @@ class ManagedRosEnv(gym.Wrapper):
         if self._failure is not None:
             raise RuntimeError("the episode was truncated by a ROS failure: call reset()")
         try:
+            self.ros.check()  # a dead master breaks nothing until the next connection: notice it now
             obs, reward, terminated, truncated, info = self.env.step(action)
         except RosError as err:
             self._failure = str(err)
