@@ -6,6 +6,7 @@ import multiprocessing as mp
 import os
 import time
 from collections.abc import Callable
+from dataclasses import dataclass
 from functools import partial
 from pathlib import Path
 from typing import Any
@@ -36,22 +37,54 @@ def make_registered_env(env_id: str, image_size: int) -> gym.Env:
     return gym.make(env_id, image_size=image_size).unwrapped
 
 
+def tree_cpu_seconds(pid: int) -> float:
+    """CPU seconds (user + system) used so far by process ``pid`` and all its living descendants (Linux /proc)."""
+    tick = os.sysconf("SC_CLK_TCK")
+    stats: dict[int, tuple[int, float]] = {}  # pid -> (parent, cpu seconds)
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            stats[int(entry.name)] = int(fields[1]), (int(fields[11]) + int(fields[12])) / tick
+    children: dict[int, list[int]] = {}
+    for child, (parent, _) in stats.items():
+        children.setdefault(parent, []).append(child)
+    total, todo = 0.0, [pid]
+    while todo:
+        current = todo.pop()
+        total += stats.get(current, (0, 0.0))[1]
+        todo.extend(children.get(current, []))
+    return total
+
+
+@dataclass
+class ParallelRun:
+    """Environments run side by side: total steps/s, every step's duration (s), CPU seconds per step."""
+
+    steps_per_s: float
+    times: np.ndarray
+    cpu_per_step: float
+
+
 def _worker(make_env: Callable[[], gym.Env], seconds: float, seed: int, barrier: Any, out: Any) -> None:
     env = make_env()
     env.reset(seed=seed)
     rng = np.random.default_rng(seed)
     _run_steps(env, 50, rng)
     barrier.wait()
-    start, times = time.perf_counter(), []
+    cpu, start, times = tree_cpu_seconds(os.getpid()), time.perf_counter(), []
     while time.perf_counter() - start < seconds:
         times.append(_run_steps(env, 50, rng))
-    out.put((50 * len(times) / (time.perf_counter() - start), np.concatenate(times)))
+    elapsed, cpu = time.perf_counter() - start, tree_cpu_seconds(os.getpid()) - cpu
+    out.put((50 * len(times) / elapsed, np.concatenate(times), cpu))
     env.close()
 
 
-def parallel_step_times(makers: list[Callable[[], gym.Env]], seconds: float) -> tuple[float, np.ndarray]:
-    """Run one environment per maker (picklable), each in its own process, all at the same time: their
-    total steps/s and the duration in seconds of every step."""
+def parallel_step_times(makers: list[Callable[[], gym.Env]], seconds: float) -> ParallelRun:
+    """Run one environment per maker (picklable), each in its own process, all at the same time. CPU time
+    counts each worker's whole process tree (an env over ROS: its simulator node and master too)."""
     ctx = mp.get_context("spawn")
     barrier, out = ctx.Barrier(len(makers)), ctx.Queue()
     workers = [ctx.Process(target=_worker, args=(m, seconds, seed, barrier, out)) for seed, m in enumerate(makers)]
@@ -60,12 +93,13 @@ def parallel_step_times(makers: list[Callable[[], gym.Env]], seconds: float) -> 
     results = [out.get(timeout=120 + 2 * seconds) for _ in workers]
     for w in workers:
         w.join(timeout=30)
-    return float(sum(rate for rate, _ in results)), np.concatenate([times for _, times in results])
+    times = np.concatenate([t for _, t, _ in results])
+    return ParallelRun(float(sum(r for r, _, _ in results)), times, sum(c for _, _, c in results) / times.size)
 
 
 def parallel_steps_per_second(env_id: str, image_size: int, processes: int, seconds: float) -> float:
     """Total steps/s of ``processes`` environments, each in its own process, run at the same time."""
-    return parallel_step_times([partial(make_registered_env, env_id, image_size)] * processes, seconds)[0]
+    return parallel_step_times([partial(make_registered_env, env_id, image_size)] * processes, seconds).steps_per_s
 
 
 def bench_env(

@@ -8,6 +8,7 @@ The bar: ROS steps/s at least half the embedded ones.
 
 from __future__ import annotations
 
+import os
 from functools import partial
 from pathlib import Path
 from typing import Any
@@ -15,7 +16,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from navga3c.bench.env_bench import make_registered_env, parallel_step_times
+from navga3c.bench.env_bench import ParallelRun, make_registered_env, parallel_step_times
 from navga3c.envs import DEFAULT_ENV_ID
 
 BAR = 0.5
@@ -29,29 +30,43 @@ def make_ros_env(image_size: int, base_port: int) -> gym.Env:
     return ManagedRosEnv("corridor", image_size=image_size, base_port=base_port)
 
 
-def _row(backend: str, processes: int, rate: float, times: np.ndarray) -> dict[str, Any]:
+def _row(backend: str, processes: int, run: ParallelRun) -> dict[str, Any]:
     return {
         "backend": backend,
         "processes": processes,
-        "steps_per_s": rate,
-        "median_ms": float(np.median(times) * 1e3),
-        "p99_ms": float(np.percentile(times, 99) * 1e3),
-        "steps": int(times.size),
+        "steps_per_s": run.steps_per_s,
+        "median_ms": float(np.median(run.times) * 1e3),
+        "p99_ms": float(np.percentile(run.times, 99) * 1e3),
+        "cpu_ms_per_step": run.cpu_per_step * 1e3,
+        "steps": int(run.times.size),
     }
 
 
 def bench_ros(
     image_size: int = 84, processes: int = 3, seconds: float = 10.0, base_port: int = 11411
 ) -> tuple[list[dict[str, Any]], dict[str, Any]]:
-    """Rows for the embedded env and the env over ROS, and the ratio of their steps/s."""
+    """Rows for the embedded env and the env over ROS, and the ratio of their steps/s.
+
+    Also the ratio of CPU time per step (each env process with its simulator node and master): what the
+    steps/s ratio is on a machine the benchmark has to itself. The load average before the run says
+    whether it had.
+    """
+    load = os.getloadavg()[0]
     embedded = parallel_step_times([partial(make_registered_env, DEFAULT_ENV_ID, image_size)] * processes, seconds)
-    ros = parallel_step_times(
-        [partial(make_ros_env, image_size, base_port + 10 * i) for i in range(processes)], seconds
-    )
-    rows = [_row("embedded", processes, *embedded), _row("ros (one master each)", processes, *ros)]
-    ratio = ros[0] / embedded[0]
-    summary = {"image": f"{image_size}x{image_size}", "ros_over_embedded": ratio, "bar": BAR, "passes": ratio >= BAR}
-    return rows, summary
+    over_ros = [partial(make_ros_env, image_size, base_port + 10 * i) for i in range(processes)]
+    ros = parallel_step_times(over_ros, seconds)
+    ratio = ros.steps_per_s / embedded.steps_per_s
+    summary = {
+        "image": f"{image_size}x{image_size}",
+        "ros_masters": processes,
+        "ros_over_embedded": ratio,
+        "bar": BAR,
+        "passes": ratio >= BAR,
+        "ros_over_embedded_by_cpu": embedded.cpu_per_step / ros.cpu_per_step,
+        "load_average_before": load,
+        "cpu_cores": os.cpu_count(),
+    }
+    return [_row("embedded", processes, embedded), _row("ros", processes, ros)], summary
 
 
 def main(json_path: Path | None = None, **kwargs: Any) -> None:

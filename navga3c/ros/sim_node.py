@@ -143,7 +143,8 @@ class SimNode:
         stamp = stamp_of(self._time_ns)
         rgb, depth = self.sim.render()
         cfg = self.config
-        self._pub_clock.publish(Clock(clock=stamp))
+        if self._pub_clock.get_num_connections():
+            self._pub_clock.publish(Clock(clock=stamp))
         self._pub_rgb.publish(image_msg(rgb, stamp, RGB_FRAME))
         self._pub_depth.publish(image_msg(depth, stamp, DEPTH_FRAME))
         ranges = self.sim.lidar()
