@@ -89,12 +89,7 @@ class Driver:
             sensors[t.bumper] = Range
         self._sensors = SensorSync(sensors, master_uri)
         self._cmd = lockstep_publisher(t.cmd_vel, Twist)
-        deadline = time.monotonic() + timeout
-        while self._sensors.unconnected() or self._cmd.get_num_connections() == 0:
-            if time.monotonic() > deadline:
-                missing = self._sensors.unconnected() + ([t.cmd_vel] if self._cmd.get_num_connections() == 0 else [])
-                raise RosError(f"after {timeout:g} s on {master_uri} nothing is connected on {', '.join(missing)}")
-            time.sleep(0.01)
+        self._sensors.wait_connected([self._cmd], timeout)
         self._after: dict[str, int] = {}
 
     def _act(self, linear: float, angular: float, period: float) -> dict[str, Any]:

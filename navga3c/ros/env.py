@@ -15,7 +15,6 @@ rospy allows one node per process, on one master: one :class:`RosNavEnv` lives i
 
 from __future__ import annotations
 
-import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -83,7 +82,11 @@ class RosNavEnv(NavEnvBase):
         self._after: dict[str, int] = {}
         self._sensors: SensorSync | None = None
         self._publishers: list[rospy.Publisher] = []
-        self.connect()
+        try:
+            self.connect()
+        except BaseException:
+            self.disconnect()
+            raise
         _active = self
 
     def connect(self) -> None:
@@ -100,23 +103,7 @@ class RosNavEnv(NavEnvBase):
         self._cmd = lockstep_publisher(t.cmd_vel, Twist)
         self._reset_pose = lockstep_publisher(t.reset_pose, Pose2D)
         self._publishers = [self._cmd, self._reset_pose]
-        self._wait_connected()
-
-    def _wait_connected(self) -> None:
-        deadline = time.monotonic() + self.timeout
-        while True:
-            missing = [f"no publisher of {name}" for name in self._sensors.unconnected()]
-            missing += [f"no subscriber to {p.name}" for p in self._publishers if p.get_num_connections() == 0]
-            if not missing:
-                return
-            if time.monotonic() >= deadline:
-                raise RosError(
-                    f"after {self.timeout:g} s on the ROS master at {self.master_uri}: {'; '.join(missing)}; "
-                    "is the simulator node running?"
-                )
-            if self.watchdog is not None:
-                self.watchdog()
-            time.sleep(0.01)
+        self._sensors.wait_connected(self._publishers, self.timeout, self.watchdog)
 
     def disconnect(self) -> None:
         if self._sensors is not None:

@@ -33,9 +33,11 @@ import gymnasium as gym
 
 from navga3c.envs.nav_env import make_sim_config
 from navga3c.ros import RosError
+from navga3c.ros.env import RosNavEnv
 from navga3c.ros.interface import Topics
 from navga3c.ros.master import MasterClient, master_uri, ros_environ
 from navga3c.ros.sim_node import READY_PARAM, SimNodeSpec
+from navga3c.sim.maps import load_map
 from navga3c.sim.scene import SimConfig
 
 DEFAULT_BASE_PORT = 11411  # not ROS's 11311, to leave a user's roscore alone
@@ -163,6 +165,7 @@ class RosSim:
     ) -> None:
         if not isinstance(map, str | Path):
             raise TypeError(f"map must be a shipped map name or a map file path (the node loads it), got {map!r}")
+        load_map(map)  # a bad map is an error here, not in the node's log
         self.map, self.sim, self.topics = str(map), sim or SimConfig(), topics or Topics()
         self.timeout = timeout
         self._own_root = root is None
@@ -263,8 +266,6 @@ class ManagedRosEnv(gym.Wrapper):
         image_size: int | tuple[int, int] | None = None,
         **env_kwargs: Any,
     ) -> None:
-        from navga3c.ros.env import RosNavEnv
-
         config = make_sim_config(sim, image_size)
         self.ros = RosSim(map, config, topics, base_port, root, timeout=max(timeout, 10.0))
         try:
@@ -305,6 +306,8 @@ class ManagedRosEnv(gym.Wrapper):
             self.ros.check()  # a dead master breaks nothing until the next connection: notice it now
             obs, reward, terminated, truncated, info = self.env.step(action)
         except RosError as err:
+            if self._last is None:
+                raise
             self._failure = str(err)
             log.warning("ROS environment on %s failed, episode truncated: %s", self.ros.uri, err)
             obs, info = self._last

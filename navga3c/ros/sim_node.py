@@ -15,6 +15,7 @@ starts ``python -m navga3c.ros.sim_node SPEC_JSON``.
 
 from __future__ import annotations
 
+import math
 import os
 import queue
 import sys
@@ -95,10 +96,16 @@ class SimNode:
 
     # -- ROS callbacks (rospy's threads): queue the work for the simulator thread -------------------
     def _on_cmd_vel(self, msg: Any) -> None:
-        self._requests.put(("drive", (msg.linear.x, msg.angular.z), None))
+        self._request("drive", (msg.linear.x, msg.angular.z), "/cmd_vel linear.x, angular.z")
 
     def _on_reset_pose(self, msg: Any) -> None:
-        self._requests.put(("place", (msg.x, msg.y, msg.theta), None))
+        self._request("place", (msg.x, msg.y, msg.theta), "/reset_pose x, y, theta")
+
+    def _request(self, kind: str, values: tuple[float, ...], what: str) -> None:
+        if all(math.isfinite(v) for v in values):
+            self._requests.put((kind, values, None))
+        else:
+            rospy.logerr("ignored %s = %s: not finite", what, values)
 
     def _serve(self, kind: str, arg: Any) -> Any:
         done = threading.Event()

@@ -1,4 +1,4 @@
-"""Lock-step sensing over ROS: after a command, wait for one complete set of messages with one new stamp.
+"""Sensing over ROS: after a command, wait for the sensor messages that answer it (one lock-step set).
 
 Shared by the environment (:mod:`navga3c.ros.env`) and the drive node (:mod:`navga3c.ros.drive`). Every
 wait has a timeout and names what is missing; an optional watchdog (e.g. "is the simulator process still
@@ -100,9 +100,24 @@ class SensorSync:
             f"(try ROS_MASTER_URI={self.master_uri} rostopic list)"
         )
 
-    def unconnected(self) -> list[str]:
-        """Topics with no publisher connected yet."""
-        return [sub.name for sub in self._subscribers if sub.get_num_connections() == 0]
+    def wait_connected(
+        self, publishers: list[rospy.Publisher], timeout: float, watchdog: Callable[[], None] | None = None
+    ) -> None:
+        """Wait until each subscription has a publisher and each of ``publishers`` a subscriber."""
+        deadline = time.monotonic() + timeout
+        while True:
+            missing = [f"no publisher of {sub.name}" for sub in self._subscribers if sub.get_num_connections() == 0]
+            missing += [f"no subscriber to {pub.name}" for pub in publishers if pub.get_num_connections() == 0]
+            if not missing:
+                return
+            if time.monotonic() >= deadline:
+                raise RosError(
+                    f"after {timeout:g} s on the ROS master at {self.master_uri}: {'; '.join(missing)}; "
+                    "is the simulator node (or the robot) running?"
+                )
+            if watchdog is not None:
+                watchdog()
+            time.sleep(0.01)
 
     def unregister(self) -> None:
         for sub in self._subscribers:
