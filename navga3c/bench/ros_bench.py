@@ -64,7 +64,6 @@ def bench_ros(
         "passes": ratio >= BAR,
         "ros_over_embedded_by_cpu": embedded.cpu_per_step / ros.cpu_per_step,
         "load_average_before": load,
-        "cpu_cores": os.cpu_count(),
     }
     return [_row("embedded", processes, embedded), _row("ros", processes, ros)], summary
 
