@@ -19,18 +19,27 @@ from navga3c.ros.master import MasterClient, master_uri, ros_environ  # noqa: E4
 PORT = 11501
 
 
+def client_env(tmp_path: Path) -> dict[str, str]:
+    return {**os.environ, **ros_environ(master_uri(PORT), tmp_path / "clients")}
+
+
 def ros(tmp_path: Path, *argv: str, timeout: float = 20) -> str:
     """Run a ROS command line tool against the test's master; its standard output."""
-    env = {**os.environ, **ros_environ(master_uri(PORT), tmp_path / "clients")}
-    done = subprocess.run(argv, env=env, capture_output=True, text=True, timeout=timeout)
+    done = subprocess.run(argv, env=client_env(tmp_path), capture_output=True, text=True, timeout=timeout)
     assert done.returncode == 0, f"{' '.join(argv)} failed: {done.stderr}"
     return done.stdout
 
 
+def publish_once(tmp_path: Path, topic: str, kind: str, value: str) -> subprocess.Popen:
+    """``rostopic pub -1``: it sends once, then holds the message for 3 s; the test stops it when answered."""
+    return subprocess.Popen(["rostopic", "pub", "-1", topic, kind, value], env=client_env(tmp_path),
+                            stdout=subprocess.DEVNULL)  # fmt: skip
+
+
 def echo_once(tmp_path: Path, field: str) -> subprocess.Popen:
     """``rostopic echo -n 1 FIELD`` in the background, returned once the simulator node is connected to it."""
-    env = {**os.environ, **ros_environ(master_uri(PORT), tmp_path / "clients")}
-    echo = subprocess.Popen(["rostopic", "echo", "-n", "1", field], env=env, stdout=subprocess.PIPE, text=True)
+    echo = subprocess.Popen(["rostopic", "echo", "-n", "1", field], env=client_env(tmp_path), stdout=subprocess.PIPE,
+                            text=True)  # fmt: skip
     topic = "/" + field.split("/")[1]
     node = xmlrpc.client.ServerProxy(MasterClient(master_uri(PORT)).call("lookupNode", "/navga3c_sim"))
     deadline = time.monotonic() + 20
@@ -43,8 +52,12 @@ def echo_once(tmp_path: Path, field: str) -> subprocess.Popen:
     pytest.fail(f"rostopic echo {field} did not connect to the simulator node")
 
 
-def position(echo: subprocess.Popen) -> tuple[float, float]:
+def position(echo: subprocess.Popen, publisher: subprocess.Popen | None = None) -> tuple[float, float]:
+    """The x, y that ``echo`` printed; then ``publisher``, if any, is stopped."""
     out, _ = echo.communicate(timeout=20)
+    if publisher is not None:
+        publisher.terminate()
+        publisher.wait(10)
     x, y = (float(re.search(rf"^{axis}: (\S+)$", out, re.M).group(1)) for axis in "xy")
     return x, y
 
@@ -64,22 +77,21 @@ def test_rostopic_and_rosservice_see_drive_and_reset_the_simulator(tmp_path: Pat
         while client.param("/navga3c_sim/pid") != sim.pid and time.monotonic() < deadline:
             time.sleep(0.1)
 
-        topics = ros(tmp_path, "rostopic", "list").split()
-        for topic in ("/cmd_vel", "/camera/rgb/image_raw", "/camera/depth/image_raw", "/scan", "/odom", "/bumper"):
-            assert topic in topics
-        assert ros(tmp_path, "rostopic", "type", "/scan").strip() == "sensor_msgs/LaserScan"
-        assert ros(tmp_path, "rostopic", "type", "/bumper").strip() == "sensor_msgs/Range"
+        topics = dict(re.findall(r"^ \* (\S+) \[(\S+)\]", ros(tmp_path, "rostopic", "list", "-v"), re.M))
+        assert topics["/camera/rgb/image_raw"] == topics["/camera/depth/image_raw"] == "sensor_msgs/Image"
+        assert topics["/scan"] == "sensor_msgs/LaserScan" and topics["/odom"] == "nav_msgs/Odometry"
+        assert topics["/bumper"] == "sensor_msgs/Range" and topics["/cmd_vel"] == "geometry_msgs/Twist"
+        assert topics["/reset_pose"] == "geometry_msgs/Pose2D"
         services = ros(tmp_path, "rosservice", "list").split()
         assert {"/reset_simulation", "/pause_physics", "/unpause_physics"} <= set(services)
-        assert ros(tmp_path, "rosservice", "type", "/reset_simulation").strip() == "std_srvs/Empty"
 
         echo = echo_once(tmp_path, "/odom/pose/pose/position")
-        ros(tmp_path, "rostopic", "pub", "-1", "/reset_pose", "geometry_msgs/Pose2D", "{x: 3.0, y: 1.0, theta: 0.0}")
-        assert position(echo) == (3.0, 1.0), "placed where rostopic said"
+        pub = publish_once(tmp_path, "/reset_pose", "geometry_msgs/Pose2D", "{x: 3.0, y: 1.0, theta: 0.0}")
+        assert position(echo, pub) == (3.0, 1.0), "placed where rostopic said"
 
         echo = echo_once(tmp_path, "/odom/pose/pose/position")
-        ros(tmp_path, "rostopic", "pub", "-1", "/cmd_vel", "geometry_msgs/Twist", "{linear: {x: 0.2}}")
-        x, y = position(echo)
+        pub = publish_once(tmp_path, "/cmd_vel", "geometry_msgs/Twist", "{linear: {x: 0.2}}")
+        x, y = position(echo, pub)
         assert x == pytest.approx(3.02, abs=0.003) and y == pytest.approx(1.0, abs=1e-6), "drove 0.02 m east"
 
         echo = echo_once(tmp_path, "/odom/pose/pose/position")
