@@ -127,6 +127,11 @@ def test_missing_or_corrupt_checkpoint_gives_a_clear_error(tmp_path: Path):
     broken.write_bytes(b"not a checkpoint")
     with pytest.raises(CheckpointError, match="cannot be read as a checkpoint"):
         load_checkpoint(broken)
+    other = tmp_path / "other" / "checkpoints"
+    other.mkdir(parents=True)
+    Checkpoints(other, 3).save({"model": {"w": torch.ones(2)}}, 5)
+    with pytest.raises(CheckpointError, match="its weights do not fit this network"):
+        GA3C(TrainConfig(**SMALL), tmp_path / "other", resume=True)
 
 
 def test_checkpoints_are_atomic_and_the_last_k_are_kept(tmp_path: Path):

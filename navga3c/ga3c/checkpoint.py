@@ -53,3 +53,14 @@ def load_checkpoint(path: Path, device: torch.device | str = "cpu") -> dict[str,
         return torch.load(path, map_location=device, weights_only=True)
     except Exception as err:
         raise CheckpointError(f"{path}: cannot be read as a checkpoint ({type(err).__name__}: {err})") from err
+
+
+def load_into(net: torch.nn.Module, path: Path, device: torch.device | str = "cpu") -> dict[str, Any]:
+    """Load a checkpoint and its weights into ``net``; a checkpoint of another network is a clear error."""
+    payload = load_checkpoint(path, device)
+    try:
+        net.load_state_dict(payload["model"])
+    except (KeyError, RuntimeError) as err:
+        first = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
+        raise CheckpointError(f"{path}: its weights do not fit this network ({first})") from err
+    return payload

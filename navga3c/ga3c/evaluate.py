@@ -16,7 +16,7 @@ import torch
 
 from navga3c.envs.nav_env import NUM_ACTIONS, CorridorEnv
 from navga3c.envs.signals import POSITION_GRID
-from navga3c.ga3c.checkpoint import CheckpointError, Checkpoints, load_checkpoint
+from navga3c.ga3c.checkpoint import CheckpointError, Checkpoints, load_into
 from navga3c.ga3c.config import TrainConfig
 from navga3c.model.network import LSTMState, NavGA3CNet
 from navga3c.prediction_view import prediction_frame
@@ -28,9 +28,8 @@ def load_trained(run_dir: Path, checkpoint: Path | None = None, device: str = "c
         raise CheckpointError(f"{run_dir}: no such run folder")
     config = TrainConfig.load(run_dir / "config.yaml")
     path = checkpoint or Checkpoints(run_dir / "checkpoints", config.keep_checkpoints).latest()
-    payload = load_checkpoint(path, device)
     net = NavGA3CNet(config.image_size, config.image_size, aux=config.aux).to(device)
-    net.load_state_dict(payload["model"])
+    load_into(net, path, device)
     net.eval()
     return net, config
 

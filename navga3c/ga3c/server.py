@@ -22,7 +22,7 @@ from typing import Any
 import torch
 
 from navga3c.ga3c.agent import run_agent
-from navga3c.ga3c.checkpoint import Checkpoints, load_checkpoint
+from navga3c.ga3c.checkpoint import Checkpoints, load_into
 from navga3c.ga3c.config import TrainConfig
 from navga3c.ga3c.link import ServerLink
 from navga3c.ga3c.stats import RunLog, Stats
@@ -93,8 +93,7 @@ class GA3C:
         self._next_key = 0
         counters: dict[str, Any] = {}
         if resume:
-            payload = load_checkpoint(self.checkpoints.latest(), self.device)
-            self.shared.net.load_state_dict(payload["model"])
+            payload = load_into(self.shared.net, self.checkpoints.latest(), self.device)
             self.shared.optimizer.load_state_dict(payload["optimizer"])
             self.shared.version = payload["updates"]
             torch.set_rng_state(payload["torch_rng"])
