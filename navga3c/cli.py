@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 
@@ -78,6 +78,19 @@ def _fail(message: str, code: int = 1) -> typer.Exit:
     return typer.Exit(code)
 
 
+def _parse_sets(items: list[str] | None) -> dict[str, Any]:
+    """``--set KEY=VALUE`` options as config fields (values parsed as YAML: numbers, booleans, strings)."""
+    import yaml
+
+    fields: dict[str, Any] = {}
+    for item in items or []:
+        key, sep, value = item.partition("=")
+        if not sep:
+            raise _fail(f"--set {item!r}: expected KEY=VALUE", 2)
+        fields[key.replace("-", "_")] = yaml.safe_load(value)
+    return fields
+
+
 @app.command()
 def train(
     model: Annotated[str | None, typer.Option(help="Table I preset: none d1 d2 p d1d2 d1p d2p d1d2p [d2p]")] = None,
@@ -101,7 +114,6 @@ def train(
     """Train NavGA3C with GA3C (default: the paper's best model d2p, 3 agents, 2 predictors, 2 trainers)."""
     import time
 
-    import yaml
     from pydantic import ValidationError
 
     from navga3c.ga3c.checkpoint import CheckpointError
@@ -113,12 +125,7 @@ def train(
         "trainers": trainers, "dynamic": dynamic, "image_size": image_size, "seed": seed, "device": device,
         "backend": backend, "time_limit": None if minutes is None else minutes * 60,
     }  # fmt: skip
-    overrides = {k: v for k, v in given.items() if v is not None}
-    for item in set_ or []:
-        key, sep, value = item.partition("=")
-        if not sep:
-            raise _fail(f"--set {item!r}: expected KEY=VALUE", 2)
-        overrides[key.replace("-", "_")] = yaml.safe_load(value)
+    overrides = {k: v for k, v in given.items() if v is not None} | _parse_sets(set_)
     try:
         if resume is not None:
             folder = resume
@@ -150,12 +157,17 @@ def eval_(
     """Drive episodes with a run's latest checkpoint; print and write eval.json (reward, distance, collisions,
     depth and position accuracy)."""
     from navga3c.ga3c.checkpoint import CheckpointError
-    from navga3c.ga3c.evaluate import evaluate
+    from navga3c.ga3c.evaluate import VideoSink, evaluate
 
     if video is None and not random_policy:
         video = run_dir / "eval.mp4"
     try:
-        metrics = evaluate(run_dir, episodes, greedy, random_policy, random_start, seed, video, device)
+        sink = None if video is None else VideoSink(video)
+        try:
+            metrics = evaluate(run_dir, episodes, greedy, random_policy, random_start, seed, sink, device)
+        finally:
+            if sink is not None:
+                sink.close()
     except (CheckpointError, FileNotFoundError) as err:
         raise _fail(str(err)) from None
     for key, value in metrics.items():
@@ -163,6 +175,59 @@ def eval_(
             typer.echo(f"{key}: {value:.4f}" if isinstance(value, float) else f"{key}: {value}")
     if video is not None:
         typer.echo(f"video: {video}")
+
+
+experiment_app = typer.Typer(help="The paper's experiments: Table I models, Fig. 4 pictures.", no_args_is_help=True)
+app.add_typer(experiment_app, name="experiment")
+RootOption = Annotated[Path, typer.Option(help="folder of the experiment's run folders")]
+SeedsOption = Annotated[int, typer.Option(help="seeds per preset")]
+
+
+@experiment_app.command("table1")
+def experiment_table1(
+    root: RootOption = Path("runs/table1"),
+    seeds: SeedsOption = 3,
+    frames: Annotated[int, typer.Option(help="frame budget of every run")] = 1_000_000,
+    eval_episodes: Annotated[int, typer.Option(help="held-out episodes (random starts) per finished run")] = 10,
+    summary_only: Annotated[bool, typer.Option(help="only write docs/runs.csv and docs/table1.md")] = False,
+    set_: Annotated[list[str] | None, typer.Option("--set", help="config field for every run, KEY=VALUE")] = None,
+) -> None:
+    """Train all eight Table I presets × seeds (resuming unfinished runs, skipping finished ones), then
+    write docs/runs.csv and the summary table docs/table1.md."""
+    from navga3c.experiments.table1 import summarize, train_all
+
+    if not summary_only:
+        train_all(root, seeds, frames, eval_episodes, _parse_sets(set_))
+    rows = summarize(root, seeds, frames, Path("docs/runs.csv"), Path("docs/table1.md"))
+    typer.echo(f"{len(rows)} runs summarised in docs/runs.csv and docs/table1.md")
+
+
+@experiment_app.command("fig4")
+def experiment_fig4(
+    run_dirs: Annotated[list[Path], typer.Argument(help="trained run folders (e.g. d2p and d1d2p)")],
+    out: Annotated[Path, typer.Option(help="folder for the PNGs and videos")] = Path("docs/figures/fig4"),
+) -> None:
+    """Pictures of position and depth predictions along an episode (the paper's Fig. 4), PNG and MP4."""
+    from navga3c.experiments.fig4 import fig4
+
+    for run_dir in run_dirs:
+        for path in fig4(run_dir, out):
+            typer.echo(f"wrote {path}")
+
+
+@app.command()
+def plot(
+    root: RootOption = Path("runs/table1"),
+    seeds: SeedsOption = 3,
+    out: Annotated[Path, typer.Option(help="folder for the PNGs")] = Path("docs/figures"),
+    window: Annotated[int, typer.Option(help="episodes in the trailing mean")] = 50,
+) -> None:
+    """The paper's Fig. 5 (a: single tasks, b: two tasks) and all eight models: reward and distance per
+    episode against episodes and frames, mean ± s.d. over seeds."""
+    from navga3c.experiments.plots import plot_figures
+
+    for path in plot_figures(root, seeds, out, window):
+        typer.echo(f"wrote {path}")
 
 
 # ROS 1 commands (issue 5): defined in navga3c/ros/cli.py, which imports ROS only when a command runs.

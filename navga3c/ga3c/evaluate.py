@@ -1,12 +1,13 @@
 """``navga3c eval``: drive episodes with a trained checkpoint and measure what the paper reports —
 reward and distance per episode, collisions — and how well the auxiliary heads predict depth and position.
-Optionally writes a video of the first episode in the form of the paper's Fig. 4.
+The pictures of the first episode, in the form of the paper's Fig. 4, can go to a video (:class:`VideoSink`).
 """
 
 from __future__ import annotations
 
 import json
 import math
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -20,6 +21,21 @@ from navga3c.ga3c.checkpoint import CheckpointError, Checkpoints, load_into
 from navga3c.ga3c.config import TrainConfig
 from navga3c.model.network import LSTMState, NavGA3CNet
 from navga3c.prediction_view import prediction_frame
+
+
+class VideoSink:
+    """Writes pictures to an MP4 (or GIF) as they come, so a long episode needs no memory."""
+
+    def __init__(self, path: Path, fps: int = 10) -> None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        options = {"duration": 1000 / fps, "loop": 0} if path.suffix == ".gif" else {"fps": fps}
+        self.path, self._writer = path, imageio.get_writer(path, **options)
+
+    def __call__(self, step: int, picture: np.ndarray) -> None:
+        self._writer.append_data(picture)
+
+    def close(self) -> None:
+        self._writer.close()
 
 
 def load_trained(run_dir: Path, checkpoint: Path | None = None, device: str = "cpu") -> tuple[NavGA3CNet, TrainConfig]:
@@ -51,12 +67,14 @@ def evaluate(
     random_policy: bool = False,
     random_start: bool | None = None,
     seed: int = 12345,
-    video: Path | None = None,
+    frame_sink: Callable[[int, np.ndarray], None] | None = None,
     device: str = "cpu",
+    write: bool = True,
 ) -> dict[str, Any]:
-    """Run ``episodes`` and return (and write to ``run_dir/eval.json``) the metrics.
+    """Run ``episodes`` and return (and, if ``write``, write to ``run_dir/eval.json``) the metrics.
 
     ``random_policy`` drives with uniformly random actions instead of the network (the baseline).
+    ``frame_sink(step, picture)`` receives the Fig. 4 picture of every step of the first episode.
     """
     net, config = load_trained(run_dir, device=device)
     env = CorridorEnv(
@@ -69,7 +87,6 @@ def evaluate(
     rng = np.random.default_rng(seed)
     results: list[dict[str, Any]] = []
     hits: dict[str, list[float]] = {"d1": [], "d2": [], "p": [], "grid": []}
-    frames: list[np.ndarray] = []
     for episode in range(episodes):
         obs, info = env.reset(seed=seed + episode)
         state: LSTMState = net.initial_state(1, device)
@@ -89,12 +106,11 @@ def evaluate(
             if guess is not None:
                 hits["p"].append(float(guess == info["position_label"]))
                 hits["grid"].append(_grid_distance(guess, info["position_label"]))
-            if video is not None and episode == 0:
+            if frame_sink is not None and episode == 0:
                 caption = f"{config.model} | step {env.steps} | distance {info['distance']:.2f} m"
-                frames.append(
-                    prediction_frame(
-                        obs["rgb"], env.render(guess), true_depth, predicted_depth, position_probs, caption
-                    )
+                top = env.render(guess)
+                frame_sink(
+                    env.steps, prediction_frame(obs["rgb"], top, true_depth, predicted_depth, position_probs, caption)
                 )
             if random_policy:
                 action = int(rng.integers(NUM_ACTIONS))
@@ -126,10 +142,7 @@ def evaluate(
         if hits["grid"]:
             metrics["position_grid_distance"] = float(np.mean(hits["grid"]))
     metrics["per_episode"] = results
-    name = "eval-random.json" if random_policy else "eval.json"
-    (run_dir / name).write_text(json.dumps(metrics, indent=2))
-    if frames and video is not None:
-        video.parent.mkdir(parents=True, exist_ok=True)
-        options = {"duration": 100, "loop": 0} if video.suffix == ".gif" else {"fps": 10}
-        imageio.mimsave(video, frames, **options)
+    if write:
+        name = "eval-random.json" if random_policy else "eval.json"
+        (run_dir / name).write_text(json.dumps(metrics, indent=2))
     return metrics

@@ -1,0 +1,92 @@
+"""``navga3c plot``: the paper's Fig. 5 from run folders — (a) single-task models against NavGA3C,
+(b) two-task models against NavGA3C, and all eight — reward and distance per episode against episodes
+and against frames, smoothed, the mean over seeds with a band of one standard deviation.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from navga3c.experiments.runs import Episodes, read_episodes  # noqa: E402
+from navga3c.experiments.table1 import run_folder  # noqa: E402
+from navga3c.model.presets import PAPER_NAMES, PRESETS  # noqa: E402
+
+FIGURES = {
+    "fig5a": ["none", "d1", "d2", "p"],
+    "fig5b": ["none", "d1d2", "d1p", "d2p"],
+    "all": list(PRESETS),
+}
+METRICS = {"reward": "reward per episode", "distance": "distance per episode (m)"}
+
+
+def smooth(values: np.ndarray, window: int) -> np.ndarray:
+    """Trailing mean over up to ``window`` episodes."""
+    if len(values) == 0:
+        return values
+    cumulative = np.cumsum(np.insert(values, 0, 0.0))
+    starts = np.maximum(np.arange(1, len(values) + 1) - window, 0)
+    return (cumulative[1:] - cumulative[starts]) / (np.arange(1, len(values) + 1) - starts)
+
+
+def _by_frames(runs: list[Episodes], metric: str, grid: np.ndarray, window: int) -> np.ndarray:
+    curves = []
+    for run in runs:
+        values = smooth(getattr(run, metric), window)
+        index = np.searchsorted(run.frames, grid, side="right") - 1
+        curve = np.where(index >= 0, values[np.clip(index, 0, None)], np.nan)
+        curve[grid > run.frames[-1]] = np.nan
+        curves.append(curve)
+    return np.array(curves)
+
+
+def _by_episodes(runs: list[Episodes], metric: str, window: int) -> np.ndarray:
+    count = min(len(r) for r in runs)
+    return np.array([smooth(getattr(r, metric), window)[:count] for r in runs])
+
+
+def _band(ax: plt.Axes, x: np.ndarray, curves: np.ndarray, label: str) -> None:
+    mean, std = np.nanmean(curves, axis=0), np.nanstd(curves, axis=0)
+    line = ax.plot(x, mean, label=f"{label} (n={len(curves)})", lw=1.5)[0]
+    ax.fill_between(x, mean - std, mean + std, color=line.get_color(), alpha=0.2, lw=0)
+
+
+def plot_figures(root: Path, seeds: int, out_dir: Path, window: int = 50) -> list[Path]:
+    """Write one PNG per figure (2 × 2 panels: reward and distance against episodes and frames)."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    runs = {
+        preset: [e for seed in range(seeds) if len(e := read_episodes(run_folder(root, preset, seed))) > window]
+        for preset in PRESETS
+    }
+    written = []
+    for name, presets in FIGURES.items():
+        present = [p for p in presets if runs[p]]
+        if not present:
+            continue
+        fig, axes = plt.subplots(2, 2, figsize=(13, 8))
+        top = max(r.frames[-1] for p in present for r in runs[p])
+        grid = np.linspace(0, top, 300)
+        for row, metric in enumerate(METRICS):
+            for preset in present:
+                label = PAPER_NAMES[preset]
+                episodes = _by_episodes(runs[preset], metric, window)
+                _band(axes[row, 0], np.arange(1, episodes.shape[1] + 1), episodes, label)
+                _band(axes[row, 1], grid, _by_frames(runs[preset], metric, grid, window), label)
+            axes[row, 0].set_ylabel(METRICS[metric])
+        for col, xlabel in enumerate(("episodes", "frames")):
+            axes[1, col].set_xlabel(xlabel)
+        for ax in axes.flat:
+            ax.grid(alpha=0.3)
+        axes[0, 0].legend(fontsize=8)
+        fig.suptitle(f"{name}: mean ± s.d. over seeds, trailing mean of {window} episodes")
+        fig.tight_layout()
+        path = out_dir / f"{name}.png"
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        written.append(path)
+    return written

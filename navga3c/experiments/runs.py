@@ -1,0 +1,52 @@
+"""Reading run folders: episode logs, finished budgets and eval results."""
+
+from __future__ import annotations
+
+import csv
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from navga3c.ga3c.checkpoint import CheckpointError, Checkpoints, load_checkpoint
+
+
+@dataclass
+class Episodes:
+    """A run's ``episodes.csv`` as arrays, one entry per episode in the order they ended."""
+
+    frames: np.ndarray
+    reward: np.ndarray
+    distance: np.ndarray
+    collision: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.frames)
+
+
+def read_episodes(run_dir: Path) -> Episodes:
+    path = run_dir / "episodes.csv"
+    if not path.is_file():
+        return Episodes(*(np.zeros(0) for _ in range(4)))
+    with path.open() as f:
+        rows = list(csv.DictReader(f))
+    return Episodes(
+        frames=np.array([float(r["frames"]) for r in rows]),
+        reward=np.array([float(r["reward"]) for r in rows]),
+        distance=np.array([float(r["distance"]) for r in rows]),
+        collision=np.array([float(r["collision"]) for r in rows]),
+    )
+
+
+def trained_frames(run_dir: Path) -> int:
+    """Frames in the run's latest checkpoint (0 if it has none)."""
+    try:
+        return int(load_checkpoint(Checkpoints(run_dir / "checkpoints", 1).latest())["frames"])
+    except CheckpointError:
+        return 0
+
+
+def read_eval(run_dir: Path) -> dict | None:
+    path = run_dir / "eval.json"
+    return json.loads(path.read_text()) if path.is_file() else None

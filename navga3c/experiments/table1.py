@@ -1,0 +1,104 @@
+"""``navga3c experiment table1``: every Table I preset × K seeds on the default corridor, one frame budget,
+all other settings equal. Runs are resumable and finished ones are skipped, so the table can be completed
+across sittings; the summary goes to ``docs/runs.csv`` and a Markdown table.
+"""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from navga3c.experiments.runs import read_episodes, read_eval, trained_frames
+from navga3c.ga3c.config import TrainConfig
+from navga3c.ga3c.evaluate import evaluate
+from navga3c.ga3c.server import GA3C
+from navga3c.model.presets import PAPER_NAMES, PRESETS
+
+FINAL_FRACTION = 0.1  # "final" = mean over the episodes of the last 10% of the budget
+RUN_FIELDS = ("preset", "seed", "frames", "episodes", "final_reward", "final_distance", "auc_reward", "auc_distance")
+EVAL_FIELDS = ("mean_distance", "collision_rate", "d1_depth_accuracy", "d2_depth_accuracy", "position_accuracy",
+               "position_grid_distance")  # fmt: skip
+
+
+def run_folder(root: Path, preset: str, seed: int) -> Path:
+    return root / f"{preset}-s{seed}"
+
+
+def train_all(
+    root: Path,
+    seeds: int,
+    frames: int,
+    eval_episodes: int,
+    overrides: dict[str, Any],
+    presets: tuple[str, ...] = tuple(PRESETS),
+) -> None:
+    """Train (or resume) every preset for every seed, seed by seed, then evaluate each finished run once."""
+    for seed in range(seeds):
+        for preset in presets:
+            folder = run_folder(root, preset, seed)
+            done = trained_frames(folder)
+            if done < frames:
+                config = TrainConfig(**{**overrides, "model": preset, "seed": seed, "frames": frames})
+                print(f"{preset} seed {seed}: {'resuming at ' + str(done) if done else 'starting'} → {frames} frames")
+                GA3C(config, folder, resume=done > 0).run()
+            if trained_frames(folder) >= frames and read_eval(folder) is None:
+                evaluate(folder, episodes=eval_episodes, random_start=True, seed=10_000 + seed)
+
+
+def _auc(episodes_frames: np.ndarray, values: np.ndarray, budget: int) -> float:
+    """Mean of a per-episode value over the frame budget (the area under its curve divided by the budget)."""
+    if len(values) == 0:
+        return float("nan")
+    grid = np.linspace(0, budget, 201)
+    index = np.searchsorted(episodes_frames, grid, side="right") - 1
+    curve = np.where(index >= 0, values[np.clip(index, 0, None)], values[0])
+    return float(np.trapezoid(curve, grid) / budget)
+
+
+def run_row(folder: Path, preset: str, seed: int, budget: int) -> dict[str, Any]:
+    episodes = read_episodes(folder)
+    final = episodes.frames >= (1 - FINAL_FRACTION) * budget
+    row: dict[str, Any] = {"preset": preset, "seed": seed, "frames": trained_frames(folder), "episodes": len(episodes)}
+    row["final_reward"] = float(np.mean(episodes.reward[final])) if final.any() else float("nan")
+    row["final_distance"] = float(np.mean(episodes.distance[final])) if final.any() else float("nan")
+    row["auc_reward"] = _auc(episodes.frames, episodes.reward, budget)
+    row["auc_distance"] = _auc(episodes.frames, episodes.distance, budget)
+    evaluation = read_eval(folder) or {}
+    for key in EVAL_FIELDS:
+        row[f"eval_{key}"] = evaluation.get(key, float("nan"))
+    return row
+
+
+def summarize(root: Path, seeds: int, budget: int, csv_path: Path, markdown_path: Path) -> list[dict[str, Any]]:
+    """One CSV row per run and a Markdown table of mean ± standard deviation over seeds per preset."""
+    rows = [
+        run_row(run_folder(root, preset, seed), preset, seed, budget)
+        for preset in PRESETS
+        for seed in range(seeds)
+        if run_folder(root, preset, seed).is_dir()
+    ]
+    csv_path.parent.mkdir(parents=True, exist_ok=True)
+    with csv_path.open("w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=list(rows[0]) if rows else list(RUN_FIELDS))
+        writer.writeheader()
+        writer.writerows(rows)
+    columns = ["final_reward", "final_distance", "auc_reward", "auc_distance"] + [f"eval_{k}" for k in EVAL_FIELDS]
+    lines = [
+        "| model | runs | " + " | ".join(columns) + " |",
+        "|---|---|" + "---|" * len(columns),
+    ]
+    for preset in PRESETS:
+        mine = [r for r in rows if r["preset"] == preset and r["frames"] >= budget]
+        if not mine:
+            continue
+        cells = []
+        for column in columns:
+            values = np.array([r[column] for r in mine], dtype=float)
+            values = values[~np.isnan(values)]
+            cells.append(f"{values.mean():.3g} ± {values.std():.2g}" if len(values) else "–")
+        lines.append(f"| {PAPER_NAMES[preset]} | {len(mine)} | " + " | ".join(cells) + " |")
+    markdown_path.write_text("\n".join(lines) + "\n")
+    return rows

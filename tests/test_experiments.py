@@ -1,0 +1,44 @@
+"""The experiment pipeline on real (tiny) runs: train, resume-skip, summarise, plot, Fig. 4 pictures."""
+
+import csv
+from pathlib import Path
+
+from PIL import Image
+
+from navga3c.experiments.fig4 import fig4
+from navga3c.experiments.plots import plot_figures
+from navga3c.experiments.runs import read_episodes, trained_frames
+from navga3c.experiments.table1 import run_folder, summarize, train_all
+
+TINY = {"image_size": 32, "agents": 2, "predictors": 1, "trainers": 1, "unroll": 10, "max_steps": 60}
+
+
+def test_table1_pipeline_trains_skips_summarises_and_plots(tmp_path: Path):
+    root = tmp_path / "table1"
+    presets = ("none", "d2p")
+    train_all(root, seeds=2, frames=400, eval_episodes=2, overrides=TINY, presets=presets)
+    folders = [run_folder(root, p, s) for p in presets for s in range(2)]
+    assert all(trained_frames(f) >= 400 for f in folders)
+    assert all((f / "eval.json").is_file() for f in folders)
+    stamps = [f.joinpath("eval.json").stat().st_mtime_ns for f in folders]
+    train_all(root, seeds=2, frames=400, eval_episodes=2, overrides=TINY, presets=presets)  # all finished
+    assert [f.joinpath("eval.json").stat().st_mtime_ns for f in folders] == stamps, "finished runs are skipped"
+
+    rows = summarize(root, 2, 400, tmp_path / "runs.csv", tmp_path / "table1.md")
+    assert [(r["preset"], r["seed"]) for r in rows] == [("none", 0), ("none", 1), ("d2p", 0), ("d2p", 1)]
+    with (tmp_path / "runs.csv").open() as f:
+        table = list(csv.DictReader(f))
+    assert {"preset", "seed", "frames", "final_reward", "auc_reward", "final_distance", "auc_distance"} <= set(table[0])
+    markdown = (tmp_path / "table1.md").read_text()
+    assert "| NavGA3C | 2 |" in markdown and "| NavGA3C+D2P | 2 |" in markdown and "±" in markdown
+    d2p = [r for r in rows if r["preset"] == "d2p"]
+    assert all(0 <= r["eval_d2_depth_accuracy"] <= 1 and 0 <= r["eval_position_accuracy"] <= 1 for r in d2p)
+
+    pictures = plot_figures(root, 2, tmp_path / "figures", window=3)
+    assert {p.name for p in pictures} == {"fig5a.png", "fig5b.png", "all.png"}
+    assert Image.open(pictures[0]).size[0] > 800
+    assert len(read_episodes(folders[0])) > 3
+
+    written = fig4(folders[2], tmp_path / "fig4", steps=(5, 20))
+    assert [p.name for p in written] == ["d2p-s0-step5.png", "d2p-s0-step20.png", "d2p-s0.mp4"]
+    assert written[-1].stat().st_size > 1000
