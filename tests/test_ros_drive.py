@@ -73,7 +73,37 @@ def test_drive_node_runs_a_policy_on_live_topics_until_a_wall():
     assert result["paced_s"] >= 10 * 0.03
 
 
-def test_ros_drive_without_a_loadable_checkpoint_is_a_clear_error(tmp_path: Path):
-    result = CliRunner().invoke(app, ["ros-drive", str(tmp_path)])
+def drive_trained(run_dir: Path) -> dict:
+    from navga3c.ros.drive import load_policy
+
+    trained = load_policy(run_dir)
+    with RosSim("corridor", sim=trained.sim, base_port=11531) as sim:
+        driver = Driver(sim.uri, sim=trained.sim)
+        try:
+            run = driver.drive(trained, steps=30)
+            # Plain values only: the LSTM state's tensors would cross processes through a socket that the
+            # child removes when it exits.
+            return {"pids": sim.pids(), "steps": run.steps, "actions": run.actions, "collided": run.collided,
+                    "size": trained.sim.image_width}  # fmt: skip
+        finally:
+            driver.close()
+
+
+def test_ros_drive_runs_a_trained_checkpoint(tmp_path: Path):
+    from navga3c.ga3c.config import TrainConfig
+    from navga3c.ga3c.server import GA3C
+
+    run_dir = tmp_path / "run"
+    config = TrainConfig(model="d2p", frames=200, image_size=32, agents=2, predictors=1, trainers=1, unroll=10)
+    GA3C(config, run_dir).run()
+    result = in_process(drive_trained, run_dir)
+    started(result["pids"])
+    assert result["size"] == 32, "the camera size the run was trained with"
+    assert 0 < result["steps"] <= 30 and all(0 <= a < 21 for a in result["actions"])
+    assert result["steps"] == 30 or result["collided"]
+
+
+def test_ros_drive_without_a_checkpoint_is_a_clear_error(tmp_path: Path):
+    result = CliRunner().invoke(app, ["ros-drive", str(tmp_path / "nowhere")])
     assert result.exit_code == 1
-    assert "load_policy" in result.output and str(tmp_path) in result.output
+    assert "no such run folder" in result.output and "nowhere" in result.output

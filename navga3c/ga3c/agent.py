@@ -12,9 +12,10 @@ import ctypes
 import signal
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
 
-from navga3c.envs.nav_env import CorridorEnv, NavEnvBase
+from navga3c.envs.nav_env import CorridorEnv
 from navga3c.ga3c.config import TrainConfig
 from navga3c.ga3c.link import AgentLink, EpisodeReport, Observation, Rollout, State
 from navga3c.model import LSTM1_SIZE, LSTM2_SIZE
@@ -27,13 +28,18 @@ def zero_state() -> State:
     return z1, z1.copy(), z2, z2.copy()
 
 
-def make_env(config: TrainConfig) -> NavEnvBase:
-    """The environment of one agent, as the config's backend says."""
+ROS_BASE_PORT, ROS_PORTS_PER_AGENT = 11411, 10
+
+
+def make_env(config: TrainConfig, key: int) -> gym.Env:
+    """The environment of agent ``key``: the embedded simulator, or a simulator behind its own ROS master
+    (the paper's ROS multimaster), which is restarted on a fresh master if it dies."""
+    options = {"image_size": config.image_size, "max_steps": config.max_steps, "random_start": config.random_start}
     if config.backend == "ros":
-        raise NotImplementedError("the ROS backend is not wired into training yet")
-    return CorridorEnv(
-        config.map, image_size=config.image_size, max_steps=config.max_steps, random_start=config.random_start
-    )
+        from navga3c.ros.launcher import ManagedRosEnv  # imports rospy: only for the ROS backend
+
+        return ManagedRosEnv(config.map, base_port=ROS_BASE_PORT + ROS_PORTS_PER_AGENT * key, **options)
+    return CorridorEnv(config.map, **options)
 
 
 def die_with_parent() -> None:
@@ -71,7 +77,7 @@ def run_agent(key: int, seed: int, config: TrainConfig, link: AgentLink, stop: A
     """The agent's main loop, until ``stop`` is set (the entry point of an agent process)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C reaches the whole group; the server stops us
     die_with_parent()
-    env = make_env(config)
+    env = make_env(config, key)
     rng = np.random.default_rng(seed)
     try:
         _loop(env, rng, seed, config.unroll, link, stop, key)
@@ -80,9 +86,7 @@ def run_agent(key: int, seed: int, config: TrainConfig, link: AgentLink, stop: A
         env.close()
 
 
-def _loop(
-    env: NavEnvBase, rng: np.random.Generator, seed: int, unroll: int, link: AgentLink, stop: Any, key: int
-) -> None:
+def _loop(env: gym.Env, rng: np.random.Generator, seed: int, unroll: int, link: AgentLink, stop: Any, key: int) -> None:
     obs, info = env.reset(seed=seed)
     state = zero_state()
     episode_reward, episode_length = 0.0, 0

@@ -50,7 +50,8 @@ def load_trained(run_dir: Path, checkpoint: Path | None = None, device: str = "c
     return net, config
 
 
-def _tensors(obs: dict[str, np.ndarray], device: str) -> list[torch.Tensor]:
+def observation_tensors(obs: dict[str, np.ndarray], device: str) -> list[torch.Tensor]:
+    """One observation as the network's (T=1, B=1, ...) inputs."""
     keys = ("rgb", "prev_reward", "velocity", "prev_action")
     return [torch.from_numpy(np.asarray(obs[k]))[None, None].to(device) for k in keys]
 
@@ -93,7 +94,7 @@ def evaluate(
         total, done = 0.0, False
         while not done:
             with torch.inference_mode():
-                out, state = net(*_tensors(obs, device), state)
+                out, state = net(*observation_tensors(obs, device), state)
             probs = torch.softmax(out.logits[0, 0], -1).double().cpu().numpy()
             true_depth = info["depth_label"]
             predicted_depth = None

@@ -63,6 +63,7 @@ def ros_drive(
     device: Annotated[str, typer.Option(help="torch device")] = "cpu",
 ) -> None:
     """Drive with a trained policy on live topics (camera, odometry, scan in; /cmd_vel out) until a wall is hit."""
+    from navga3c.ga3c.checkpoint import CheckpointError
     from navga3c.ros import RosError
     from navga3c.ros.drive import Driver, load_policy
 
@@ -70,7 +71,7 @@ def ros_drive(
         trained = load_policy(run_dir, device)
         driver = Driver(master, sim=trained.sim, reward=trained.reward)
         result = driver.drive(trained, steps, period)
-    except (RosError, NotImplementedError, FileNotFoundError, ValueError) as err:
+    except (RosError, CheckpointError, FileNotFoundError, ValueError) as err:
         raise _fail(str(err)) from None
     typer.echo(
         f"drove {result.steps} steps, {result.distance:.2f} m, reward {sum(result.rewards):.2f}"

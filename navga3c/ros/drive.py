@@ -51,10 +51,20 @@ class TrainedPolicy:
 
 
 def load_policy(run_dir: Path, device: str = "cpu") -> TrainedPolicy:
-    """The policy of a training run's latest checkpoint (to be written with the trainer's checkpoint format)."""
-    raise NotImplementedError(
-        f"cannot drive with {run_dir}: navga3c.ros.drive.load_policy does not read training checkpoints yet"
-    )
+    """The greedy policy of a training run's latest checkpoint, with the camera size it was trained on."""
+    import torch
+
+    from navga3c.ga3c.evaluate import load_trained, observation_tensors
+
+    net, config = load_trained(run_dir, device=device)
+
+    def policy(obs: dict[str, np.ndarray], state: Any) -> tuple[int, Any]:
+        with torch.inference_mode():
+            out, state = net(*observation_tensors(obs, device), state)
+        return int(out.logits[0, 0].argmax()), state
+
+    sim = SimConfig(image_width=config.image_size, image_height=config.image_size)
+    return TrainedPolicy(policy, net.initial_state(1, device), sim=sim)
 
 
 @dataclass
