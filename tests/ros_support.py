@@ -14,10 +14,10 @@ import shutil
 import time
 import traceback
 from collections.abc import Callable, Iterator
-from pathlib import Path
 from typing import Any
 
 import pytest
+from procs import alive
 
 
 def require_ros() -> None:
@@ -38,19 +38,10 @@ def require_ros() -> None:
 STARTED: set[int] = set()  # pids of the ROS processes the tests of this session started
 
 
-def running(pid: int) -> bool:
-    """Whether ``pid`` runs (a zombie counts as gone)."""
-    try:
-        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
-    except OSError:
-        return False
-    return state != "Z"
-
-
 def wait_gone(pids: set[int] | list[int], seconds: float = 10.0) -> set[int]:
     """The pids still running after waiting up to ``seconds`` for all to end."""
     deadline = time.monotonic() + seconds
-    while (left := {pid for pid in pids if running(pid)}) and time.monotonic() < deadline:
+    while (left := alive(set(pids))) and time.monotonic() < deadline:
         time.sleep(0.05)
     return left
 

@@ -1,11 +1,13 @@
 """The GA3C system for real: agent processes, predictor and trainer threads, checkpoints, faults."""
 
+import contextlib
 import os
 import signal
 import subprocess
 import sys
 import threading
 import time
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -57,23 +59,29 @@ def test_trains_checkpoints_resumes_and_leaves_no_process(tmp_path: Path):
     assert own_descendants() <= before
 
 
-def test_a_killed_agent_is_replaced_and_training_goes_on(tmp_path: Path):
-    config = TrainConfig(model="none", frames=10**9, time_limit=60, **SMALL)
-    ga3c = GA3C(config, tmp_path / "run")
+@contextlib.contextmanager
+def training_in_background(run_dir: Path) -> Iterator[GA3C]:
+    """A GA3C run of up to a minute in a thread, stopped when the block ends."""
+    ga3c = GA3C(TrainConfig(model="none", frames=10**9, time_limit=60, **SMALL), run_dir)
     thread = threading.Thread(target=ga3c.run)
     thread.start()
     try:
-        assert wait_for(lambda: ga3c.stats.updates >= 2, 40), "training started"
+        assert wait_for(lambda: ga3c.stats.updates >= 1, 40), "training started"
+        yield ga3c
+    finally:
+        ga3c.request_stop()
+        thread.join(timeout=30)
+    assert not thread.is_alive()
+
+
+def test_a_killed_agent_is_replaced_and_training_goes_on(tmp_path: Path):
+    with training_in_background(tmp_path / "run") as ga3c:
         victim = ga3c.agents[0].process.pid
         os.kill(victim, signal.SIGKILL)
         assert wait_for(lambda: ga3c.agent_restarts == 1, 10)
         assert victim not in {a.process.pid for a in ga3c.agents} and len(ga3c.agents) == 2
         frames = ga3c.stats.frames
         assert wait_for(lambda: ga3c.stats.frames > frames + 100, 30), "training goes on"
-    finally:
-        ga3c.request_stop()
-        thread.join(timeout=30)
-    assert not thread.is_alive()
     assert not alive({victim})
 
 
@@ -170,23 +178,21 @@ def test_bad_config_values_are_refused():
 
 
 def test_dynamic_adjustment_keeps_changes_that_help_and_undoes_the_others():
+    def steps(a: Counts, b: Counts) -> int:
+        return sum(abs(x - y) for x, y in zip(vars(a).values(), vars(b).values(), strict=True))
+
     adjuster = CountAdjuster(seed=0)
     start = Counts(3, 2, 2)
     first = adjuster.next_counts(400.0, start)
-    assert sum(abs(getattr(first, k) - getattr(start, k)) for k in ("agents", "predictors", "trainers")) == 1
+    assert steps(first, start) == 1
     better = adjuster.next_counts(500.0, first)  # the change helped: keep it and try another from there
-    assert sum(abs(getattr(better, k) - getattr(first, k)) for k in ("agents", "predictors", "trainers")) <= 1
+    assert steps(better, first) <= 1
     worse = adjuster.next_counts(100.0, better)  # this one hurt: go back to `first`, then try one step from it
-    assert sum(abs(getattr(worse, k) - getattr(first, k)) for k in ("agents", "predictors", "trainers")) <= 1
+    assert steps(worse, first) <= 1
 
 
 def test_counts_change_while_training(tmp_path: Path):
-    config = TrainConfig(model="none", frames=10**9, time_limit=60, **SMALL)
-    ga3c = GA3C(config, tmp_path / "run")
-    thread = threading.Thread(target=ga3c.run)
-    thread.start()
-    try:
-        assert wait_for(lambda: ga3c.stats.updates >= 1, 40)
+    with training_in_background(tmp_path / "run") as ga3c:
         old = [a.process.pid for a in ga3c.agents]
         ga3c.set_counts(Counts(3, 2, 2))
         assert ga3c.counts == Counts(3, 2, 2) and all(t.is_alive() for t in ga3c.predictors + ga3c.trainers)
@@ -194,7 +200,3 @@ def test_counts_change_while_training(tmp_path: Path):
         assert ga3c.counts == Counts(1, 1, 1) and not alive(set(old[1:]))
         updates = ga3c.stats.updates
         assert wait_for(lambda: ga3c.stats.updates > updates, 30), "training goes on with one of each"
-    finally:
-        ga3c.request_stop()
-        thread.join(timeout=30)
-    assert not thread.is_alive()

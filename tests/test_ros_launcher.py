@@ -11,7 +11,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from ros_support import in_process, no_ros_process_survives, require_ros, running, started, wait_gone  # noqa: F401
+from procs import alive
+from ros_support import in_process, no_ros_process_survives, require_ros, started, wait_gone  # noqa: F401
 
 require_ros()
 
@@ -171,7 +172,7 @@ def test_nothing_survives_a_killed_parent(tmp_path: Path):
     parent = subprocess.Popen([sys.executable, "-c", code, str(tmp_path)], stdout=subprocess.PIPE, text=True)
     try:
         pids = started([int(pid) for pid in parent.stdout.readline().split()])
-        assert len(pids) == 2 and all(running(pid) for pid in pids)
+        assert len(pids) == 2 and alive(set(pids)) == set(pids)
     finally:
         parent.kill()
         parent.wait()
