@@ -221,12 +221,14 @@ def plot(
     seeds: SeedsOption = 3,
     out: Annotated[Path, typer.Option(help="folder for the PNGs")] = Path("docs/figures"),
     window: Annotated[int, typer.Option(help="episodes in the trailing mean")] = 50,
+    run: Annotated[Path | None, typer.Option(help="plot this one run folder's learning curve instead")] = None,
 ) -> None:
     """The paper's Fig. 5 (a: single tasks, b: two tasks) and all eight models: reward and distance per
-    episode against episodes and frames, mean ± s.d. over seeds."""
-    from navga3c.experiments.plots import plot_figures
+    episode against episodes and frames, mean ± s.d. over seeds; or one run's curve (--run)."""
+    from navga3c.experiments.plots import plot_figures, plot_run
 
-    for path in plot_figures(root, seeds, out, window):
+    paths = [plot_run(run, out / f"{run.name}.png", window)] if run else plot_figures(root, seeds, out, window)
+    for path in paths:
         typer.echo(f"wrote {path}")
 
 

@@ -90,3 +90,27 @@ def plot_figures(root: Path, seeds: int, out_dir: Path, window: int = 50) -> lis
         plt.close(fig)
         written.append(path)
     return written
+
+
+def plot_run(run_dir: Path, out: Path, window: int = 50) -> Path:
+    """The learning curve of one run: reward and distance per episode against frames and against minutes."""
+    from navga3c.experiments.runs import read_seconds
+
+    episodes = read_episodes(run_dir)
+    seconds = read_seconds(run_dir)
+    fig, axes = plt.subplots(2, 2, figsize=(13, 7), sharex="col")
+    for row, metric in enumerate(METRICS):
+        values = getattr(episodes, metric)
+        for col, x in enumerate((episodes.frames, seconds / 60)):
+            axes[row, col].plot(x, values, ".", ms=2, alpha=0.25, color="grey")
+            axes[row, col].plot(x, smooth(values, window), lw=1.8)
+            axes[row, col].grid(alpha=0.3)
+        axes[row, 0].set_ylabel(METRICS[metric])
+    axes[1, 0].set_xlabel("frames")
+    axes[1, 1].set_xlabel("minutes of training")
+    fig.suptitle(f"{run_dir.name}: each episode (dots) and the trailing mean of {window}")
+    fig.tight_layout()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out

@@ -39,6 +39,12 @@ def read_episodes(run_dir: Path) -> Episodes:
     )
 
 
+def read_seconds(run_dir: Path) -> np.ndarray:
+    """Wall-clock seconds of training at the end of each episode."""
+    with (run_dir / "episodes.csv").open() as f:
+        return np.array([float(r["seconds"]) for r in csv.DictReader(f)])
+
+
 def trained_frames(run_dir: Path) -> int:
     """Frames in the run's latest checkpoint (0 if it has none)."""
     try:
