@@ -22,15 +22,19 @@ def test_training_over_ros_multimaster_trains_and_leaves_no_process(tmp_path: Pa
     ga3c = GA3C(config, tmp_path / "run")
     before = descendants(os.getpid())
     commands: dict[int, str] = {}
+    most = {"rosmaster": 0, "navga3c.ros.sim_node": 0}  # the most running at once
     thread = threading.Thread(target=ga3c.run)
     thread.start()
     while thread.is_alive():
-        for pid in descendants(os.getpid()) - before - set(commands):
+        running = descendants(os.getpid()) - before
+        for pid in running - set(commands):
             with contextlib.suppress(OSError):  # a process that ended in between
                 commands[pid] = Path(f"/proc/{pid}/cmdline").read_bytes().replace(b"\0", b" ").decode()
+        for name in most:
+            most[name] = max(most[name], sum(name in commands.get(pid, "") for pid in alive(running)))
         time.sleep(0.3)
     thread.join()
     assert ga3c.stats.frames >= 300 and ga3c.stats.updates > 0
-    assert sum("rosmaster" in c for c in commands.values()) == 2, "one master per agent"
-    assert sum("navga3c.ros.sim_node" in c for c in commands.values()) == 2, "one simulator node per master"
+    # A master that finds its port taken exits and the launcher tries the next port, so count those at once.
+    assert most == {"rosmaster": 2, "navga3c.ros.sim_node": 2}, "one master and one simulator node per agent"
     assert not wait_gone(set(commands)), f"left behind: {[commands[p] for p in alive(set(commands))]}"

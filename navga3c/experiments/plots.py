@@ -51,6 +51,8 @@ def _by_episodes(runs: list[Episodes], metric: str, window: int) -> np.ndarray:
 
 
 def _band(ax: plt.Axes, x: np.ndarray, curves: np.ndarray, label: str) -> None:
+    seen = ~np.isnan(curves).all(axis=0)  # frames no seed has reached yet stay blank
+    x, curves = x[seen], curves[:, seen]
     mean, std = np.nanmean(curves, axis=0), np.nanstd(curves, axis=0)
     line = ax.plot(x, mean, label=f"{label} (n={len(curves)})", lw=1.5)[0]
     ax.fill_between(x, mean - std, mean + std, color=line.get_color(), alpha=0.2, lw=0)
