@@ -7,8 +7,6 @@ episode end (DESIGN §4), so the trainers pad the short ones and mask the paddin
 
 from __future__ import annotations
 
-import contextlib
-import ctypes
 import signal
 from typing import Any
 
@@ -18,9 +16,8 @@ import numpy as np
 from navga3c.envs.nav_env import CorridorEnv
 from navga3c.ga3c.config import TrainConfig
 from navga3c.ga3c.link import AgentLink, EpisodeReport, Observation, Rollout, State
+from navga3c.lifetime import die_with_parent
 from navga3c.model import LSTM1_SIZE, LSTM2_SIZE
-
-PR_SET_PDEATHSIG = 1
 
 
 def zero_state() -> State:
@@ -40,12 +37,6 @@ def make_env(config: TrainConfig, key: int) -> gym.Env:
 
         return ManagedRosEnv(config.map, base_port=ROS_BASE_PORT + ROS_PORTS_PER_AGENT * key, **options)
     return CorridorEnv(config.map, **options)
-
-
-def die_with_parent() -> None:
-    """Ask Linux to end this process when the process that started it dies, even by SIGKILL."""
-    with contextlib.suppress(OSError):  # not Linux: the stop event and queue timeouts still end the agent
-        ctypes.CDLL("libc.so.6", use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
 
 
 class _RolloutBuffer:
@@ -73,10 +64,10 @@ class _RolloutBuffer:
         )
 
 
-def run_agent(key: int, seed: int, config: TrainConfig, link: AgentLink, stop: Any) -> None:
-    """The agent's main loop, until ``stop`` is set (the entry point of an agent process)."""
+def run_agent(key: int, seed: int, config: TrainConfig, link: AgentLink, stop: Any, server: int) -> None:
+    """The agent's main loop, until ``stop`` is set (the entry point of the process the ``server`` pid started)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C reaches the whole group; the server stops us
-    die_with_parent()
+    die_with_parent(server)
     env = make_env(config, key)
     rng = np.random.default_rng(seed)
     try:

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import copy
 import multiprocessing as mp
+import os
 import random
 import signal
 import threading
@@ -122,7 +123,10 @@ class GA3C:
         stop = self._ctx.Event()
         seed = self.config.seed * 100_003 + key
         process = self._ctx.Process(
-            target=run_agent, args=(key, seed, self.config, link, stop), name=f"navga3c-agent-{key}", daemon=True
+            target=run_agent,
+            args=(key, seed, self.config, link, stop, os.getpid()),
+            name=f"navga3c-agent-{key}",
+            daemon=True,
         )
         process.start()
         return AgentHandle(key, process, stop)

@@ -15,7 +15,6 @@ simulator node, reconnects, and training goes on.
 
 from __future__ import annotations
 
-import ctypes
 import logging
 import os
 import shutil
@@ -32,6 +31,7 @@ from typing import Any
 import gymnasium as gym
 
 from navga3c.envs.nav_env import make_sim_config
+from navga3c.lifetime import die_with_parent
 from navga3c.ros import RosError
 from navga3c.ros.env import RosNavEnv
 from navga3c.ros.interface import Topics
@@ -43,17 +43,8 @@ from navga3c.sim.scene import SimConfig
 DEFAULT_BASE_PORT = 11411  # not ROS's 11311, to leave a user's roscore alone
 MAX_PORT_TRIES = 50
 STOP_TIMEOUT = 5.0
-PR_SET_PDEATHSIG = 1
 
 log = logging.getLogger(__name__)
-_prctl = ctypes.CDLL(None, use_errno=True).prctl  # resolved here, not in the forked child
-
-
-def _die_with_parent(parent: int) -> None:
-    """In the child, before exec: be SIGKILLed when the parent dies; exit if it already has."""
-    _prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
-    if os.getppid() != parent:
-        os._exit(1)
 
 
 class RosProcess:
@@ -70,7 +61,7 @@ class RosProcess:
                 stdout=out,
                 stderr=subprocess.STDOUT,
                 start_new_session=True,
-                preexec_fn=lambda: _die_with_parent(parent),
+                preexec_fn=lambda: die_with_parent(parent),
             )
         self.pid = self.popen.pid
 
