@@ -202,8 +202,11 @@ class GA3C:
     def save_checkpoint(self) -> Path:
         shared = self.shared
         with shared.lock:
+            weights = {k: v.detach().clone() for k, v in shared.net.state_dict().items()}
+            if not all(bool(torch.isfinite(v).all()) for v in weights.values()):
+                raise TrainingError(f"weights are not finite at update {shared.version}: no checkpoint written")
             payload = {
-                "model": {k: v.detach().clone() for k, v in shared.net.state_dict().items()},
+                "model": weights,
                 "optimizer": copy.deepcopy(shared.optimizer.state_dict()),
                 "updates": shared.version,
             }

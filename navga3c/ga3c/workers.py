@@ -199,8 +199,6 @@ class Trainer(Worker):
             if not torch.isfinite(grad_norm):
                 raise NonFiniteLoss(f"gradient norm is {grad_norm.item()} at update {shared.version}")
             shared.optimizer.step()
-            if not all(bool(torch.isfinite(p).all()) for p in shared.net.parameters()):
-                raise NonFiniteLoss(f"weights became non-finite at update {shared.version}; lower the learning rate")
             shared.version += 1
             version = shared.version
         real = batch.versions >= 0
