@@ -1,7 +1,7 @@
 """Training configuration: the paper's settings as defaults, the rest chosen here and documented.
 
 From the paper (§II-C): 3 agents, 2 predictors, 2 trainers; training batch 50; RMSProp without momentum,
-learning rate 0.0005. Not in the paper (our choices): unroll length 20, discount 0.99, entropy weight 0.01,
+learning rate 0.0005. Not in the paper (our choices): unroll length 20, discount 0.99, entropy weight 0.001,
 value-loss weight 0.5, RMSProp decay 0.99 and ε 0.1 (GA3C's), gradient-norm clip 40, image 84 × 84,
 control period 0.1 s and episode limit 2,000 steps, 40 m (env defaults). ``train_batch`` counts frames, as
 GA3C's TRAINING_MIN_BATCH_SIZE does: a trainer concatenates whole rollouts until it holds at least 50.
@@ -41,7 +41,7 @@ class TrainConfig(BaseModel):
     predict_batch: int | None = Field(None, ge=1, description="largest prediction batch (default: agents)")
 
     gamma: float = Field(0.99, gt=0, le=1)
-    entropy_beta: float = Field(0.01, ge=0)
+    entropy_beta: float = Field(0.001, ge=0)
     value_weight: float = Field(0.5, ge=0)
     log_epsilon: float = Field(1e-6, gt=0)
     lr: float = Field(5e-4, gt=0)

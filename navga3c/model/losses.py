@@ -18,7 +18,7 @@ from navga3c.model.presets import AuxWeights
 @dataclass(frozen=True)
 class LossConfig:
     gamma: float = 0.99
-    entropy_beta: float = 0.01
+    entropy_beta: float = 0.001
     value_weight: float = 0.5
     log_epsilon: float = 1e-6
 
