@@ -51,26 +51,37 @@ def bench_train(
     agents: Annotated[int, typer.Option(help="agent processes")] = 3,
     predictors: Annotated[int, typer.Option(help="predictor threads")] = 2,
     trainers: Annotated[int, typer.Option(help="trainer threads")] = 2,
+    robots: Annotated[int, typer.Option(help="robots per agent process")] = 1,
     seconds: Annotated[float, typer.Option(help="measured seconds of each training run")] = 60.0,
     warmup: Annotated[float, typer.Option(help="seconds of each training run before measuring")] = 20.0,
     try_counts: Annotated[
-        list[str] | None, typer.Option("--try", help="more counts to run, AGENTS,PREDICTORS,TRAINERS (repeatable)")
+        list[str] | None,
+        typer.Option("--try", help="more counts to run, AGENTS,PREDICTORS,TRAINERS[,ROBOTS] (repeatable)"),
     ] = None,
     json_path: JsonOption = None,
 ) -> None:
     """Training frames/s against the bound cores / (env + prediction + training ms per frame)."""
+    from pydantic import ValidationError
+
     from navga3c.bench.train_bench import main
     from navga3c.ga3c.config import TrainConfig
-    from navga3c.ga3c.server import Counts
 
-    config = TrainConfig(model=model, image_size=image_size, agents=agents, predictors=predictors, trainers=trainers)
+    fields = ("agents", "predictors", "trainers", "robots_per_agent")
+    config = TrainConfig(
+        model=model, image_size=image_size, agents=agents, predictors=predictors, trainers=trainers,
+        robots_per_agent=robots,
+    )  # fmt: skip
     extra = []
     for item in try_counts or []:
         try:
-            extra.append(Counts(*(int(v) for v in item.split(","))))
-        except (TypeError, ValueError):
-            raise _fail(f"--try {item!r}: expected AGENTS,PREDICTORS,TRAINERS such as 4,1,1", 2) from None
-    main(json_path, config, seconds=seconds, warmup=warmup, extra_counts=extra)
+            values = [int(v) for v in item.split(",")]
+            if len(values) not in (3, 4):
+                raise ValueError
+            extra.append(TrainConfig(**{**config.model_dump(), **dict(zip(fields, values, strict=False))}))
+        except (ValueError, ValidationError):
+            expected = "AGENTS,PREDICTORS,TRAINERS[,ROBOTS] such as 4,1,1 or 2,1,1,4"
+            raise _fail(f"--try {item!r}: expected {expected}", 2) from None
+    main(json_path, config, seconds=seconds, warmup=warmup, extra_configs=extra)
 
 
 def _fail(message: str, code: int = 1) -> typer.Exit:
@@ -100,6 +111,7 @@ def train(
     agents: Annotated[int | None, typer.Option(help="agent processes [3]")] = None,
     predictors: Annotated[int | None, typer.Option(help="predictor threads [2]")] = None,
     trainers: Annotated[int | None, typer.Option(help="trainer threads [2]")] = None,
+    robots: Annotated[int | None, typer.Option(help="robots per agent process [1]")] = None,
     dynamic: Annotated[bool | None, typer.Option(help="GA3C's dynamic adjustment of the counts")] = None,
     image_size: Annotated[int | None, typer.Option(help="square camera image side [84]")] = None,
     seed: Annotated[int | None, typer.Option(help="random seed [0]")] = None,
@@ -122,8 +134,8 @@ def train(
 
     given = {
         "model": model, "map": map, "frames": frames, "agents": agents, "predictors": predictors,
-        "trainers": trainers, "dynamic": dynamic, "image_size": image_size, "seed": seed, "device": device,
-        "backend": backend, "time_limit": None if minutes is None else minutes * 60,
+        "trainers": trainers, "robots_per_agent": robots, "dynamic": dynamic, "image_size": image_size,
+        "seed": seed, "device": device, "backend": backend, "time_limit": None if minutes is None else minutes * 60,
     }  # fmt: skip
     overrides = {k: v for k, v in given.items() if v is not None} | _parse_sets(set_)
     try:

@@ -28,8 +28,8 @@ grid: |
 """
 
 
-def collect(env: CorridorEnv, unroll: int, rollouts: int):
-    """Run the agent loop against a real predictor until ``rollouts`` rollouts arrived."""
+def collect(envs: list[CorridorEnv], unroll: int, rollouts: int):
+    """Run the agent loop over ``envs`` against a real predictor until ``rollouts`` rollouts arrived."""
     config = TrainConfig(model="d2p", image_size=32)
     torch.manual_seed(0)
     shared = SharedModel(config, torch.device("cpu"))
@@ -51,7 +51,7 @@ def collect(env: CorridorEnv, unroll: int, rollouts: int):
 
     consumer = threading.Thread(target=consume)
     consumer.start()
-    _loop(env, np.random.default_rng(0), 0, unroll, agent_link, stop, 0)
+    _loop(envs, np.random.default_rng(0), 0, unroll, agent_link, stop, 0)
     consumer.join(timeout=10)
     predictor.stop_event.set()
     predictor.join(timeout=10)
@@ -69,10 +69,24 @@ def _final_state(net, rollout) -> LSTMState:
     return out, final
 
 
-def test_state_is_carried_between_rollouts_and_zeroed_at_episode_end():
-    env = CorridorEnv("corridor", image_size=32, max_steps=7)
-    net, rollouts, reports = collect(env, unroll=3, rollouts=6)
-    assert [len(r) for r in rollouts] == [3, 3, 1, 3, 3, 1], "rollouts are cut at the episode end"
+@pytest.mark.parametrize("robots", [1, 3])
+def test_state_is_carried_between_rollouts_and_zeroed_at_episode_end(robots: int):
+    envs = [CorridorEnv("corridor", image_size=32, max_steps=7) for _ in range(robots)]
+    net, got, reports = collect(envs, unroll=3, rollouts=6 * robots)
+    assert sorted({r.robot for r in got}) == list(range(robots))
+    for robot in range(robots):
+        rollouts = [r for r in got if r.robot == robot]
+        assert [len(r) for r in rollouts][:6] == [3, 3, 1, 3, 3, 1], "rollouts are cut at the episode end"
+        check_robot(net, rollouts[:6])
+    assert sorted(r.agent for r in reports) == sorted(list(range(robots)) * 2)
+    assert {r.length for r in reports} == {7} and not any(r.collision for r in reports)
+    if robots > 1:
+        assert not np.array_equal(got[0].actions, got[1].actions), "robots sample their own actions"
+    for env in envs:
+        env.close()
+
+
+def check_robot(net, rollouts) -> None:
     starts = [0, 3]
     for i, rollout in enumerate(rollouts):
         is_zero = all(not s.any() for s in rollout.initial_state)
@@ -86,18 +100,16 @@ def test_state_is_carried_between_rollouts_and_zeroed_at_episode_end():
             next_out, _ = _final_state(net, after)
             assert before.bootstrap == pytest.approx(next_out.value[0, 0].item(), rel=1e-4, abs=1e-5)
     assert rollouts[2].bootstrap != 0, "a truncated episode bootstraps from V"
-    assert [r.length for r in reports] == [7, 7] and not any(r.collision for r in reports)
     # prev_action of the first step of an episode is all zeros; later steps carry the taken action.
     assert rollouts[0].prev_action[0].sum() == 0
     np.testing.assert_array_equal(rollouts[0].prev_action[1].argmax(), rollouts[0].actions[0])
-    env.close()
 
 
 def test_a_collision_ends_the_rollout_with_zero_bootstrap(tmp_path: Path):
     path = tmp_path / "wall.yaml"
     path.write_text(WALL_AHEAD)
     env = CorridorEnv(path, image_size=32, max_steps=100)
-    _, rollouts, reports = collect(env, unroll=10, rollouts=2)
+    _, rollouts, reports = collect([env], unroll=10, rollouts=2)
     for rollout in rollouts:
         assert len(rollout) < 10 and rollout.bootstrap == 0.0
         assert rollout.rewards[-1] == -env.reward_config.collision_penalty

@@ -23,7 +23,15 @@ from navga3c.ga3c.server import GA3C, CountAdjuster, Counts, TrainingError, reso
 from navga3c.ga3c.stats import Stats
 from navga3c.ga3c.workers import NonFiniteLoss, SharedModel, Trainer, collate
 
-SMALL = {"image_size": 32, "agents": 2, "predictors": 1, "trainers": 1, "log_every": 1.0, "unroll": 10}
+SMALL = {
+    "image_size": 32,
+    "agents": 2,
+    "robots_per_agent": 2,
+    "predictors": 1,
+    "trainers": 1,
+    "log_every": 1.0,
+    "unroll": 10,
+}
 
 
 def wait_for(condition, seconds: float) -> bool:

@@ -23,13 +23,14 @@ from navga3c.bench.env_bench import parallel_steps_per_second
 from navga3c.envs import env_id
 from navga3c.ga3c.config import TrainConfig
 from navga3c.ga3c.link import Rollout, ServerLink
-from navga3c.ga3c.server import GA3C, Counts
+from navga3c.ga3c.server import GA3C
 from navga3c.ga3c.stats import Stats
 from navga3c.ga3c.workers import SharedModel, Trainer, collate
 from navga3c.model import LSTM1_SIZE, LSTM2_SIZE
 from navga3c.model.network import NavGA3CNet
 
 CLOCK_TICKS = os.sysconf("SC_CLK_TCK")
+COUNT_FIELDS = ("agents", "predictors", "trainers", "robots_per_agent")
 
 
 def prediction_ms_per_frame(net: NavGA3CNet, size: int, batch: int, repeats: int = 200) -> float:
@@ -115,25 +116,26 @@ def training_run(config: TrainConfig, seconds: float, warmup: float) -> dict[str
 
 
 def bench_train(
-    config: TrainConfig, seconds: float = 60.0, warmup: float = 20.0, extra_counts: list[Counts] | None = None
+    config: TrainConfig, seconds: float = 60.0, warmup: float = 20.0, extra_configs: list[TrainConfig] | None = None
 ) -> tuple[list[dict[str, Any]], dict[str, Any]]:
+    """The measurements (a)–(d) of the module docstring; ``extra_configs`` are further counts to run."""
     torch.set_num_threads(config.torch_threads)
     cores = os.cpu_count() or 1
     size = config.image_size
     env_fps = parallel_steps_per_second(env_id("corridor"), size, cores, seconds=10)
     env_ms = cores / env_fps * 1e3  # per step of one core, under the same load as training
     net = NavGA3CNet(size, size, aux=config.aux)
-    batches = sorted({1, max(1, config.agents // 2), config.agents})
+    robots = config.robots_per_agent
+    batches = sorted({robots, robots * max(1, config.agents // 2), robots * config.agents})
     predict = {b: prediction_ms_per_frame(net, size, b) for b in batches}
     predict_ms = min(predict.values())
     train_ms, train_frames = training_ms_per_frame(config)
     bound_fps = cores / (env_ms + predict_ms + train_ms) * 1e3
     rows: list[dict[str, Any]] = []
-    for counts in [Counts(config.agents, config.predictors, config.trainers), *(extra_counts or [])]:
-        run_config = config.model_copy(update=vars(counts))
+    for run_config in [config, *(extra_configs or [])]:
         result = training_run(run_config, seconds, warmup)
         rows.append(
-            {"agents": counts.agents, "predictors": counts.predictors, "trainers": counts.trainers}
+            {k: getattr(run_config, k) for k in COUNT_FIELDS}
             | {k: float(v) for k, v in result.items()}
             | {"ratio_to_bound": result["train_fps"] / bound_fps}
         )
@@ -152,7 +154,7 @@ def bench_train(
         "ratio_to_bound": rows[0]["ratio_to_bound"],
         "cpu_cores_busy": rows[0]["cpu_cores_busy"],
         "policy_lag_mean": rows[0]["policy_lag"],
-        "best_counts": {k: best[k] for k in ("agents", "predictors", "trainers")},
+        "best_counts": {k: best[k] for k in COUNT_FIELDS},
         "best_train_fps": best["train_fps"],
     }
     return rows, summary

@@ -1,8 +1,12 @@
-"""GA3C agent process: runs one environment, asks the predictors for actions, hands rollouts to the trainers.
+"""GA3C agent process: drives several robots, asks the predictors for their actions in one request, hands
+rollouts to the trainers.
 
-The agent carries its LSTM state: it sends it with each prediction request, stores it at the start of
-each rollout, and zeroes it when an episode ends. A rollout never spans two episodes: it is cut at the
-episode end (DESIGN §4), so the trainers pad the short ones and mask the padding.
+Each robot is an independent environment; the agent steps them one after another and sends all their
+observations in one prediction request, so the cost of a round trip to the predictors is shared by the
+robots of a process (DESIGN §5) and the predictors see larger batches. The agent carries each robot's
+LSTM state: it sends it with each request, stores it at the start of each rollout, and zeroes it when
+an episode ends. A rollout never spans two episodes: it is cut at the episode end (DESIGN §4), so the
+trainers pad the short ones and mask the padding.
 """
 
 from __future__ import annotations
@@ -15,104 +19,159 @@ import numpy as np
 
 from navga3c.envs.nav_env import CorridorEnv
 from navga3c.ga3c.config import TrainConfig
-from navga3c.ga3c.link import AgentLink, EpisodeReport, Observation, Rollout, State
+from navga3c.ga3c.link import AgentLink, EpisodeReport, Observation, Prediction, Rollout, State
 from navga3c.lifetime import die_with_parent
 from navga3c.model import LSTM1_SIZE, LSTM2_SIZE
-
-
-def zero_state() -> State:
-    z1, z2 = np.zeros(LSTM1_SIZE, np.float32), np.zeros(LSTM2_SIZE, np.float32)
-    return z1, z1.copy(), z2, z2.copy()
-
 
 ROS_BASE_PORT, ROS_PORTS_PER_AGENT = 11411, 10
 
 
-def make_env(config: TrainConfig, key: int) -> gym.Env:
-    """The environment of agent ``key``: the embedded simulator, or a simulator behind its own ROS master
-    (the paper's ROS multimaster), which is restarted on a fresh master if it dies."""
+def zero_state(robots: int) -> State:
+    z1, z2 = np.zeros((robots, LSTM1_SIZE), np.float32), np.zeros((robots, LSTM2_SIZE), np.float32)
+    return z1, z1.copy(), z2, z2.copy()
+
+
+def make_env(config: TrainConfig, robot: int) -> gym.Env:
+    """The environment of ``robot`` (a number unique in the run): the embedded simulator, or a simulator
+    behind its own ROS master (the paper's ROS multimaster), which is restarted on a fresh master if it dies."""
     options = {"image_size": config.image_size, "max_steps": config.max_steps, "random_start": config.random_start}
     if config.backend == "ros":
         from navga3c.ros.launcher import ManagedRosEnv  # imports rospy: only for the ROS backend
 
-        return ManagedRosEnv(config.map, base_port=ROS_BASE_PORT + ROS_PORTS_PER_AGENT * key, **options)
+        return ManagedRosEnv(config.map, base_port=ROS_BASE_PORT + ROS_PORTS_PER_AGENT * robot, **options)
     return CorridorEnv(config.map, **options)
 
 
+def sample_actions(probs: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """One action per row of ``probs`` (R, actions), by inverse transform sampling."""
+    cdf = np.cumsum(probs, axis=1, dtype=np.float64)
+    u = rng.random(len(probs)) * cdf[:, -1]
+    return np.minimum((cdf < u[:, None]).sum(axis=1), probs.shape[1] - 1)
+
+
 class _RolloutBuffer:
-    def __init__(self, initial_state: State) -> None:
-        self.initial_state = initial_state
-        self.steps: list[tuple[Observation, int, float, np.ndarray, int, int]] = []
+    """The steps of one robot's rollout in preallocated arrays."""
+
+    def __init__(self, robot: int, initial_state: State, unroll: int, obs: Observation, depth_cells: int) -> None:
+        self.robot, self.initial_state = robot, initial_state
+        self.length = 0
+        self.obs = {k: np.empty((unroll, *v.shape), v.dtype) for k, v in obs.items()}
+        self.actions = np.empty(unroll, np.int64)
+        self.rewards = np.empty(unroll, np.float32)
+        self.depth = np.empty((unroll, depth_cells), np.int64)
+        self.position = np.empty(unroll, np.int64)
+        self.versions = np.empty(unroll, np.int64)
 
     def add(self, obs: Observation, action: int, reward: float, info: dict[str, Any], version: int) -> None:
-        self.steps.append((obs, action, reward, info["depth_label"].reshape(-1), info["position_label"], version))
+        t = self.length
+        for k, v in obs.items():
+            self.obs[k][t] = v
+        self.actions[t], self.rewards[t], self.versions[t] = action, reward, version
+        self.depth[t] = info["depth_label"].reshape(-1)
+        self.position[t] = info["position_label"]
+        self.length += 1
 
     def build(self, bootstrap: float) -> Rollout:
-        obs, actions, rewards, depth, position, versions = zip(*self.steps, strict=True)
+        n = self.length
         return Rollout(
-            rgb=np.stack([o["rgb"] for o in obs]),
-            prev_reward=np.stack([o["prev_reward"] for o in obs]),
-            velocity=np.stack([o["velocity"] for o in obs]),
-            prev_action=np.stack([o["prev_action"] for o in obs]),
-            actions=np.array(actions, dtype=np.int64),
-            rewards=np.array(rewards, dtype=np.float32),
-            depth=np.stack(depth).astype(np.int64),
-            position=np.array(position, dtype=np.int64),
-            versions=np.array(versions, dtype=np.int64),
+            rgb=self.obs["rgb"][:n],
+            prev_reward=self.obs["prev_reward"][:n],
+            velocity=self.obs["velocity"][:n],
+            prev_action=self.obs["prev_action"][:n],
+            actions=self.actions[:n],
+            rewards=self.rewards[:n],
+            depth=self.depth[:n],
+            position=self.position[:n],
+            versions=self.versions[:n],
             initial_state=self.initial_state,
             bootstrap=float(bootstrap),
+            robot=self.robot,
         )
+
+
+class _Robot:
+    """One robot of an agent: its environment, current observation, rollout and episode so far."""
+
+    def __init__(self, env: gym.Env, robot: int, seed: int, unroll: int) -> None:
+        self.env, self.robot, self.unroll = env, robot, unroll
+        self.obs, self.info = env.reset(seed=seed)
+        self._depth_cells = self.info["depth_label"].size
+        self.episode_reward, self.episode_length = 0.0, 0
+        self.buffer = self.new_buffer(zero_state(1))
+
+    def new_buffer(self, state: State) -> _RolloutBuffer:
+        return _RolloutBuffer(self.robot, tuple(s[0].copy() for s in state), self.unroll, self.obs, self._depth_cells)
+
+    def restart(self) -> None:
+        self.obs, self.info = self.env.reset()
+        self.episode_reward, self.episode_length = 0.0, 0
+        self.buffer = self.new_buffer(zero_state(1))
+
+
+def _row(state: State, i: int) -> State:
+    return tuple(s[i : i + 1] for s in state)  # type: ignore[return-value]
+
+
+def _stack(observations: list[Observation]) -> Observation:
+    return {k: np.stack([o[k] for o in observations]) for k in observations[0]}
 
 
 def run_agent(key: int, seed: int, config: TrainConfig, link: AgentLink, stop: Any, server: int) -> None:
     """The agent's main loop, until ``stop`` is set (the entry point of the process the ``server`` pid started)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C reaches the whole group; the server stops us
     die_with_parent(server)
-    env = make_env(config, key)
+    first = key * config.robots_per_agent
+    envs = [make_env(config, first + i) for i in range(config.robots_per_agent)]
     rng = np.random.default_rng(seed)
     try:
-        _loop(env, rng, seed, config.unroll, link, stop, key)
+        _loop(envs, rng, seed, config.unroll, link, stop, first)
     finally:
         link.close()
-        env.close()
+        for env in envs:
+            env.close()
 
 
-def _loop(env: gym.Env, rng: np.random.Generator, seed: int, unroll: int, link: AgentLink, stop: Any, key: int) -> None:
-    obs, info = env.reset(seed=seed)
-    state = zero_state()
-    episode_reward, episode_length = 0.0, 0
-    prediction = link.predict(obs, state, stop)
-    while prediction is not None:
-        buffer = _RolloutBuffer(state)
-        ended = False
-        for _ in range(unroll):
-            probs = prediction.probs.astype(np.float64)
-            action = int(rng.choice(len(probs), p=probs / probs.sum()))
-            next_obs, reward, terminated, truncated, next_info = env.step(action)
-            buffer.add(obs, action, reward, info, prediction.version)
-            state, obs, info = prediction.state, next_obs, next_info
-            episode_reward += reward
-            episode_length += 1
-            ended = terminated or truncated
-            if ended:
-                break
-            prediction = link.predict(obs, state, stop)
-            if prediction is None:
+def _loop(
+    envs: list[gym.Env], rng: np.random.Generator, seed: int, unroll: int, link: AgentLink, stop: Any, first: int
+) -> None:
+    """Step ``envs`` (robots ``first``, ``first + 1``, ...) in lockstep: one prediction request per tick."""
+    robots = [_Robot(env, first + i, seed + i, unroll) for i, env in enumerate(envs)]
+    state = zero_state(len(robots))
+    while not stop.is_set():
+        prediction = link.predict(_stack([r.obs for r in robots]), state, stop)
+        if prediction is None:
+            return
+        for i, robot in enumerate(robots):
+            if robot.buffer.length == unroll:  # cut by length: V of this observation bootstraps it
+                link.send_rollout(robot.buffer.build(prediction.values[i]))
+                robot.buffer = robot.new_buffer(_row(state, i))
+        actions = sample_actions(prediction.probs, rng)
+        state = tuple(s.copy() for s in prediction.state)  # type: ignore[assignment]
+        for i, robot in enumerate(robots):
+            if not _step(robot, int(actions[i]), prediction, i, _row(state, i), link, stop):
                 return
-        if ended and terminated:
-            bootstrap = 0.0
-        else:  # cut by the unroll length (prediction already made) or by the step limit (predict once more)
-            if ended:
-                prediction = link.predict(obs, state, stop)
-                if prediction is None:
-                    return
-            bootstrap = prediction.value
-        link.send_rollout(buffer.build(bootstrap))
-        if ended:
-            link.report_episode(
-                EpisodeReport(key, episode_reward, episode_length, info["distance"], bool(info["collision"]))
-            )
-            obs, info = env.reset()
-            state = zero_state()
-            episode_reward, episode_length = 0.0, 0
-            prediction = link.predict(obs, state, stop)
+            if robot.episode_length == 0:  # the episode ended: the robot starts again from zero state
+                for s in state:
+                    s[i] = 0
+
+
+def _step(robot: _Robot, action: int, prediction: Prediction, i: int, state: State, link: AgentLink, stop: Any) -> bool:
+    """Step one robot; hand in its rollout and episode report if the episode ended. False once stopping."""
+    next_obs, reward, terminated, truncated, next_info = robot.env.step(action)
+    robot.buffer.add(robot.obs, action, reward, robot.info, prediction.version)
+    robot.obs, robot.info = next_obs, next_info
+    robot.episode_reward += reward
+    robot.episode_length += 1
+    if not (terminated or truncated):
+        return True
+    bootstrap = 0.0
+    if not terminated:  # cut by the step limit: V of the last observation bootstraps it
+        last = link.predict(_stack([robot.obs]), state, stop)
+        if last is None:
+            return False
+        bootstrap = float(last.values[0])
+    link.send_rollout(robot.buffer.build(bootstrap))
+    distance, collision = robot.info["distance"], bool(robot.info["collision"])
+    link.report_episode(EpisodeReport(robot.robot, robot.episode_reward, robot.episode_length, distance, collision))
+    robot.restart()
+    return True

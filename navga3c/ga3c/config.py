@@ -28,7 +28,8 @@ class TrainConfig(BaseModel):
     random_start: bool = Field(False, description="start episodes at random clear poses instead of the map start")
     backend: Literal["embedded", "ros"] = Field("embedded", description="simulator in-process or behind ROS")
 
-    agents: int = Field(3, ge=1, le=64)
+    agents: int = Field(3, ge=1, le=64, description="agent processes")
+    robots_per_agent: int = Field(1, ge=1, le=64, description="robots (environments) each agent process drives")
     predictors: int = Field(2, ge=1, le=16)
     trainers: int = Field(2, ge=1, le=16)
     dynamic: bool = Field(False, description="GA3C's dynamic adjustment of the three counts")
@@ -38,7 +39,7 @@ class TrainConfig(BaseModel):
     time_limit: float | None = Field(None, gt=0, description="stop after this many seconds of wall-clock time")
     unroll: int = Field(20, ge=1, le=200, description="steps per rollout (t_max)")
     train_batch: int = Field(50, ge=1, description="minimum frames per optimiser step")
-    predict_batch: int | None = Field(None, ge=1, description="largest prediction batch (default: agents)")
+    predict_batch: int | None = Field(None, ge=1, description="most requests per prediction batch (default: agents)")
 
     gamma: float = Field(0.99, gt=0, le=1)
     entropy_beta: float = Field(0.001, ge=0)

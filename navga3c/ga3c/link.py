@@ -16,16 +16,18 @@ from typing import Any
 
 import numpy as np
 
-State = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]  # h1, c1, h2, c2 of one agent
-Observation = dict[str, np.ndarray]
+State = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]  # h1, c1, h2, c2: one robot (n,) or several (R, n)
+Observation = dict[str, np.ndarray]  # one robot's observation, or several robots' stacked on a first axis
 POLL_SECONDS = 0.2
 
 
 @dataclass
 class Prediction:
-    probs: np.ndarray  # (actions,) float32
-    value: float
-    state: State  # the LSTM state after this observation
+    """The replies for the R robots of one request."""
+
+    probs: np.ndarray  # (R, actions) float32
+    values: np.ndarray  # (R,) float32
+    state: State  # (R, n) each: the LSTM state after these observations
     version: int  # optimiser steps of the weights that made it
 
 
@@ -44,6 +46,7 @@ class Rollout:
     versions: np.ndarray  # (T,) weights version of each step's prediction
     initial_state: State  # LSTM state before the first step
     bootstrap: float  # V of the state after the last step; 0 if the episode ended there
+    robot: int = 0  # which robot (see EpisodeReport.agent)
 
     def __len__(self) -> int:
         return len(self.actions)
@@ -51,7 +54,7 @@ class Rollout:
 
 @dataclass
 class EpisodeReport:
-    agent: int
+    agent: int  # the robot: agent key × robots per agent + its index in the agent
     reward: float
     length: int
     distance: float
@@ -66,7 +69,7 @@ class AgentLink:
         self._requests, self._replies, self._rollouts, self._episodes = requests, replies, rollouts, episodes
 
     def predict(self, obs: Observation, state: State, stop: Any) -> Prediction | None:
-        """The policy, value and next state for ``obs``; None once ``stop`` is set."""
+        """The policy, value and next state for the robots' stacked ``obs``; None once ``stop`` is set."""
         self._requests.put((self.key, obs, state))
         while not stop.is_set():
             try:
@@ -109,7 +112,7 @@ class ServerLink:
             reply_queue.cancel_join_thread()
 
     def requests(self, max_batch: int, timeout: float) -> list[tuple[int, Observation, State]]:
-        """Wait up to ``timeout`` for one request, then take whatever else is queued, up to ``max_batch``."""
+        """Wait up to ``timeout`` for one request, then take whatever else is queued, up to ``max_batch`` requests."""
         try:
             batch = [self._requests.get(timeout=timeout)]
         except queue.Empty:

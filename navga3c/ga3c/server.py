@@ -121,7 +121,7 @@ class GA3C:
         self._next_key += 1
         link = self.link.connect(key)
         stop = self._ctx.Event()
-        seed = self.config.seed * 100_003 + key
+        seed = self.config.seed * 100_003 + key * self.config.robots_per_agent  # robot i: seed + i
         process = self._ctx.Process(
             target=run_agent,
             args=(key, seed, self.config, link, stop, os.getpid()),

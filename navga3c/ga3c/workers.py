@@ -26,6 +26,7 @@ from navga3c.model.network import LSTMState, NavGA3CNet
 from navga3c.model.presets import AuxWeights
 
 POLL_SECONDS = 0.1
+OBSERVATION_KEYS = ("rgb", "prev_reward", "velocity", "prev_action")  # in the order the network takes them
 
 
 class NonFiniteLoss(RuntimeError):
@@ -82,29 +83,27 @@ class Predictor(Worker):
             return
         keys, observations, states = zip(*batch, strict=True)
         device = self.shared.device
+        bounds = np.cumsum([0] + [len(o["rgb"]) for o in observations])
 
-        def stacked(key: str) -> torch.Tensor:
-            return torch.from_numpy(np.stack([o[key] for o in observations]))[None].to(device)
+        def joined(parts: tuple[np.ndarray, ...]) -> torch.Tensor:
+            return torch.from_numpy(parts[0] if len(parts) == 1 else np.concatenate(parts)).to(device)
 
         version = self.shared.version
         with torch.inference_mode():
             out, new_state = self.shared.net(
-                stacked("rgb"),
-                stacked("prev_reward"),
-                stacked("velocity"),
-                stacked("prev_action"),
-                _stack_states(list(states), device),
+                *(joined(tuple(o[k] for o in observations))[None] for k in OBSERVATION_KEYS),
+                LSTMState(*(joined(parts) for parts in zip(*states, strict=True))),
                 with_aux=False,
             )
-            probs = torch.softmax(out.logits[0], dim=-1).cpu().numpy()
+            probs = torch.softmax(out.logits[0], dim=-1).numpy(force=True)
             if not np.isfinite(probs).all():
                 raise NonFiniteLoss(f"the policy is not finite at weights version {self.shared.version}")
-            values = out.value[0].cpu().numpy()
-            new_states = [s.cpu().numpy() for s in new_state]
-        for i, key in enumerate(keys):
-            state = tuple(s[i] for s in new_states)
-            self.link.reply(key, Prediction(probs[i], float(values[i]), state, version))  # type: ignore[arg-type]
-        self.stats.add_predictions(len(batch))
+            values = out.value[0].numpy(force=True)
+            new_states = [s.numpy(force=True) for s in new_state]
+        for key, start, end in zip(keys, bounds[:-1], bounds[1:], strict=True):
+            state = tuple(s[start:end] for s in new_states)
+            self.link.reply(key, Prediction(probs[start:end], values[start:end], state, version))  # type: ignore[arg-type]
+        self.stats.add_predictions(int(bounds[-1]))
 
 
 @dataclass
