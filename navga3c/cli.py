@@ -48,10 +48,10 @@ def bench_env(
 def bench_train(
     model: Annotated[str, typer.Option(help="Table I preset")] = "d2p",
     image_size: Annotated[int, typer.Option(help="square camera image side")] = 84,
-    agents: Annotated[int, typer.Option(help="agent processes")] = 3,
-    predictors: Annotated[int, typer.Option(help="predictor threads")] = 2,
-    trainers: Annotated[int, typer.Option(help="trainer threads")] = 2,
-    robots: Annotated[int, typer.Option(help="robots per agent process")] = 1,
+    agents: Annotated[int, typer.Option(help="agent processes")] = 2,
+    predictors: Annotated[int, typer.Option(help="predictor threads")] = 1,
+    trainers: Annotated[int, typer.Option(help="trainer threads")] = 1,
+    robots: Annotated[int, typer.Option(help="robots per agent process")] = 8,
     seconds: Annotated[float, typer.Option(help="measured seconds of each training run")] = 60.0,
     warmup: Annotated[float, typer.Option(help="seconds of each training run before measuring")] = 20.0,
     try_counts: Annotated[
@@ -108,10 +108,10 @@ def train(
     map: Annotated[str | None, typer.Option(help="shipped map name or map .yaml path [corridor]")] = None,
     frames: Annotated[int | None, typer.Option(help="frame budget [2000000]")] = None,
     minutes: Annotated[float | None, typer.Option(help="wall-clock limit in minutes")] = None,
-    agents: Annotated[int | None, typer.Option(help="agent processes [3]")] = None,
-    predictors: Annotated[int | None, typer.Option(help="predictor threads [2]")] = None,
-    trainers: Annotated[int | None, typer.Option(help="trainer threads [2]")] = None,
-    robots: Annotated[int | None, typer.Option(help="robots per agent process [1]")] = None,
+    agents: Annotated[int | None, typer.Option(help="agent processes [2]")] = None,
+    predictors: Annotated[int | None, typer.Option(help="predictor threads [1]")] = None,
+    trainers: Annotated[int | None, typer.Option(help="trainer threads [1]")] = None,
+    robots: Annotated[int | None, typer.Option(help="robots per agent process [8]")] = None,
     dynamic: Annotated[bool | None, typer.Option(help="GA3C's dynamic adjustment of the counts")] = None,
     image_size: Annotated[int | None, typer.Option(help="square camera image side [84]")] = None,
     seed: Annotated[int | None, typer.Option(help="random seed [0]")] = None,
@@ -123,7 +123,7 @@ def train(
         list[str] | None, typer.Option("--set", help="any other config field, KEY=VALUE (see docs/training.md)")
     ] = None,
 ) -> None:
-    """Train NavGA3C with GA3C (default: the paper's best model d2p, 3 agents, 2 predictors, 2 trainers)."""
+    """Train NavGA3C with GA3C (default: the paper's best model d2p; 2 agents of 8 robots, 1 predictor, 1 trainer)."""
     import time
 
     from pydantic import ValidationError

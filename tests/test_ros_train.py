@@ -17,7 +17,15 @@ from navga3c.ga3c.server import GA3C  # noqa: E402
 
 def test_training_over_ros_multimaster_trains_and_leaves_no_process(tmp_path: Path):
     config = TrainConfig(
-        model="d2p", backend="ros", frames=300, image_size=32, agents=2, predictors=1, trainers=1, unroll=10
+        model="d2p",
+        backend="ros",
+        frames=300,
+        image_size=32,
+        agents=2,
+        robots_per_agent=1,
+        predictors=1,
+        trainers=1,
+        unroll=10,
     )
     ga3c = GA3C(config, tmp_path / "run")
     before = descendants(os.getpid())

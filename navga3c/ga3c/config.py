@@ -1,7 +1,10 @@
 """Training configuration: the paper's settings as defaults, the rest chosen here and documented.
 
-From the paper (§II-C): 3 agents, 2 predictors, 2 trainers; training batch 50; RMSProp without momentum,
-learning rate 0.0005. Not in the paper (our choices): unroll length 20, discount 0.99, entropy weight 0.001,
+From the paper (§II-C): training batch 50; RMSProp without momentum, learning rate 0.0005. The paper ran
+3 agents (one robot each), 2 predictors and 2 trainers; on this project's 2-core reference machine the
+default is 2 agent processes of 8 robots each, 1 predictor and 1 trainer, the fastest counts that
+``navga3c bench train`` found (benchmarks/NOTES.md); ``--agents 3 --robots 1 --predictors 2 --trainers 2``
+gives the paper's. Not in the paper (our choices): unroll length 20, discount 0.99, entropy weight 0.001,
 value-loss weight 0.5, RMSProp decay 0.99 and ε 0.1 (GA3C's), gradient-norm clip 40, image 84 × 84,
 control period 0.1 s and episode limit 2,000 steps, 40 m (env defaults). ``train_batch`` counts frames, as
 GA3C's TRAINING_MIN_BATCH_SIZE does: a trainer concatenates whole rollouts until it holds at least 50.
@@ -28,10 +31,10 @@ class TrainConfig(BaseModel):
     random_start: bool = Field(False, description="start episodes at random clear poses instead of the map start")
     backend: Literal["embedded", "ros"] = Field("embedded", description="simulator in-process or behind ROS")
 
-    agents: int = Field(3, ge=1, le=64, description="agent processes")
-    robots_per_agent: int = Field(1, ge=1, le=64, description="robots (environments) each agent process drives")
-    predictors: int = Field(2, ge=1, le=16)
-    trainers: int = Field(2, ge=1, le=16)
+    agents: int = Field(2, ge=1, le=64, description="agent processes")
+    robots_per_agent: int = Field(8, ge=1, le=64, description="robots (environments) each agent process drives")
+    predictors: int = Field(1, ge=1, le=16)
+    trainers: int = Field(1, ge=1, le=16)
     dynamic: bool = Field(False, description="GA3C's dynamic adjustment of the three counts")
     adjust_period: float = Field(20.0, gt=0, description="seconds between dynamic adjustments")
 
