@@ -197,9 +197,10 @@ SeedsOption = Annotated[int, typer.Option(help="seeds per preset")]
 
 @experiment_app.command("table1")
 def experiment_table1(
-    root: RootOption = Path("runs/table1"),
+    root: RootOption = Path("experiments/table1"),
     seeds: SeedsOption = 3,
     frames: Annotated[int, typer.Option(help="frame budget of every run")] = 1_000_000,
+    max_runs: Annotated[int | None, typer.Option(help="train at most this many runs now (one sitting)")] = None,
     eval_episodes: Annotated[int, typer.Option(help="held-out episodes (random starts) per finished run")] = 10,
     summary_only: Annotated[bool, typer.Option(help="only write docs/runs.csv and docs/table1.md")] = False,
     set_: Annotated[list[str] | None, typer.Option("--set", help="config field for every run, KEY=VALUE")] = None,
@@ -209,7 +210,7 @@ def experiment_table1(
     from navga3c.experiments.table1 import summarize, train_all
 
     if not summary_only:
-        train_all(root, seeds, frames, eval_episodes, _parse_sets(set_))
+        train_all(root, seeds, frames, eval_episodes, _parse_sets(set_), max_runs=max_runs)
     rows = summarize(root, seeds, frames, Path("docs/runs.csv"), Path("docs/table1.md"))
     typer.echo(f"{len(rows)} runs summarised in docs/runs.csv and docs/table1.md")
 
@@ -229,7 +230,7 @@ def experiment_fig4(
 
 @app.command()
 def plot(
-    root: RootOption = Path("runs/table1"),
+    root: RootOption = Path("experiments/table1"),
     seeds: SeedsOption = 3,
     out: Annotated[Path, typer.Option(help="folder for the PNGs")] = Path("docs/figures"),
     window: Annotated[int, typer.Option(help="episodes in the trailing mean")] = 50,

@@ -10,15 +10,22 @@ from navga3c.experiments.plots import plot_figures
 from navga3c.experiments.runs import read_episodes, trained_frames
 from navga3c.experiments.table1 import run_folder, summarize, train_all
 
-TINY = {"image_size": 32, "agents": 2, "predictors": 1, "trainers": 1, "unroll": 10, "max_steps": 60}
+TINY = {"image_size": 32, "agents": 2, "robots_per_agent": 2, "predictors": 1, "trainers": 1, "unroll": 10,
+        "max_steps": 60}  # fmt: skip
 
 
 def test_table1_pipeline_trains_skips_summarises_and_plots(tmp_path: Path):
     root = tmp_path / "table1"
     presets = ("none", "d2p")
-    train_all(root, seeds=2, frames=400, eval_episodes=2, overrides=TINY, presets=presets)
+    assert train_all(root, seeds=2, frames=400, eval_episodes=2, overrides=TINY, presets=presets, max_runs=1) == 1
     folders = [run_folder(root, p, s) for p in presets for s in range(2)]
+    assert trained_frames(folders[0]) >= 400 and not folders[1].exists(), "one run in this sitting"
+    assert train_all(root, seeds=2, frames=400, eval_episodes=2, overrides=TINY, presets=presets) == 3
     assert all(trained_frames(f) >= 400 for f in folders)
+    # A finished run kept without checkpoints (as in git) still counts, evaluates and draws from model.pt.
+    for checkpoint in (folders[2] / "checkpoints").iterdir():
+        checkpoint.unlink()
+    assert trained_frames(folders[2]) >= 400 and (folders[2] / "model.pt").is_file()
     assert all((f / "eval.json").is_file() for f in folders)
     stamps = [f.joinpath("eval.json").stat().st_mtime_ns for f in folders]
     train_all(root, seeds=2, frames=400, eval_episodes=2, overrides=TINY, presets=presets)  # all finished

@@ -4,12 +4,16 @@ from __future__ import annotations
 
 import csv
 import json
+import os
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+import torch
 
-from navga3c.ga3c.checkpoint import CheckpointError, Checkpoints, load_checkpoint
+from navga3c.ga3c.checkpoint import FINAL_WEIGHTS, CheckpointError, Checkpoints, load_checkpoint
+
+TRAINED_FILE = "trained.json"
 
 
 @dataclass
@@ -46,11 +50,24 @@ def read_seconds(run_dir: Path) -> np.ndarray:
 
 
 def trained_frames(run_dir: Path) -> int:
-    """Frames in the run's latest checkpoint (0 if it has none)."""
+    """Frames in the run's latest checkpoint, else in its ``trained.json`` (a finished run kept without
+    checkpoints); 0 if it has neither."""
     try:
         return int(load_checkpoint(Checkpoints(run_dir / "checkpoints", 1).latest())["frames"])
     except CheckpointError:
-        return 0
+        finished = run_dir / TRAINED_FILE
+        return int(json.loads(finished.read_text())["frames"]) if finished.is_file() else 0
+
+
+def write_trained(run_dir: Path, payload: dict) -> None:
+    """Record a finished run: ``trained.json`` (frames, updates, seconds) and its final weights, ``model.pt``,
+    so the run can be summarised, evaluated and plotted without its checkpoints."""
+    (run_dir / TRAINED_FILE).write_text(
+        json.dumps({k: payload[k] for k in ("frames", "updates", "episodes", "seconds")}, indent=2)
+    )
+    temporary = run_dir / (FINAL_WEIGHTS + ".tmp")
+    torch.save({"model": payload["model"]}, temporary)
+    os.replace(temporary, run_dir / FINAL_WEIGHTS)
 
 
 def read_eval(run_dir: Path) -> dict | None:

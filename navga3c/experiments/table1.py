@@ -11,7 +11,8 @@ from typing import Any
 
 import numpy as np
 
-from navga3c.experiments.runs import read_episodes, read_eval, trained_frames
+from navga3c.experiments.runs import read_episodes, read_eval, trained_frames, write_trained
+from navga3c.ga3c.checkpoint import Checkpoints, load_checkpoint
 from navga3c.ga3c.config import TrainConfig
 from navga3c.ga3c.evaluate import evaluate
 from navga3c.ga3c.server import GA3C
@@ -34,18 +35,28 @@ def train_all(
     eval_episodes: int,
     overrides: dict[str, Any],
     presets: tuple[str, ...] = tuple(PRESETS),
-) -> None:
-    """Train (or resume) every preset for every seed, seed by seed, then evaluate each finished run once."""
+    max_runs: int | None = None,
+) -> int:
+    """Train (or resume) every preset for every seed, seed by seed, then evaluate each finished run once;
+    at most ``max_runs`` runs are trained in this call (a sitting). Returns the number trained."""
+    trained = 0
     for seed in range(seeds):
         for preset in presets:
             folder = run_folder(root, preset, seed)
             done = trained_frames(folder)
             if done < frames:
+                if max_runs is not None and trained >= max_runs:
+                    return trained
                 config = TrainConfig(**{**overrides, "model": preset, "seed": seed, "frames": frames})
                 print(f"{preset} seed {seed}: {'resuming at ' + str(done) if done else 'starting'} → {frames} frames")
-                GA3C(config, folder, resume=done > 0).run()
+                ga3c = GA3C(config, folder, resume=done > 0)
+                ga3c.run()
+                trained += 1
+                if ga3c.stats.frames >= frames:
+                    write_trained(folder, load_checkpoint(Checkpoints(folder / "checkpoints", 1).latest()))
             if trained_frames(folder) >= frames and read_eval(folder) is None:
                 evaluate(folder, episodes=eval_episodes, random_start=True, seed=10_000 + seed)
+    return trained
 
 
 def _auc(episodes_frames: np.ndarray, values: np.ndarray, budget: int) -> float:

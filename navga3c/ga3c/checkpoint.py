@@ -9,6 +9,7 @@ from typing import Any
 import torch
 
 PREFIX, SUFFIX = "ckpt-", ".pt"
+FINAL_WEIGHTS = "model.pt"  # a finished run's weights alone, kept where its checkpoints are not
 
 
 class CheckpointError(RuntimeError):

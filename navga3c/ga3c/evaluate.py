@@ -17,7 +17,7 @@ import torch
 
 from navga3c.envs.nav_env import NUM_ACTIONS, CorridorEnv
 from navga3c.envs.signals import POSITION_GRID
-from navga3c.ga3c.checkpoint import CheckpointError, Checkpoints, load_into
+from navga3c.ga3c.checkpoint import FINAL_WEIGHTS, CheckpointError, Checkpoints, load_into
 from navga3c.ga3c.config import TrainConfig
 from navga3c.model.network import LSTMState, NavGA3CNet
 from navga3c.prediction_view import prediction_frame
@@ -39,11 +39,15 @@ class VideoSink:
 
 
 def load_trained(run_dir: Path, checkpoint: Path | None = None, device: str = "cpu") -> tuple[NavGA3CNet, TrainConfig]:
-    """The network of a run (its latest checkpoint unless one is named) and the run's config."""
+    """The network of a run (its latest checkpoint unless one is named, else its final ``model.pt``) and the
+    run's config."""
     if not run_dir.is_dir():
         raise CheckpointError(f"{run_dir}: no such run folder")
     config = TrainConfig.load(run_dir / "config.yaml")
-    path = checkpoint or Checkpoints(run_dir / "checkpoints", config.keep_checkpoints).latest()
+    checkpoints = Checkpoints(run_dir / "checkpoints", config.keep_checkpoints)
+    if checkpoint is None and not checkpoints.paths() and (run_dir / FINAL_WEIGHTS).is_file():
+        checkpoint = run_dir / FINAL_WEIGHTS
+    path = checkpoint or checkpoints.latest()
     net = NavGA3CNet(config.image_size, config.image_size, aux=config.aux).to(device)
     load_into(net, path, device)
     net.eval()
