@@ -101,16 +101,21 @@ def training_run(config: TrainConfig, seconds: float, warmup: float) -> dict[str
         thread = threading.Thread(target=ga3c.run)
         thread.start()
         time.sleep(warmup)
-        pids = [os.getpid()] + [a.process.pid for a in ga3c.agents]
-        frames0, cpu0, t0 = ga3c.stats.frames, _cpu_seconds(pids), time.monotonic()
+        agents = [a.process.pid for a in ga3c.agents]
+        frames0, t0 = ga3c.stats.frames, time.monotonic()
+        server0, agents0 = _cpu_seconds([os.getpid()]), _cpu_seconds(agents)
         time.sleep(seconds)
-        frames1, cpu1, t1 = ga3c.stats.frames, _cpu_seconds(pids), time.monotonic()
+        frames1, t1 = ga3c.stats.frames, time.monotonic()
+        server1, agents1 = _cpu_seconds([os.getpid()]), _cpu_seconds(agents)
         lag = ga3c.stats.summary().get("policy_lag", float("nan"))
         ga3c.request_stop()
         thread.join(timeout=60)
+    frames = max(frames1 - frames0, 1)
     return {
         "train_fps": (frames1 - frames0) / (t1 - t0),
-        "cpu_cores_busy": (cpu1 - cpu0) / (t1 - t0),
+        "cpu_cores_busy": (server1 - server0 + agents1 - agents0) / (t1 - t0),
+        "agent_cpu_ms_per_frame": (agents1 - agents0) / frames * 1e3,
+        "server_cpu_ms_per_frame": (server1 - server0) / frames * 1e3,
         "policy_lag": lag,
     }
 
