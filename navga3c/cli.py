@@ -48,7 +48,7 @@ def bench_env(
 def bench_train(
     model: Annotated[str, typer.Option(help="Table I preset")] = "d2p",
     image_size: Annotated[int, typer.Option(help="square camera image side")] = 84,
-    agents: Annotated[int, typer.Option(help="agent processes")] = 2,
+    agents: Annotated[int, typer.Option(help="agent processes")] = 3,
     predictors: Annotated[int, typer.Option(help="predictor threads")] = 1,
     trainers: Annotated[int, typer.Option(help="trainer threads")] = 1,
     robots: Annotated[int, typer.Option(help="robots per agent process")] = 8,
@@ -108,7 +108,7 @@ def train(
     map: Annotated[str | None, typer.Option(help="shipped map name or map .yaml path [corridor]")] = None,
     frames: Annotated[int | None, typer.Option(help="frame budget [2000000]")] = None,
     minutes: Annotated[float | None, typer.Option(help="wall-clock limit in minutes")] = None,
-    agents: Annotated[int | None, typer.Option(help="agent processes [2]")] = None,
+    agents: Annotated[int | None, typer.Option(help="agent processes [3]")] = None,
     predictors: Annotated[int | None, typer.Option(help="predictor threads [1]")] = None,
     trainers: Annotated[int | None, typer.Option(help="trainer threads [1]")] = None,
     robots: Annotated[int | None, typer.Option(help="robots per agent process [8]")] = None,
@@ -123,7 +123,7 @@ def train(
         list[str] | None, typer.Option("--set", help="any other config field, KEY=VALUE (see docs/training.md)")
     ] = None,
 ) -> None:
-    """Train NavGA3C with GA3C (default: the paper's best model d2p; 2 agents of 8 robots, 1 predictor, 1 trainer)."""
+    """Train NavGA3C with GA3C (default: the paper's best model d2p; 3 agents of 8 robots, 1 predictor, 1 trainer)."""
     import time
 
     from pydantic import ValidationError
@@ -201,6 +201,9 @@ def experiment_table1(
     seeds: SeedsOption = 3,
     frames: Annotated[int, typer.Option(help="frame budget of every run")] = 1_000_000,
     max_runs: Annotated[int | None, typer.Option(help="train at most this many runs now (one sitting)")] = None,
+    presets: Annotated[
+        list[str] | None, typer.Option("--preset", help="train only these presets now (repeatable) [all eight]")
+    ] = None,
     eval_episodes: Annotated[int, typer.Option(help="held-out episodes (random starts) per finished run")] = 10,
     summary_only: Annotated[bool, typer.Option(help="only write docs/runs.csv and docs/table1.md")] = False,
     set_: Annotated[list[str] | None, typer.Option("--set", help="config field for every run, KEY=VALUE")] = None,
@@ -208,9 +211,14 @@ def experiment_table1(
     """Train all eight Table I presets × seeds (resuming unfinished runs, skipping finished ones), then
     write docs/runs.csv and the summary table docs/table1.md."""
     from navga3c.experiments.table1 import summarize, train_all
+    from navga3c.model.presets import PRESETS
 
     if not summary_only:
-        train_all(root, seeds, frames, eval_episodes, _parse_sets(set_), max_runs=max_runs)
+        chosen = tuple(presets) if presets else tuple(PRESETS)
+        unknown = sorted(set(chosen) - set(PRESETS))
+        if unknown:
+            raise _fail(f"--preset {', '.join(unknown)}: not a Table I preset ({' '.join(PRESETS)})", 2)
+        train_all(root, seeds, frames, eval_episodes, _parse_sets(set_), presets=chosen, max_runs=max_runs)
     rows = summarize(root, seeds, frames, Path("docs/runs.csv"), Path("docs/table1.md"))
     typer.echo(f"{len(rows)} runs summarised in docs/runs.csv and docs/table1.md")
 

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 import torch
 
-from navga3c.envs.nav_env import CorridorEnv
+from navga3c.envs.nav_env import CorridorEnv, RobotFleet, SeparateRobots
 from navga3c.ga3c.agent import _loop
 from navga3c.ga3c.config import TrainConfig
 from navga3c.ga3c.link import ServerLink
@@ -28,8 +28,8 @@ grid: |
 """
 
 
-def collect(envs: list[CorridorEnv], unroll: int, rollouts: int):
-    """Run the agent loop over ``envs`` against a real predictor until ``rollouts`` rollouts arrived."""
+def collect(fleet: RobotFleet | SeparateRobots, unroll: int, rollouts: int):
+    """Run the agent loop over a fleet against a real predictor until ``rollouts`` rollouts arrived."""
     config = TrainConfig(model="d2p", image_size=32)
     torch.manual_seed(0)
     shared = SharedModel(config, torch.device("cpu"))
@@ -51,7 +51,7 @@ def collect(envs: list[CorridorEnv], unroll: int, rollouts: int):
 
     consumer = threading.Thread(target=consume)
     consumer.start()
-    _loop(envs, np.random.default_rng(0), 0, unroll, agent_link, stop, 0)
+    _loop(fleet, np.random.default_rng(0), 0, unroll, agent_link, stop, 0)
     consumer.join(timeout=10)
     predictor.stop_event.set()
     predictor.join(timeout=10)
@@ -71,8 +71,8 @@ def _final_state(net, rollout) -> LSTMState:
 
 @pytest.mark.parametrize("robots", [1, 3])
 def test_state_is_carried_between_rollouts_and_zeroed_at_episode_end(robots: int):
-    envs = [CorridorEnv("corridor", image_size=32, max_steps=7) for _ in range(robots)]
-    net, got, reports = collect(envs, unroll=3, rollouts=6 * robots)
+    fleet = RobotFleet(robots, "corridor", image_size=32, max_steps=7)  # one robot: the fleet of one
+    net, got, reports = collect(fleet, unroll=3, rollouts=6 * robots)
     assert sorted({r.robot for r in got}) == list(range(robots))
     for robot in range(robots):
         rollouts = [r for r in got if r.robot == robot]
@@ -82,8 +82,7 @@ def test_state_is_carried_between_rollouts_and_zeroed_at_episode_end(robots: int
     assert {r.length for r in reports} == {7} and not any(r.collision for r in reports)
     if robots > 1:
         assert not np.array_equal(got[0].actions, got[1].actions), "robots sample their own actions"
-    for env in envs:
-        env.close()
+    fleet.close()
 
 
 def check_robot(net, rollouts) -> None:
@@ -109,7 +108,7 @@ def test_a_collision_ends_the_rollout_with_zero_bootstrap(tmp_path: Path):
     path = tmp_path / "wall.yaml"
     path.write_text(WALL_AHEAD)
     env = CorridorEnv(path, image_size=32, max_steps=100)
-    _, rollouts, reports = collect([env], unroll=10, rollouts=2)
+    _, rollouts, reports = collect(SeparateRobots([env]), unroll=10, rollouts=2)
     for rollout in rollouts:
         assert len(rollout) < 10 and rollout.bootstrap == 0.0
         assert rollout.rewards[-1] == -env.reward_config.collision_penalty

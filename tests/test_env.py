@@ -9,7 +9,7 @@ from gymnasium.utils.env_checker import check_env
 from pydantic import ValidationError
 
 from navga3c.envs import DEFAULT_ENV_ID, env_id
-from navga3c.envs.nav_env import ACTIONS, CorridorEnv
+from navga3c.envs.nav_env import ACTIONS, CorridorEnv, RobotFleet
 from navga3c.envs.signals import DEPTH_BIN_EDGES, depth_cells, depth_label, position_label
 from navga3c.sim.maps import MapError, load_map, shipped_maps
 
@@ -203,3 +203,35 @@ def test_bad_input_raises_clear_errors():
         CorridorEnv("corridor", max_steps=0)
     with pytest.raises(RuntimeError, match="reset"):
         CorridorEnv("corridor", image_size=32).step(0)
+
+
+def test_a_fleet_drives_like_separate_robots_with_one_render_pass():
+    """Robots of a RobotFleet share one model and camera; each behaves as an environment of its own."""
+    robots, steps = 5, 40  # five tiles: a 3 × 2 grid with one tile unused
+    fleet = RobotFleet(robots, "corridor", image_size=32, random_start=True)
+    alone = [CorridorEnv("corridor", image_size=32, random_start=True) for _ in range(robots)]
+    for i in range(robots):
+        a, b = fleet.envs[i].reset(seed=i)[0], alone[i].reset(seed=i)[0]
+        np.testing.assert_array_equal(a["rgb"], b["rgb"])  # a single robot renders into the first tile
+    rng = np.random.default_rng(0)
+    for _ in range(steps):
+        actions = rng.integers(0, 21, robots).tolist()
+        separately = [env.step(action) for env, action in zip(alone, actions, strict=True)]
+        for i, (mine, theirs) in enumerate(zip(fleet.step(actions), separately, strict=True)):
+            np.testing.assert_array_equal(mine[4]["pose"], theirs[4]["pose"])  # physics is not shared
+            assert mine[1:4] == theirs[1:4]
+            # Another tile's pixels can round differently, by one level on a few pixels at most.
+            difference = np.abs(mine[0]["rgb"].astype(int) - theirs[0]["rgb"].astype(int))
+            assert difference.max() <= 2 and (difference > 0).mean() < 0.02, f"robot {i}"
+            assert (mine[4]["depth_label"] == theirs[4]["depth_label"]).mean() > 0.95
+            if mine[2] or mine[3]:
+                fleet.envs[i].reset(seed=100 + i)
+                alone[i].reset(seed=100 + i)
+    assert len({tuple(e.sim.pose) for e in fleet.envs}) == robots, "every robot is somewhere else"
+    with pytest.raises(ValueError, match="expected 5 actions"):
+        fleet.step([10])
+    fleet.close()
+    for env in alone:
+        env.close()
+    with pytest.raises(ValueError, match="same map"):
+        CorridorEnv("maze", image_size=32, share=CorridorEnv("corridor", image_size=32))

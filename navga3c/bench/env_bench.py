@@ -15,18 +15,22 @@ import gymnasium as gym
 import numpy as np
 
 from navga3c.envs import DEFAULT_ENV_ID
+from navga3c.envs.nav_env import NUM_ACTIONS, RobotFleet, SeparateRobots
 
 
-def _run_steps(env: gym.Env, steps: int, rng: np.random.Generator) -> np.ndarray:
-    """Step with random actions, resetting at episode end; the duration of each step in seconds."""
-    times = np.empty(steps)
-    for i in range(steps):
-        action = int(rng.integers(env.action_space.n))
+def _run_steps(robots: RobotFleet | SeparateRobots, ticks: int, rng: np.random.Generator) -> np.ndarray:
+    """Step every robot ``ticks`` times with random actions, resetting each at its episode end; the time of
+    each tick divided by the number of robots (seconds per step)."""
+    count = len(robots.envs)
+    times = np.empty(ticks)
+    for i in range(ticks):
+        actions = rng.integers(NUM_ACTIONS, size=count).tolist()
         start = time.perf_counter()
-        _, _, terminated, truncated, _ = env.step(action)
-        times[i] = time.perf_counter() - start
-        if terminated or truncated:
-            env.reset()
+        results = robots.step(actions)
+        times[i] = (time.perf_counter() - start) / count
+        for env, (_, _, terminated, truncated, _) in zip(robots.envs, results, strict=True):
+            if terminated or truncated:
+                env.reset()
     return times
 
 
@@ -35,6 +39,11 @@ def make_registered_env(env_id: str, image_size: int) -> gym.Env:
     import navga3c  # noqa: F401  (registers the ids in the fresh process)
 
     return gym.make(env_id, image_size=image_size).unwrapped
+
+
+def make_fleet(map_name: str, image_size: int, robots: int) -> RobotFleet:
+    """``robots`` robots rendered together, as a training agent drives them, made in a fresh process."""
+    return RobotFleet(robots, map_name, image_size=image_size)
 
 
 def tree_cpu_seconds(pid: int) -> float:
@@ -68,23 +77,27 @@ class ParallelRun:
     cpu_per_step: float
 
 
-def _worker(make_env: Callable[[], gym.Env], seconds: float, seed: int, barrier: Any, out: Any) -> None:
-    env = make_env()
-    env.reset(seed=seed)
+def _worker(make: Callable[[], Any], seconds: float, seed: int, barrier: Any, out: Any) -> None:
+    made = make()
+    robots = made if isinstance(made, RobotFleet) else SeparateRobots([made])
+    for i, env in enumerate(robots.envs):
+        env.reset(seed=seed * 1000 + i)
     rng = np.random.default_rng(seed)
-    _run_steps(env, 50, rng)
+    _run_steps(robots, 50, rng)
     barrier.wait()
     cpu, start, times = tree_cpu_seconds(os.getpid()), time.perf_counter(), []
     while time.perf_counter() - start < seconds:
-        times.append(_run_steps(env, 50, rng))
+        times.append(_run_steps(robots, 50, rng))
     elapsed, cpu = time.perf_counter() - start, tree_cpu_seconds(os.getpid()) - cpu
-    out.put((50 * len(times) / elapsed, np.concatenate(times), cpu))
-    env.close()
+    steps = 50 * len(times) * len(robots.envs)
+    out.put((steps / elapsed, np.concatenate(times), cpu / len(robots.envs)))  # CPU per tick → per step
+    robots.close()
 
 
-def parallel_step_times(makers: list[Callable[[], gym.Env]], seconds: float) -> ParallelRun:
-    """Run one environment per maker (picklable), each in its own process, all at the same time. CPU time
-    counts each worker's whole process tree (an env over ROS: its simulator node and master too)."""
+def parallel_step_times(makers: list[Callable[[], Any]], seconds: float) -> ParallelRun:
+    """Run what each maker (picklable) makes, an environment or a :class:`RobotFleet`, each in its own
+    process, all at the same time. CPU time counts each worker's whole process tree (an env over ROS: its
+    simulator node and master too)."""
     ctx = mp.get_context("spawn")
     barrier, out = ctx.Barrier(len(makers)), ctx.Queue()
     workers = [ctx.Process(target=_worker, args=(m, seconds, seed, barrier, out)) for seed, m in enumerate(makers)]
@@ -102,6 +115,13 @@ def parallel_steps_per_second(env_id: str, image_size: int, processes: int, seco
     return parallel_step_times([partial(make_registered_env, env_id, image_size)] * processes, seconds).steps_per_s
 
 
+def parallel_fleet_steps_per_second(
+    map_name: str, image_size: int, robots: int, processes: int, seconds: float
+) -> float:
+    """Total steps/s of ``processes`` fleets of ``robots`` robots, each in its own process, at the same time."""
+    return parallel_step_times([partial(make_fleet, map_name, image_size, robots)] * processes, seconds).steps_per_s
+
+
 def bench_env(
     env_id: str = DEFAULT_ENV_ID,
     sizes: tuple[int, ...] = (64, 84),
@@ -113,12 +133,12 @@ def bench_env(
     processes = processes or os.cpu_count() or 1
     rows = []
     for size in sizes:
-        env = gym.make(env_id, image_size=size).unwrapped
-        env.reset(seed=0)
+        robots = SeparateRobots([gym.make(env_id, image_size=size).unwrapped])
+        robots.envs[0].reset(seed=0)
         rng = np.random.default_rng(0)
-        _run_steps(env, 100, rng)
-        times = _run_steps(env, steps, rng)
-        env.close()
+        _run_steps(robots, 100, rng)
+        times = _run_steps(robots, steps, rng)
+        robots.close()
         one = steps / times.sum()
         many = parallel_steps_per_second(env_id, size, processes, seconds)
         rows.append(

@@ -1,6 +1,7 @@
 """``navga3c bench train``: how close training runs to this machine's limit (throughput issue).
 
-In one run it measures (a) the environment alone, one process per core; (b) the network alone:
+In one run it measures (a) the environment alone, one process per core, each driving a fleet of
+``robots_per_agent`` robots as a training agent does; (b) the network alone:
 prediction ms per frame at the batch sizes the predictors see and training ms per frame at the
 trainers' batch; (c) the bound ``frames/s ≤ cores / (env ms + prediction ms + training ms)``; (d) full
 NavGA3C training for a fixed time at the given counts and at each extra set of counts to try.
@@ -19,8 +20,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from navga3c.bench.env_bench import parallel_steps_per_second
-from navga3c.envs import env_id
+from navga3c.bench.env_bench import parallel_fleet_steps_per_second
 from navga3c.ga3c.config import TrainConfig
 from navga3c.ga3c.link import Rollout, ServerLink
 from navga3c.ga3c.server import GA3C
@@ -127,8 +127,9 @@ def bench_train(
     torch.set_num_threads(config.torch_threads)
     cores = os.cpu_count() or 1
     size = config.image_size
-    env_fps = parallel_steps_per_second(env_id("corridor"), size, cores, seconds=10)
-    env_ms = cores / env_fps * 1e3  # per step of one core, under the same load as training
+    # The environment as training runs it: one process per core, each with a fleet of robots_per_agent.
+    env_fps = parallel_fleet_steps_per_second(config.map, size, config.robots_per_agent, cores, seconds=10)
+    env_ms = cores / env_fps * 1e3  # per step of one core
     net = NavGA3CNet(size, size, aux=config.aux)
     robots = config.robots_per_agent
     batches = sorted({robots, robots * max(1, config.agents // 2), robots * config.agents})

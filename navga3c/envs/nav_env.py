@@ -161,13 +161,22 @@ class NavEnvBase(gym.Env, ABC):
         return self._observation(sensed, 0.0, None), self._info(sensed)
 
     def step(self, action: Any) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
+        action = self._check_action(action)
+        return self._complete_step(action, self._drive(FORWARD_SPEED, float(ACTIONS[action])))
+
+    def _check_action(self, action: Any) -> int:
         if self._last is None:
             raise RuntimeError("call reset() before step()")
         if not self.action_space.contains(action):
             raise ValueError(f"invalid action {action!r}: expected an integer in 0..{NUM_ACTIONS - 1}")
-        action = int(action)
+        return int(action)
+
+    def _complete_step(
+        self, action: int, sensed: Sensed
+    ) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
+        """Reward, episode end, observation and info of ``action`` once the robot sensed its result."""
+        assert self._last is not None
         before = self._last.pose
-        sensed = self._drive(FORWARD_SPEED, float(ACTIONS[action]))
         moved = math.hypot(sensed.pose[0] - before[0], sensed.pose[1] - before[1])
         self._steps += 1
         self._distance += moved
@@ -221,14 +230,19 @@ class NavEnvBase(gym.Env, ABC):
 
 
 class CorridorEnv(NavEnvBase):
-    """The navigation task on the embedded MuJoCo simulator (registered as ``navga3c/<Map>-v0``)."""
+    """The navigation task on the embedded MuJoCo simulator (registered as ``navga3c/<Map>-v0``).
 
-    def __init__(self, map: str | Path | Map = "corridor", **kwargs: Any) -> None:
+    ``tiles`` and ``share`` let several robots share one model and camera (see :class:`RobotFleet`).
+    """
+
+    def __init__(
+        self, map: str | Path | Map = "corridor", tiles: int = 1, share: CorridorEnv | None = None, **kwargs: Any
+    ) -> None:
         super().__init__(map, **kwargs)
-        self.sim = Simulator(self.world, self.sim_config)
+        self.sim = Simulator(self.world, self.sim_config, tiles=tiles, share=share.sim if share else None)
 
-    def _sense(self, collided: bool) -> Sensed:
-        rgb, depth = self.sim.render()
+    def _sense(self, collided: bool, images: tuple[np.ndarray, np.ndarray] | None = None) -> Sensed:
+        rgb, depth = images if images is not None else self.sim.render()
         return Sensed(rgb, depth, self.sim.lidar(), self.sim.pose, self.sim.velocity, collided)
 
     def _place(self, pose: tuple[float, float, float]) -> Sensed:
@@ -240,3 +254,45 @@ class CorridorEnv(NavEnvBase):
 
     def close(self) -> None:
         self.sim.close()
+
+
+StepResult = tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]
+
+
+class RobotFleet:
+    """Several robots in one map and process, stepped together: physics robot by robot, then every camera
+    in one render pass with one read-back (DESIGN §5). ``envs[i]`` is robot i's own environment (reset it
+    there); :meth:`step` gives what ``env.step`` would, for every robot."""
+
+    def __init__(self, robots: int, map: str | Path | Map = "corridor", **kwargs: Any) -> None:
+        first = CorridorEnv(map, tiles=robots, **kwargs)
+        self.envs = [first] + [CorridorEnv(first.world, share=first, **kwargs) for _ in range(robots - 1)]
+
+    def step(self, actions: list[int]) -> list[StepResult]:
+        if len(actions) != len(self.envs):
+            raise ValueError(f"expected {len(self.envs)} actions, one per robot, got {len(actions)}")
+        checked = [env._check_action(a) for env, a in zip(self.envs, actions, strict=True)]
+        collided = [env.sim.step(FORWARD_SPEED, float(ACTIONS[a])) for env, a in zip(self.envs, checked, strict=True)]
+        images = self.envs[0].sim.camera.render_many([env.sim.data for env in self.envs])
+        return [
+            env._complete_step(a, env._sense(c, image))
+            for env, a, c, image in zip(self.envs, checked, collided, images, strict=True)
+        ]
+
+    def close(self) -> None:
+        for env in reversed(self.envs):  # the first owns the camera
+            env.close()
+
+
+class SeparateRobots:
+    """Several robots, each an environment of its own (any backend), stepped one after another."""
+
+    def __init__(self, envs: list[gym.Env]) -> None:
+        self.envs = envs
+
+    def step(self, actions: list[int]) -> list[StepResult]:
+        return [env.step(a) for env, a in zip(self.envs, actions, strict=True)]
+
+    def close(self) -> None:
+        for env in self.envs:
+            env.close()

@@ -1,9 +1,10 @@
 """GA3C agent process: drives several robots, asks the predictors for their actions in one request, hands
 rollouts to the trainers.
 
-Each robot is an independent environment; the agent steps them one after another and sends all their
-observations in one prediction request, so the cost of a round trip to the predictors is shared by the
-robots of a process (DESIGN §5) and the predictors see larger batches. The agent carries each robot's
+Each robot is an independent environment; the agent steps them together (embedded: physics robot by
+robot, then all cameras in one render pass) and sends all their observations in one prediction request,
+so the cost of a round trip to the predictors and of a read-back from OpenGL is shared by the robots of a
+process (DESIGN §5) and the predictors see larger batches. The agent carries each robot's
 LSTM state: it sends it with each request, stores it at the start of each rollout, and zeroes it when
 an episode ends. A rollout never spans two episodes: it is cut at the episode end (DESIGN §4), so the
 trainers pad the short ones and mask the padding.
@@ -17,9 +18,9 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from navga3c.envs.nav_env import CorridorEnv
+from navga3c.envs.nav_env import RobotFleet, SeparateRobots, StepResult
 from navga3c.ga3c.config import TrainConfig
-from navga3c.ga3c.link import AgentLink, EpisodeReport, Observation, Prediction, Rollout, State
+from navga3c.ga3c.link import AgentLink, EpisodeReport, Observation, Rollout, State
 from navga3c.lifetime import die_with_parent
 from navga3c.model import LSTM1_SIZE, LSTM2_SIZE
 
@@ -31,15 +32,17 @@ def zero_state(robots: int) -> State:
     return z1, z1.copy(), z2, z2.copy()
 
 
-def make_env(config: TrainConfig, robot: int) -> gym.Env:
-    """The environment of ``robot`` (a number unique in the run): the embedded simulator, or a simulator
-    behind its own ROS master (the paper's ROS multimaster), which is restarted on a fresh master if it dies."""
+def make_robots(config: TrainConfig, first: int) -> RobotFleet | SeparateRobots:
+    """The robots ``first``, ``first + 1``, ... of an agent (numbers unique in the run): a fleet in the
+    embedded simulator, or simulators each behind its own ROS master (the paper's ROS multimaster), each
+    restarted on a fresh master if it dies."""
     options = {"image_size": config.image_size, "max_steps": config.max_steps, "random_start": config.random_start}
     if config.backend == "ros":
         from navga3c.ros.launcher import ManagedRosEnv  # imports rospy: only for the ROS backend
 
-        return ManagedRosEnv(config.map, base_port=ROS_BASE_PORT + ROS_PORTS_PER_AGENT * robot, **options)
-    return CorridorEnv(config.map, **options)
+        ports = [ROS_BASE_PORT + ROS_PORTS_PER_AGENT * (first + i) for i in range(config.robots_per_agent)]
+        return SeparateRobots([ManagedRosEnv(config.map, base_port=port, **options) for port in ports])
+    return RobotFleet(config.robots_per_agent, config.map, **options)
 
 
 def sample_actions(probs: np.ndarray, rng: np.random.Generator) -> np.ndarray:
@@ -121,21 +124,26 @@ def run_agent(key: int, seed: int, config: TrainConfig, link: AgentLink, stop: A
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C reaches the whole group; the server stops us
     die_with_parent(server)
     first = key * config.robots_per_agent
-    envs = [make_env(config, first + i) for i in range(config.robots_per_agent)]
+    fleet = make_robots(config, first)
     rng = np.random.default_rng(seed)
     try:
-        _loop(envs, rng, seed, config.unroll, link, stop, first)
+        _loop(fleet, rng, seed, config.unroll, link, stop, first)
     finally:
         link.close()
-        for env in envs:
-            env.close()
+        fleet.close()
 
 
 def _loop(
-    envs: list[gym.Env], rng: np.random.Generator, seed: int, unroll: int, link: AgentLink, stop: Any, first: int
+    fleet: RobotFleet | SeparateRobots,
+    rng: np.random.Generator,
+    seed: int,
+    unroll: int,
+    link: AgentLink,
+    stop: Any,
+    first: int,
 ) -> None:
-    """Step ``envs`` (robots ``first``, ``first + 1``, ...) in lockstep: one prediction request per tick."""
-    robots = [_Robot(env, first + i, seed + i, unroll) for i, env in enumerate(envs)]
+    """Step the fleet's robots (``first``, ``first + 1``, ...) in lockstep: one prediction request per tick."""
+    robots = [_Robot(env, first + i, seed + i, unroll) for i, env in enumerate(fleet.envs)]
     state = zero_state(len(robots))
     while not stop.is_set():
         prediction = link.predict(_stack([r.obs for r in robots]), state, stop)
@@ -147,18 +155,21 @@ def _loop(
                 robot.buffer = robot.new_buffer(_row(state, i))
         actions = sample_actions(prediction.probs, rng)
         state = tuple(s.copy() for s in prediction.state)  # type: ignore[assignment]
-        for i, robot in enumerate(robots):
-            if not _step(robot, int(actions[i]), prediction, i, _row(state, i), link, stop):
+        results = fleet.step(actions.tolist())
+        for i, (robot, result) in enumerate(zip(robots, results, strict=True)):
+            if not _record(robot, int(actions[i]), result, prediction.version, _row(state, i), link, stop):
                 return
             if robot.episode_length == 0:  # the episode ended: the robot starts again from zero state
                 for s in state:
                     s[i] = 0
 
 
-def _step(robot: _Robot, action: int, prediction: Prediction, i: int, state: State, link: AgentLink, stop: Any) -> bool:
-    """Step one robot; hand in its rollout and episode report if the episode ended. False once stopping."""
-    next_obs, reward, terminated, truncated, next_info = robot.env.step(action)
-    robot.buffer.add(robot.obs, action, reward, robot.info, prediction.version)
+def _record(
+    robot: _Robot, action: int, result: StepResult, version: int, state: State, link: AgentLink, stop: Any
+) -> bool:
+    """Record one robot's step; hand in its rollout and episode report if the episode ended. False once stopping."""
+    next_obs, reward, terminated, truncated, next_info = result
+    robot.buffer.add(robot.obs, action, reward, robot.info, version)
     robot.obs, robot.info = next_obs, next_info
     robot.episode_reward += reward
     robot.episode_length += 1

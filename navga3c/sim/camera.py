@@ -9,6 +9,7 @@ llvmpipe draw in the calling thread, which is faster when each process owns one 
 from __future__ import annotations
 
 import importlib
+import math
 import os
 from typing import Any
 
@@ -37,11 +38,26 @@ def make_gl_context(width: int, height: int) -> Any:
 
 
 class DepthCamera:
-    """Renders a fixed camera of a model into RGB (uint8, H×W×3) and z-depth in metres (float32, H×W)."""
+    """Renders a fixed camera of a model into RGB (uint8, H×W×3) and z-depth in metres (float32, H×W).
 
-    def __init__(self, model: mujoco.MjModel, camera: str, width: int, height: int, max_depth: float) -> None:
+    With ``tiles`` > 1 it renders up to that many states of the same model (several robots in one map,
+    each with its own ``MjData``) side by side into one offscreen buffer and reads them back in one call
+    (:meth:`render_many`): one GL context, one read-back and one synchronisation for all of them (DESIGN §5).
+    """
+
+    def __init__(
+        self, model: mujoco.MjModel, camera: str, width: int, height: int, max_depth: float, tiles: int = 1
+    ) -> None:
+        if tiles < 1:
+            raise ValueError(f"tiles must be at least 1, got {tiles}")
         self._model = model
-        self._gl = make_gl_context(max(width, 64), max(height, 64))
+        self.tiles, self.width, self.height = tiles, width, height
+        self._columns = math.ceil(math.sqrt(tiles))
+        rows = math.ceil(tiles / self._columns)
+        buffer_width, buffer_height = max(width * self._columns, 64), max(height * rows, 64)
+        model.vis.global_.offwidth = max(model.vis.global_.offwidth, buffer_width)
+        model.vis.global_.offheight = max(model.vis.global_.offheight, buffer_height)
+        self._gl = make_gl_context(buffer_width, buffer_height)
         self._gl.make_current()
         self._context = mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_150)
         mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self._context)
@@ -53,9 +69,13 @@ class DepthCamera:
         self._camera.fixedcamid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, camera)
         if self._camera.fixedcamid < 0:
             raise ValueError(f"model has no camera named {camera!r}")
-        self._rect = mujoco.MjrRect(0, 0, width, height)
-        self._rgb = np.empty((height, width, 3), dtype=np.uint8)
-        self._zbuffer = np.empty((height, width), dtype=np.float32)
+        # Tile i sits in column i % columns, row i // columns, counted from the buffer's bottom-left corner.
+        self._tiles = [
+            mujoco.MjrRect((i % self._columns) * width, (i // self._columns) * height, width, height)
+            for i in range(tiles)
+        ]
+        self._rgb = np.empty((rows * height, self._columns * width, 3), dtype=np.uint8)
+        self._zbuffer = np.empty((rows * height, self._columns * width), dtype=np.float32)
         # Reversed-Z depth buffer → metric depth, the same algebra as mujoco.Renderer.
         extent = model.stat.extent
         near, far = model.vis.map.znear * extent, model.vis.map.zfar * extent
@@ -66,15 +86,28 @@ class DepthCamera:
 
     def render(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
         """Colour image and depth (at most ``max_depth``) of the current state, top row first (fresh arrays)."""
+        return self.render_many([data])[0]
+
+    def render_many(self, datas: list[mujoco.MjData]) -> list[tuple[np.ndarray, np.ndarray]]:
+        """:meth:`render` for several states of the model, at most ``tiles``, with one read-back."""
+        if not 1 <= len(datas) <= self.tiles:
+            raise ValueError(f"can render 1 to {self.tiles} states at once, got {len(datas)}")
         self._gl.make_current()
-        mujoco.mjv_updateScene(
-            self._model, data, self._option, None, self._camera, mujoco.mjtCatBit.mjCAT_ALL, self._scene
-        )
-        mujoco.mjr_render(self._rect, self._scene, self._context)
-        mujoco.mjr_readPixels(self._rgb, self._zbuffer, self._rect, self._context)
-        rgb = self._rgb[::-1].copy()
-        depth = np.minimum(self._d / (self._zbuffer[::-1].astype(np.float64) + self._c), self.max_depth)
-        return rgb, depth.astype(np.float32)
+        for data, tile in zip(datas, self._tiles, strict=False):
+            mujoco.mjv_updateScene(
+                self._model, data, self._option, None, self._camera, mujoco.mjtCatBit.mjCAT_ALL, self._scene
+            )
+            mujoco.mjr_render(tile, self._scene, self._context)
+        height = math.ceil(len(datas) / self._columns) * self.height  # whole rows: contiguous arrays
+        rgb, zbuffer = self._rgb[:height], self._zbuffer[:height]
+        mujoco.mjr_readPixels(rgb, zbuffer, mujoco.MjrRect(0, 0, rgb.shape[1], height), self._context)
+        depth = np.minimum(self._d / (zbuffer.astype(np.float64) + self._c), self.max_depth).astype(np.float32)
+        images = []
+        for tile in self._tiles[: len(datas)]:
+            rows_slice = slice(tile.bottom + tile.height - 1, None if tile.bottom == 0 else tile.bottom - 1, -1)
+            columns = slice(tile.left, tile.left + tile.width)
+            images.append((rgb[rows_slice, columns].copy(), depth[rows_slice, columns].copy()))
+        return images
 
     def close(self) -> None:
         if self._gl is not None:

@@ -18,12 +18,21 @@ from navga3c.sim.scene import CAMERA, ROBOT_BODY, ROBOT_GEOM, WALL_GROUP, SimCon
 
 
 class Simulator:
-    """One robot in one map. Units: metres, radians, seconds; yaw 0 faces +x, counter-clockwise."""
+    """One robot in one map. Units: metres, radians, seconds; yaw 0 faces +x, counter-clockwise.
 
-    def __init__(self, world: Map, config: SimConfig | None = None) -> None:
+    ``tiles`` > 1 gives the camera room for that many robots; ``share`` is such a simulator of the same map
+    and config whose model and camera this one uses, with its own state (:class:`RobotFleet`).
+    """
+
+    def __init__(
+        self, world: Map, config: SimConfig | None = None, tiles: int = 1, share: Simulator | None = None
+    ) -> None:
         self.world = world
         self.config = config or SimConfig()
-        self.model = mujoco.MjModel.from_xml_string(scene_xml(world, self.config))
+        xml = scene_xml(world, self.config)
+        if share is not None and scene_xml(share.world, share.config) != xml:
+            raise ValueError("robots that share a model need the same map and simulator config")
+        self.model = share.model if share else mujoco.MjModel.from_xml_string(xml)
         self.data = mujoco.MjData(self.model)
         self._robot_body = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, ROBOT_BODY)
         self._robot_geom = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, ROBOT_GEOM)
@@ -35,7 +44,12 @@ class Simulator:
         self._ray_dirs = np.zeros((cfg.lidar_rays, 3), dtype=np.float64)
         self._group_mask = np.zeros(6, dtype=np.uint8)
         self._group_mask[WALL_GROUP] = 1
-        self.camera = DepthCamera(self.model, CAMERA, cfg.image_width, cfg.image_height, cfg.max_depth)
+        self._owns_camera = share is None
+        self.camera = (
+            share.camera
+            if share
+            else DepthCamera(self.model, CAMERA, cfg.image_width, cfg.image_height, cfg.max_depth, tiles)
+        )
         self.reset(world.start_pose)
 
     def reset(self, pose: tuple[float, float, float]) -> None:
@@ -108,4 +122,5 @@ class Simulator:
         return self.camera.render(self.data)
 
     def close(self) -> None:
-        self.camera.close()
+        if self._owns_camera:
+            self.camera.close()
