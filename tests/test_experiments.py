@@ -26,7 +26,7 @@ def test_table1_pipeline_trains_skips_summarises_and_plots(tmp_path: Path):
     for checkpoint in (folders[2] / "checkpoints").iterdir():
         checkpoint.unlink()
     assert trained_frames(folders[2]) >= 400 and (folders[2] / "model.pt").is_file()
-    assert all((f / "eval.json").is_file() for f in folders)
+    assert all((f / "eval.json").is_file() and (f / "eval-random-start.json").is_file() for f in folders)
     stamps = [f.joinpath("eval.json").stat().st_mtime_ns for f in folders]
     train_all(root, seeds=2, frames=400, eval_episodes=2, overrides=TINY, presets=presets)  # all finished
     assert [f.joinpath("eval.json").stat().st_mtime_ns for f in folders] == stamps, "finished runs are skipped"

@@ -70,6 +70,9 @@ def write_trained(run_dir: Path, payload: dict) -> None:
     os.replace(temporary, run_dir / FINAL_WEIGHTS)
 
 
-def read_eval(run_dir: Path) -> dict | None:
-    path = run_dir / "eval.json"
+EVAL_FILE, RANDOM_START_EVAL_FILE = "eval.json", "eval-random-start.json"
+
+
+def read_eval(run_dir: Path, name: str = EVAL_FILE) -> dict | None:
+    path = run_dir / name
     return json.loads(path.read_text()) if path.is_file() else None

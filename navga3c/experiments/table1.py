@@ -1,6 +1,8 @@
 """``navga3c experiment table1``: every Table I preset × K seeds on the default corridor, one frame budget,
 all other settings equal. Runs are resumable and finished ones are skipped, so the table can be completed
-across sittings; the summary goes to ``docs/runs.csv`` and a Markdown table.
+across sittings; the summary goes to ``docs/runs.csv`` and a Markdown table. Each finished run is
+evaluated from the training start pose (``eval.json``) and from random start poses
+(``eval-random-start.json``).
 """
 
 from __future__ import annotations
@@ -11,7 +13,13 @@ from typing import Any
 
 import numpy as np
 
-from navga3c.experiments.runs import read_episodes, read_eval, trained_frames, write_trained
+from navga3c.experiments.runs import (
+    RANDOM_START_EVAL_FILE,
+    read_episodes,
+    read_eval,
+    trained_frames,
+    write_trained,
+)
 from navga3c.ga3c.checkpoint import Checkpoints, load_checkpoint
 from navga3c.ga3c.config import TrainConfig
 from navga3c.ga3c.evaluate import evaluate
@@ -22,6 +30,7 @@ FINAL_FRACTION = 0.1  # "final" = mean over the episodes of the last 10% of the 
 RUN_FIELDS = ("preset", "seed", "frames", "episodes", "final_reward", "final_distance", "auc_reward", "auc_distance")
 EVAL_FIELDS = ("mean_distance", "collision_rate", "d1_depth_accuracy", "d2_depth_accuracy", "position_accuracy",
                "position_grid_distance")  # fmt: skip
+RANDOM_START_FIELDS = ("mean_distance", "collision_rate", "position_accuracy")
 
 
 def run_folder(root: Path, preset: str, seed: int) -> Path:
@@ -50,13 +59,24 @@ def train_all(
                 config = TrainConfig(**{**overrides, "model": preset, "seed": seed, "frames": frames})
                 print(f"{preset} seed {seed}: {'resuming at ' + str(done) if done else 'starting'} → {frames} frames")
                 ga3c = GA3C(config, folder, resume=done > 0)
-                ga3c.run()
+                reason = ga3c.run()
                 trained += 1
-                if ga3c.stats.frames >= frames:
-                    write_trained(folder, load_checkpoint(Checkpoints(folder / "checkpoints", 1).latest()))
-            if trained_frames(folder) >= frames and read_eval(folder) is None:
-                evaluate(folder, episodes=eval_episodes, random_start=True, seed=10_000 + seed)
+                if ga3c.stats.frames < frames:  # stopped by a signal: the experiment stops too, resumable
+                    print(f"{preset} seed {seed}: {reason} at {ga3c.stats.frames} frames; run again to resume")
+                    return trained
+                write_trained(folder, load_checkpoint(Checkpoints(folder / "checkpoints", 1).latest()))
+            if trained_frames(folder) >= frames:
+                evaluate_run(folder, eval_episodes, seed)
     return trained
+
+
+def evaluate_run(folder: Path, episodes: int, seed: int) -> None:
+    """Evaluate a finished run once from the training start pose (the paper's task) and once from random
+    clear poses it never started from (how far the skill carries); skip what is already there."""
+    if read_eval(folder) is None:
+        evaluate(folder, episodes=episodes, random_start=False, seed=10_000 + seed)
+    if read_eval(folder, RANDOM_START_EVAL_FILE) is None:
+        evaluate(folder, episodes=episodes, random_start=True, seed=20_000 + seed, out_name=RANDOM_START_EVAL_FILE)
 
 
 def _auc(episodes_frames: np.ndarray, values: np.ndarray, budget: int) -> float:
@@ -80,6 +100,9 @@ def run_row(folder: Path, preset: str, seed: int, budget: int) -> dict[str, Any]
     evaluation = read_eval(folder) or {}
     for key in EVAL_FIELDS:
         row[f"eval_{key}"] = evaluation.get(key, float("nan"))
+    elsewhere = read_eval(folder, RANDOM_START_EVAL_FILE) or {}
+    for key in RANDOM_START_FIELDS:
+        row[f"random_start_{key}"] = elsewhere.get(key, float("nan"))
     return row
 
 
@@ -96,7 +119,11 @@ def summarize(root: Path, seeds: int, budget: int, csv_path: Path, markdown_path
         writer = csv.DictWriter(f, fieldnames=list(rows[0]) if rows else list(RUN_FIELDS))
         writer.writeheader()
         writer.writerows(rows)
-    columns = ["final_reward", "final_distance", "auc_reward", "auc_distance"] + [f"eval_{k}" for k in EVAL_FIELDS]
+    columns = (
+        ["final_reward", "final_distance", "auc_reward", "auc_distance"]
+        + [f"eval_{k}" for k in EVAL_FIELDS]
+        + [f"random_start_{k}" for k in RANDOM_START_FIELDS]
+    )
     lines = [
         "| model | runs | " + " | ".join(columns) + " |",
         "|---|---|" + "---|" * len(columns),

@@ -75,8 +75,10 @@ def evaluate(
     frame_sink: Callable[[int, np.ndarray], None] | None = None,
     device: str = "cpu",
     write: bool = True,
+    out_name: str | None = None,
 ) -> dict[str, Any]:
-    """Run ``episodes`` and return (and, if ``write``, write to ``run_dir/eval.json``) the metrics.
+    """Run ``episodes`` and return (and, if ``write``, write to ``run_dir/eval.json``, ``eval-random.json``
+    for the random policy, or ``run_dir/out_name``) the metrics.
 
     ``random_policy`` drives with uniformly random actions instead of the network (the baseline).
     ``frame_sink(step, picture)`` receives the Fig. 4 picture of every step of the first episode.
@@ -148,6 +150,6 @@ def evaluate(
             metrics["position_grid_distance"] = float(np.mean(hits["grid"]))
     metrics["per_episode"] = results
     if write:
-        name = "eval-random.json" if random_policy else "eval.json"
+        name = out_name or ("eval-random.json" if random_policy else "eval.json")
         (run_dir / name).write_text(json.dumps(metrics, indent=2))
     return metrics
