@@ -20,8 +20,12 @@ def test_table1_pipeline_trains_skips_summarises_and_plots(tmp_path: Path):
     assert train_all(root, seeds=2, frames=400, eval_episodes=2, overrides=TINY, presets=presets, max_runs=1) == 1
     folders = [run_folder(root, p, s) for p in presets for s in range(2)]
     assert trained_frames(folders[0]) >= 400 and not folders[1].exists(), "one run in this sitting"
+    # A run cut short elsewhere, kept without its checkpoint, starts again with fresh logs.
+    folders[1].mkdir(parents=True)
+    (folders[1] / "episodes.csv").write_text("episode,frames\n1,999999\n")
     assert train_all(root, seeds=2, frames=400, eval_episodes=2, overrides=TINY, presets=presets) == 3
     assert all(trained_frames(f) >= 400 for f in folders)
+    assert read_episodes(folders[1]).frames.max() < 999999, "the leftover log was replaced"
     # A finished run kept without checkpoints (as in git) still counts, evaluates and draws from model.pt.
     for checkpoint in (folders[2] / "checkpoints").iterdir():
         checkpoint.unlink()

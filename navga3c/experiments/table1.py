@@ -8,6 +8,7 @@ evaluated from the training start pose (``eval.json``) and from random start pos
 from __future__ import annotations
 
 import csv
+import shutil
 from pathlib import Path
 from typing import Any
 
@@ -57,6 +58,8 @@ def train_all(
                 if max_runs is not None and trained >= max_runs:
                     return trained
                 config = TrainConfig(**{**overrides, "model": preset, "seed": seed, "frames": frames})
+                if not done:
+                    _clear_unfinished(folder)
                 print(f"{preset} seed {seed}: {'resuming at ' + str(done) if done else 'starting'} → {frames} frames")
                 ga3c = GA3C(config, folder, resume=done > 0)
                 reason = ga3c.run()
@@ -68,6 +71,18 @@ def train_all(
             if trained_frames(folder) >= frames:
                 evaluate_run(folder, eval_episodes, seed)
     return trained
+
+
+def _clear_unfinished(folder: Path) -> None:
+    """Remove the logs of a run that has no checkpoint to resume from (one cut short on another machine),
+    so its fresh start does not append to them."""
+    leftovers = [folder / "episodes.csv", folder / "tensorboard"]
+    for path in leftovers:
+        if path.is_dir():
+            shutil.rmtree(path)
+        elif path.is_file():
+            path.unlink()
+            print(f"{folder}: no checkpoint to resume from; starting again from frame 0")
 
 
 def evaluate_run(folder: Path, episodes: int, seed: int) -> None:
