@@ -84,6 +84,7 @@ def evaluate(
     ``frame_sink(step, picture)`` receives the Fig. 4 picture of every step of the first episode.
     """
     net, config = load_trained(run_dir, device=device)
+    torch.set_num_threads(config.torch_threads)  # more threads than free cores make batch-1 steps crawl
     env = CorridorEnv(
         config.map,
         image_size=config.image_size,
