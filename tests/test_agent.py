@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 import torch
 
+from navga3c.bench.train_bench import synthetic_rollout
 from navga3c.envs.nav_env import CorridorEnv, RobotFleet, SeparateRobots
 from navga3c.ga3c.agent import _loop
 from navga3c.ga3c.config import TrainConfig
@@ -114,3 +115,14 @@ def test_a_collision_ends_the_rollout_with_zero_bootstrap(tmp_path: Path):
         assert rollout.rewards[-1] == -env.reward_config.collision_penalty
     assert reports[0].collision
     env.close()
+
+
+def test_a_full_rollout_queue_holds_the_agent_back_until_stopped():
+    link = ServerLink(rollout_capacity=1)
+    agent_link, stop = link.connect(0), threading.Event()
+    rollout = synthetic_rollout(16, 3, np.random.default_rng(0))
+    assert agent_link.send_rollout(rollout, stop)
+    threading.Timer(0.5, stop.set).start()
+    assert not agent_link.send_rollout(rollout, stop), "the queue is full: the agent waits, then stops"
+    assert len(link.rollout(timeout=5)) == 3 and link.rollout(timeout=0.2) is None
+    link.close()

@@ -151,7 +151,8 @@ def _loop(
             return
         for i, robot in enumerate(robots):
             if robot.buffer.length == unroll:  # cut by length: V of this observation bootstraps it
-                link.send_rollout(robot.buffer.build(prediction.values[i]))
+                if not link.send_rollout(robot.buffer.build(prediction.values[i]), stop):
+                    return
                 robot.buffer = robot.new_buffer(_row(state, i))
         actions = sample_actions(prediction.probs, rng)
         state = tuple(s.copy() for s in prediction.state)  # type: ignore[assignment]
@@ -181,7 +182,8 @@ def _record(
         if last is None:
             return False
         bootstrap = float(last.values[0])
-    link.send_rollout(robot.buffer.build(bootstrap))
+    if not link.send_rollout(robot.buffer.build(bootstrap), stop):
+        return False
     distance, collision = robot.info["distance"], bool(robot.info["collision"])
     link.report_episode(EpisodeReport(robot.robot, robot.episode_reward, robot.episode_length, distance, collision))
     robot.restart()

@@ -78,8 +78,16 @@ class AgentLink:
                 continue
         return None
 
-    def send_rollout(self, rollout: Rollout) -> None:
-        self._rollouts.put(rollout)
+    def send_rollout(self, rollout: Rollout, stop: Any) -> bool:
+        """Hand in a rollout, waiting while the trainers' queue is full (backpressure: agents never run
+        more than the queue's capacity ahead of the trainers); False once ``stop`` is set."""
+        while not stop.is_set():
+            try:
+                self._rollouts.put(rollout, timeout=POLL_SECONDS)
+                return True
+            except queue.Full:
+                continue
+        return False
 
     def report_episode(self, report: EpisodeReport) -> None:
         self._episodes.put(report)
@@ -93,10 +101,11 @@ class AgentLink:
 class ServerLink:
     """The server's end: batches of prediction requests, replies, rollouts and episode reports."""
 
-    def __init__(self, ctx: SpawnContext | None = None) -> None:
+    def __init__(self, ctx: SpawnContext | None = None, rollout_capacity: int = 0) -> None:
+        """``rollout_capacity``: most rollouts waiting for the trainers (0: no limit)."""
         self._ctx = ctx or mp.get_context("spawn")
         self._requests = self._ctx.Queue()
-        self._rollouts = self._ctx.Queue()
+        self._rollouts = self._ctx.Queue(maxsize=rollout_capacity)
         self._episodes = self._ctx.Queue()
         self._replies: dict[int, Any] = {}
 
