@@ -34,6 +34,8 @@ from stable_baselines3.common.vec_env import SubprocVecEnv
 
 from navga3c.bench.report import report
 from navga3c.envs.nav_env import CorridorEnv
+from navga3c.experiments.plots import smooth
+from navga3c.experiments.runs import read_episodes, read_seconds
 from navga3c.ga3c.config import TrainConfig
 from navga3c.ga3c.evaluate import evaluate
 from navga3c.ga3c.server import GA3C
@@ -42,7 +44,7 @@ from navga3c.ga3c.stats import EPISODE_FIELDS
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-EVAL_EPISODES, EVAL_SEED, LAST_EPISODES = 10, 12345, 20
+EVAL_EPISODES, EVAL_SEED, LAST_EPISODES, SMOOTHING = 10, 12345, 20, 20
 
 
 class ImageOnly(gym.ObservationWrapper):
@@ -149,23 +151,13 @@ def run_navga3c(out: Path, seconds: float, seed: int) -> dict[str, Any]:
     }
 
 
-def episodes(path: Path) -> tuple[np.ndarray, np.ndarray]:
-    """(minutes, distance) of every episode of a run's ``episodes.csv``."""
-    with path.open() as f:
-        rows = list(csv.DictReader(f))
-    return np.array([float(r["seconds"]) / 60 for r in rows]), np.array([float(r["distance"]) for r in rows])
-
-
 def plot(runs: dict[str, Path], path: Path) -> None:
     fig, ax = plt.subplots(figsize=(7, 4))
     for name, folder in runs.items():
-        minutes, distance = episodes(folder / "episodes.csv")
-        window = max(1, min(20, len(distance)))
-        smooth = np.convolve(distance, np.ones(window) / window, mode="valid")
-        ax.plot(minutes, distance, ".", alpha=0.15)
-        ax.plot(
-            minutes[window - 1 :], smooth, label=f"{name} (mean of {window} episodes)", color=ax.lines[-1].get_color()
-        )
+        minutes, distance = read_seconds(folder) / 60, read_episodes(folder).distance
+        dots = ax.plot(minutes, distance, ".", alpha=0.15)[0]
+        label = f"{name} (trailing mean of {SMOOTHING} episodes)"
+        ax.plot(minutes, smooth(distance, SMOOTHING), label=label, color=dots.get_color())
     ax.set_xlabel("wall-clock minutes (2 cores)")
     ax.set_ylabel("distance per episode (m)")
     ax.set_title("Corridor task, equal wall-clock time and cores")
@@ -190,7 +182,7 @@ def main() -> None:
     }
     rows = []
     for name, result in results.items():
-        _, distance = episodes(folders[name] / "episodes.csv")
+        distance = read_episodes(folders[name]).distance
         last = distance[-LAST_EPISODES:]
         rows.append({
             "system": name, "frames": int(result["frames"]), "minutes": result["seconds"] / 60, "fps": result["fps"],

@@ -63,10 +63,9 @@ def bench_train(
     """Training frames/s against the bound cores / (env + prediction + training ms per frame)."""
     from pydantic import ValidationError
 
-    from navga3c.bench.train_bench import main
+    from navga3c.bench.train_bench import COUNT_FIELDS, main
     from navga3c.ga3c.config import TrainConfig
 
-    fields = ("agents", "predictors", "trainers", "robots_per_agent")
     config = TrainConfig(
         model=model, image_size=image_size, agents=agents, predictors=predictors, trainers=trainers,
         robots_per_agent=robots,
@@ -77,7 +76,7 @@ def bench_train(
             values = [int(v) for v in item.split(",")]
             if len(values) not in (3, 4):
                 raise ValueError
-            extra.append(TrainConfig(**{**config.model_dump(), **dict(zip(fields, values, strict=False))}))
+            extra.append(TrainConfig(**{**config.model_dump(), **dict(zip(COUNT_FIELDS, values, strict=False))}))
         except (ValueError, ValidationError):
             expected = "AGENTS,PREDICTORS,TRAINERS[,ROBOTS] such as 4,1,1 or 2,1,1,4"
             raise _fail(f"--try {item!r}: expected {expected}", 2) from None
@@ -199,12 +198,14 @@ SeedsOption = Annotated[int, typer.Option(help="seeds per preset")]
 def experiment_table1(
     root: RootOption = Path("experiments/table1"),
     seeds: SeedsOption = 3,
-    frames: Annotated[int, typer.Option(help="frame budget of every run")] = 1_000_000,
+    frames: Annotated[int, typer.Option(help="frame budget of every run (docs/results.md)")] = 750_000,
     max_runs: Annotated[int | None, typer.Option(help="train at most this many runs now (one sitting)")] = None,
     presets: Annotated[
         list[str] | None, typer.Option("--preset", help="train only these presets now (repeatable) [all eight]")
     ] = None,
-    eval_episodes: Annotated[int, typer.Option(help="held-out episodes (random starts) per finished run")] = 10,
+    eval_episodes: Annotated[
+        int, typer.Option(help="evaluation episodes per finished run, from the start pose and from random poses")
+    ] = 10,
     summary_only: Annotated[bool, typer.Option(help="only write docs/runs.csv and docs/table1.md")] = False,
     set_: Annotated[list[str] | None, typer.Option("--set", help="config field for every run, KEY=VALUE")] = None,
 ) -> None:

@@ -4,14 +4,12 @@ from __future__ import annotations
 
 import csv
 import json
-import os
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import torch
 
-from navga3c.ga3c.checkpoint import FINAL_WEIGHTS, CheckpointError, Checkpoints, load_checkpoint
+from navga3c.ga3c.checkpoint import FINAL_WEIGHTS, CheckpointError, Checkpoints, load_checkpoint, save_atomically
 
 TRAINED_FILE = "trained.json"
 
@@ -61,13 +59,12 @@ def trained_frames(run_dir: Path) -> int:
 
 def write_trained(run_dir: Path, payload: dict) -> None:
     """Record a finished run: ``trained.json`` (frames, updates, seconds) and its final weights, ``model.pt``,
-    so the run can be summarised, evaluated and plotted without its checkpoints."""
+    so the run can be summarised, evaluated and plotted without its checkpoints. The weights are written
+    first: ``trained.json`` marks the run finished only once they are there."""
+    save_atomically({"model": payload["model"]}, run_dir / FINAL_WEIGHTS)
     (run_dir / TRAINED_FILE).write_text(
         json.dumps({k: payload[k] for k in ("frames", "updates", "episodes", "seconds")}, indent=2)
     )
-    temporary = run_dir / (FINAL_WEIGHTS + ".tmp")
-    torch.save({"model": payload["model"]}, temporary)
-    os.replace(temporary, run_dir / FINAL_WEIGHTS)
 
 
 EVAL_FILE, RANDOM_START_EVAL_FILE = "eval.json", "eval-random-start.json"

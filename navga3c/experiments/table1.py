@@ -76,13 +76,12 @@ def train_all(
 def _clear_unfinished(folder: Path) -> None:
     """Remove the logs of a run that has no checkpoint to resume from (one cut short on another machine),
     so its fresh start does not append to them."""
-    leftovers = [folder / "episodes.csv", folder / "tensorboard"]
-    for path in leftovers:
-        if path.is_dir():
-            shutil.rmtree(path)
-        elif path.is_file():
-            path.unlink()
-            print(f"{folder}: no checkpoint to resume from; starting again from frame 0")
+    log, tensorboard = folder / "episodes.csv", folder / "tensorboard"
+    if log.is_file():
+        print(f"{folder}: no checkpoint to resume from; starting again from frame 0")
+        log.unlink()
+    if tensorboard.is_dir():
+        shutil.rmtree(tensorboard)
 
 
 def evaluate_run(folder: Path, episodes: int, seed: int) -> None:

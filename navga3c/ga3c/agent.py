@@ -158,7 +158,7 @@ def _loop(
         state = tuple(s.copy() for s in prediction.state)  # type: ignore[assignment]
         results = fleet.step(actions.tolist())
         for i, (robot, result) in enumerate(zip(robots, results, strict=True)):
-            if not _record(robot, int(actions[i]), result, prediction.version, _row(state, i), link, stop):
+            if not _record(robot, int(actions[i]), result, prediction.version, state, i, link, stop):
                 return
             if robot.episode_length == 0:  # the episode ended: the robot starts again from zero state
                 for s in state:
@@ -166,9 +166,10 @@ def _loop(
 
 
 def _record(
-    robot: _Robot, action: int, result: StepResult, version: int, state: State, link: AgentLink, stop: Any
+    robot: _Robot, action: int, result: StepResult, version: int, state: State, i: int, link: AgentLink, stop: Any
 ) -> bool:
-    """Record one robot's step; hand in its rollout and episode report if the episode ended. False once stopping."""
+    """Record the step of ``robot`` (row ``i`` of ``state``); hand in its rollout and episode report if the
+    episode ended. False once stopping."""
     next_obs, reward, terminated, truncated, next_info = result
     robot.buffer.add(robot.obs, action, reward, robot.info, version)
     robot.obs, robot.info = next_obs, next_info
@@ -178,7 +179,7 @@ def _record(
         return True
     bootstrap = 0.0
     if not terminated:  # cut by the step limit: V of the last observation bootstraps it
-        last = link.predict(_stack([robot.obs]), state, stop)
+        last = link.predict(_stack([robot.obs]), _row(state, i), stop)
         if last is None:
             return False
         bootstrap = float(last.values[0])

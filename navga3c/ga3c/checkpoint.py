@@ -16,6 +16,16 @@ class CheckpointError(RuntimeError):
     """A checkpoint that is missing or cannot be read."""
 
 
+def save_atomically(payload: dict[str, Any], path: Path) -> None:
+    """``torch.save`` to a temporary file, fsync, rename: ``path`` is the old file or the whole new one."""
+    temporary = path.with_suffix(".tmp")
+    with temporary.open("wb") as f:
+        torch.save(payload, f)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(temporary, path)
+
+
 class Checkpoints:
     def __init__(self, folder: Path, keep: int) -> None:
         self.folder, self.keep = folder, keep
@@ -29,12 +39,7 @@ class Checkpoints:
     def save(self, payload: dict[str, Any], frames: int) -> Path:
         self.folder.mkdir(parents=True, exist_ok=True)
         path = self.folder / f"{PREFIX}{frames:012d}{SUFFIX}"
-        temporary = path.with_suffix(".tmp")
-        with temporary.open("wb") as f:
-            torch.save(payload, f)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(temporary, path)
+        save_atomically(payload, path)
         for old in self.paths()[: -self.keep]:
             old.unlink()
         return path

@@ -19,6 +19,7 @@ from navga3c.envs.nav_env import NUM_ACTIONS, CorridorEnv
 from navga3c.envs.signals import POSITION_GRID
 from navga3c.ga3c.checkpoint import FINAL_WEIGHTS, CheckpointError, Checkpoints, load_into
 from navga3c.ga3c.config import TrainConfig
+from navga3c.ga3c.link import OBSERVATION_KEYS
 from navga3c.model.network import LSTMState, NavGA3CNet
 from navga3c.prediction_view import prediction_frame
 
@@ -56,8 +57,7 @@ def load_trained(run_dir: Path, checkpoint: Path | None = None, device: str = "c
 
 def observation_tensors(obs: dict[str, np.ndarray], device: str) -> list[torch.Tensor]:
     """One observation as the network's (T=1, B=1, ...) inputs."""
-    keys = ("rgb", "prev_reward", "velocity", "prev_action")
-    return [torch.from_numpy(np.asarray(obs[k]))[None, None].to(device) for k in keys]
+    return [torch.from_numpy(np.asarray(obs[k]))[None, None].to(device) for k in OBSERVATION_KEYS]
 
 
 def _grid_distance(a: int, b: int) -> float:

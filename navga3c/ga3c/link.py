@@ -18,6 +18,7 @@ import numpy as np
 
 State = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]  # h1, c1, h2, c2: one robot (n,) or several (R, n)
 Observation = dict[str, np.ndarray]  # one robot's observation, or several robots' stacked on a first axis
+OBSERVATION_KEYS = ("rgb", "prev_reward", "velocity", "prev_action")  # in the order the network takes them
 POLL_SECONDS = 0.2
 
 

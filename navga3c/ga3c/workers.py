@@ -19,14 +19,13 @@ import numpy as np
 import torch
 
 from navga3c.ga3c.config import TrainConfig
-from navga3c.ga3c.link import Prediction, Rollout, ServerLink
+from navga3c.ga3c.link import OBSERVATION_KEYS, Prediction, Rollout, ServerLink
 from navga3c.ga3c.stats import Stats
 from navga3c.model.losses import LossConfig, Targets, navga3c_loss
 from navga3c.model.network import LSTMState, NavGA3CNet
 from navga3c.model.presets import AuxWeights
 
 POLL_SECONDS = 0.1
-OBSERVATION_KEYS = ("rgb", "prev_reward", "velocity", "prev_action")  # in the order the network takes them
 
 
 class NonFiniteLoss(RuntimeError):

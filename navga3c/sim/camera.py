@@ -101,12 +101,13 @@ class DepthCamera:
         height = math.ceil(len(datas) / self._columns) * self.height  # whole rows: contiguous arrays
         rgb, zbuffer = self._rgb[:height], self._zbuffer[:height]
         mujoco.mjr_readPixels(rgb, zbuffer, mujoco.MjrRect(0, 0, rgb.shape[1], height), self._context)
-        depth = np.minimum(self._d / (zbuffer.astype(np.float64) + self._c), self.max_depth).astype(np.float32)
+        rgb = rgb[::-1]  # OpenGL's rows start at the bottom
+        depth = np.minimum(self._d / (zbuffer[::-1].astype(np.float64) + self._c), self.max_depth).astype(np.float32)
         images = []
         for tile in self._tiles[: len(datas)]:
-            rows_slice = slice(tile.bottom + tile.height - 1, None if tile.bottom == 0 else tile.bottom - 1, -1)
-            columns = slice(tile.left, tile.left + tile.width)
-            images.append((rgb[rows_slice, columns].copy(), depth[rows_slice, columns].copy()))
+            top = height - tile.bottom - tile.height
+            rows, columns = slice(top, top + tile.height), slice(tile.left, tile.left + tile.width)
+            images.append((rgb[rows, columns].copy(), depth[rows, columns].copy()))
         return images
 
     def close(self) -> None:
