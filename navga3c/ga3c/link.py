@@ -65,9 +65,12 @@ class EpisodeReport:
 class AgentLink:
     """An agent's end: ask for predictions, hand in rollouts and episode reports."""
 
-    def __init__(self, key: int, requests: Any, replies: Any, rollouts: Any, episodes: Any) -> None:
+    def __init__(
+        self, key: int, requests: Any, replies: Any, rollouts: Any, episodes: Any, credits: Any | None
+    ) -> None:
         self.key = key
         self._requests, self._replies, self._rollouts, self._episodes = requests, replies, rollouts, episodes
+        self._credits = credits
 
     def predict(self, obs: Observation, state: State, stop: Any) -> Prediction | None:
         """The policy, value and next state for the robots' stacked ``obs``; None once ``stop`` is set."""
@@ -83,11 +86,9 @@ class AgentLink:
         """Hand in a rollout, waiting while the trainers' queue is full (backpressure: agents never run
         more than the queue's capacity ahead of the trainers); False once ``stop`` is set."""
         while not stop.is_set():
-            try:
-                self._rollouts.put(rollout, timeout=POLL_SECONDS)
+            if self._credits is None or self._credits.acquire(timeout=POLL_SECONDS):
+                self._rollouts.put((self.key, rollout))
                 return True
-            except queue.Full:
-                continue
         return False
 
     def report_episode(self, report: EpisodeReport) -> None:
@@ -103,20 +104,27 @@ class ServerLink:
     """The server's end: batches of prediction requests, replies, rollouts and episode reports."""
 
     def __init__(self, ctx: SpawnContext | None = None, rollout_capacity: int = 0) -> None:
-        """``rollout_capacity``: most rollouts waiting for the trainers (0: no limit)."""
+        """``rollout_capacity``: most rollouts of one agent waiting for the trainers (0: no limit). Each
+        agent has credits of its own, so an agent killed with rollouts in flight takes only its own along."""
         self._ctx = ctx or mp.get_context("spawn")
         self._requests = self._ctx.Queue()
-        self._rollouts = self._ctx.Queue(maxsize=rollout_capacity)
+        self._rollouts = self._ctx.Queue()
         self._episodes = self._ctx.Queue()
         self._replies: dict[int, Any] = {}
+        self._capacity = rollout_capacity
+        self._credits: dict[int, Any] = {}
 
     def connect(self, key: int) -> AgentLink:
         """A link for a new agent; ``key`` must be unique over the run (a replacement gets a new key)."""
         self._replies[key] = self._ctx.Queue()
-        return AgentLink(key, self._requests, self._replies[key], self._rollouts, self._episodes)
+        if self._capacity:
+            self._credits[key] = self._ctx.BoundedSemaphore(self._capacity)
+        credits = self._credits.get(key)
+        return AgentLink(key, self._requests, self._replies[key], self._rollouts, self._episodes, credits)
 
     def disconnect(self, key: int) -> None:
         """Forget an agent: replies to requests it left behind are dropped."""
+        self._credits.pop(key, None)
         reply_queue = self._replies.pop(key, None)
         if reply_queue is not None:
             reply_queue.cancel_join_thread()
@@ -141,9 +149,13 @@ class ServerLink:
 
     def rollout(self, timeout: float) -> Rollout | None:
         try:
-            return self._rollouts.get(timeout=timeout)
+            key, rollout = self._rollouts.get(timeout=timeout)
         except queue.Empty:
             return None
+        credits = self._credits.get(key)
+        if credits is not None:
+            credits.release()  # the agent may hand in another one
+        return rollout
 
     def episodes(self) -> list[EpisodeReport]:
         reports = []

@@ -103,7 +103,7 @@ class GA3C:
         self.stats = Stats(**counters)
         self._ctx = mp.get_context("spawn")
         # One waiting rollout per robot: when the trainers fall behind, agents wait instead of the policy lag growing.
-        self.link = ServerLink(self._ctx, rollout_capacity=config.agents * config.robots_per_agent)
+        self.link = ServerLink(self._ctx, rollout_capacity=config.robots_per_agent)
         self.agents: list[AgentHandle] = []
         self.predictors: list[Worker] = []
         self.trainers: list[Worker] = []
