@@ -9,12 +9,14 @@ from __future__ import annotations
 
 import csv
 import shutil
+import time
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from navga3c.experiments.runs import (
+    EVAL_FILE,
     RANDOM_START_EVAL_FILE,
     read_episodes,
     read_eval,
@@ -87,10 +89,14 @@ def _clear_unfinished(folder: Path) -> None:
 def evaluate_run(folder: Path, episodes: int, seed: int) -> None:
     """Evaluate a finished run once from the training start pose (the paper's task) and once from random
     clear poses it never started from (how far the skill carries); skip what is already there."""
-    if read_eval(folder) is None:
-        evaluate(folder, episodes=episodes, random_start=False, seed=10_000 + seed)
-    if read_eval(folder, RANDOM_START_EVAL_FILE) is None:
-        evaluate(folder, episodes=episodes, random_start=True, seed=20_000 + seed, out_name=RANDOM_START_EVAL_FILE)
+    for random_start, name, first_seed in ((False, EVAL_FILE, 10_000), (True, RANDOM_START_EVAL_FILE, 20_000)):
+        if read_eval(folder, name) is None:
+            began = time.monotonic()
+            metrics = evaluate(folder, episodes, random_start=random_start, seed=first_seed + seed, out_name=name)
+            print(
+                f"{folder.name}: {name} in {time.monotonic() - began:.0f} s: {metrics['mean_distance']:.1f} m, "
+                f"collisions {metrics['collision_rate']:.0%}"
+            )
 
 
 def _auc(episodes_frames: np.ndarray, values: np.ndarray, budget: int) -> float:

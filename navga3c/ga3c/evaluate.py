@@ -8,6 +8,7 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -15,13 +16,15 @@ import imageio.v2 as imageio
 import numpy as np
 import torch
 
-from navga3c.envs.nav_env import NUM_ACTIONS, CorridorEnv
+from navga3c.envs.nav_env import NUM_ACTIONS, RobotFleet
 from navga3c.envs.signals import POSITION_GRID
 from navga3c.ga3c.checkpoint import FINAL_WEIGHTS, CheckpointError, Checkpoints, load_into
 from navga3c.ga3c.config import TrainConfig
 from navga3c.ga3c.link import OBSERVATION_KEYS
 from navga3c.model.network import LSTMState, NavGA3CNet
 from navga3c.prediction_view import prediction_frame
+
+EVAL_ROBOTS = 10  # episodes driven at once, as one fleet
 
 
 class VideoSink:
@@ -55,14 +58,23 @@ def load_trained(run_dir: Path, checkpoint: Path | None = None, device: str = "c
     return net, config
 
 
-def observation_tensors(obs: dict[str, np.ndarray], device: str) -> list[torch.Tensor]:
-    """One observation as the network's (T=1, B=1, ...) inputs."""
-    return [torch.from_numpy(np.asarray(obs[k]))[None, None].to(device) for k in OBSERVATION_KEYS]
+def batch_tensors(observations: list[dict[str, np.ndarray]], device: str) -> list[torch.Tensor]:
+    """Observations of several robots as the network's (T=1, B=robots, ...) inputs."""
+    return [torch.from_numpy(np.stack([obs[k] for obs in observations]))[None].to(device) for k in OBSERVATION_KEYS]
 
 
 def _grid_distance(a: int, b: int) -> float:
     (ra, ca), (rb, cb) = divmod(a, POSITION_GRID), divmod(b, POSITION_GRID)
     return math.hypot(ra - rb, ca - cb)
+
+
+@dataclass
+class _Episode:
+    """One evaluation episode on one robot of the fleet: its index, its own action sampler, its reward."""
+
+    index: int
+    rng: np.random.Generator
+    reward: float = 0.0
 
 
 def evaluate(
@@ -76,63 +88,108 @@ def evaluate(
     device: str = "cpu",
     write: bool = True,
     out_name: str | None = None,
+    robots: int = EVAL_ROBOTS,
 ) -> dict[str, Any]:
     """Run ``episodes`` and return (and, if ``write``, write to ``run_dir/eval.json``, ``eval-random.json``
     for the random policy, or ``run_dir/out_name``) the metrics.
 
-    ``random_policy`` drives with uniformly random actions instead of the network (the baseline).
-    ``frame_sink(step, picture)`` receives the Fig. 4 picture of every step of the first episode.
+    Up to ``robots`` episodes are driven at once as a :class:`RobotFleet` with one batched forward pass per
+    step; episode ``i`` starts from ``reset(seed=seed + i)`` and samples its actions from its own generator,
+    so its result does not depend on how many are driven together. ``random_policy`` drives with uniformly
+    random actions instead of the network (the baseline). ``frame_sink(step, picture)`` receives the Fig. 4
+    picture of every step of the first episode.
     """
+    if episodes < 1 or robots < 1:
+        raise ValueError(f"episodes and robots must be at least 1, got {episodes} and {robots}")
     net, config = load_trained(run_dir, device=device)
-    torch.set_num_threads(config.torch_threads)  # more threads than free cores make batch-1 steps crawl
-    env = CorridorEnv(
+    torch.set_num_threads(config.torch_threads)  # more threads than free cores make small batches crawl
+    fleet = RobotFleet(
+        min(robots, episodes),
         config.map,
         image_size=config.image_size,
         max_steps=config.max_steps,
         random_start=config.random_start if random_start is None else random_start,
         render_mode="rgb_array",
     )
-    rng = np.random.default_rng(seed)
-    results: list[dict[str, Any]] = []
+    envs = fleet.envs
+    upcoming = iter(range(episodes))
+    running: list[_Episode | None] = [None] * len(envs)
+    observations: list[dict[str, np.ndarray]] = [{} for _ in envs]
+    infos: list[dict[str, Any]] = [{} for _ in envs]
+    state: LSTMState = net.initial_state(len(envs), device)
+
+    def start_next(robot: int) -> None:
+        """Start the next episode on ``robot``; with none left, park it at the start pose (stepped, unused)."""
+        index = next(upcoming, None)
+        observations[robot], infos[robot] = envs[robot].reset(seed=None if index is None else seed + index)
+        for part in state:
+            part[robot] = 0.0
+        running[robot] = None if index is None else _Episode(index, np.random.default_rng([seed + index, 1]))
+
+    for robot in range(len(envs)):
+        start_next(robot)
+    by_index: dict[int, dict[str, Any]] = {}
     hits: dict[str, list[float]] = {"d1": [], "d2": [], "p": [], "grid": []}
-    for episode in range(episodes):
-        obs, info = env.reset(seed=seed + episode)
-        state: LSTMState = net.initial_state(1, device)
-        total, done = 0.0, False
-        while not done:
-            with torch.inference_mode():
-                out, state = net(*observation_tensors(obs, device), state)
-            probs = torch.softmax(out.logits[0, 0], -1).double().cpu().numpy()
+    while any(running):
+        with torch.no_grad():  # not inference_mode: a robot's state rows are zeroed in place
+            out, state = net(*batch_tensors(observations, device), state)
+        probs = torch.softmax(out.logits[0], -1).double().cpu().numpy()
+        depth_guesses = {
+            head: logits[0].argmax(-1).cpu().numpy()
+            for head, logits in (("d1", out.d1), ("d2", out.d2))
+            if logits is not None
+        }
+        shown_depth = depth_guesses.get("d2", depth_guesses.get("d1"))  # the picture shows D2 where there is one
+        position_probs = None if out.p is None else torch.softmax(out.p[0], -1).cpu().numpy()
+        actions = []
+        for robot, episode in enumerate(running):
+            if episode is None:
+                actions.append(0)
+                continue
+            info = infos[robot]
             true_depth = info["depth_label"]
-            predicted_depth = None
-            for head, logits in (("d1", out.d1), ("d2", out.d2)):
-                if logits is not None:
-                    predicted_depth = logits[0, 0].argmax(-1).cpu().numpy().reshape(true_depth.shape)
-                    hits[head].append(float(np.mean(predicted_depth == true_depth)))
-            position_probs = None if out.p is None else torch.softmax(out.p[0, 0], -1).cpu().numpy()
-            guess = None if position_probs is None else int(position_probs.argmax())
+            for head, guesses in depth_guesses.items():
+                hits[head].append(float(np.mean(guesses[robot].reshape(true_depth.shape) == true_depth)))
+            guess = None if position_probs is None else int(position_probs[robot].argmax())
             if guess is not None:
                 hits["p"].append(float(guess == info["position_label"]))
                 hits["grid"].append(_grid_distance(guess, info["position_label"]))
-            if frame_sink is not None and episode == 0:
+            if frame_sink is not None and episode.index == 0:
+                env = envs[robot]
                 caption = f"{config.model} | step {env.steps} | distance {info['distance']:.2f} m"
-                top = env.render(guess)
                 frame_sink(
-                    env.steps, prediction_frame(obs["rgb"], top, true_depth, predicted_depth, position_probs, caption)
+                    env.steps,
+                    prediction_frame(
+                        observations[robot]["rgb"],
+                        env.render(guess),
+                        true_depth,
+                        None if shown_depth is None else shown_depth[robot].reshape(true_depth.shape),
+                        None if position_probs is None else position_probs[robot],
+                        caption,
+                    ),
                 )
             if random_policy:
-                action = int(rng.integers(NUM_ACTIONS))
+                actions.append(int(episode.rng.integers(NUM_ACTIONS)))
             elif greedy:
-                action = int(probs.argmax())
+                actions.append(int(probs[robot].argmax()))
             else:
-                action = int(rng.choice(NUM_ACTIONS, p=probs / probs.sum()))
-            obs, reward, terminated, truncated, info = env.step(action)
-            total += reward
-            done = terminated or truncated
-        results.append(
-            {"reward": total, "distance": info["distance"], "steps": env.steps, "collision": bool(info["collision"])}
-        )
-    env.close()
+                actions.append(int(episode.rng.choice(NUM_ACTIONS, p=probs[robot] / probs[robot].sum())))
+        for robot, (obs, reward, terminated, truncated, info) in enumerate(fleet.step(actions)):
+            observations[robot], infos[robot] = obs, info
+            episode = running[robot]
+            if episode is not None:
+                episode.reward += reward
+                if terminated or truncated:
+                    by_index[episode.index] = {
+                        "reward": episode.reward,
+                        "distance": info["distance"],
+                        "steps": envs[robot].steps,
+                        "collision": bool(info["collision"]),
+                    }
+            if terminated or truncated:
+                start_next(robot)
+    fleet.close()
+    results = [by_index[i] for i in range(episodes)]
     metrics: dict[str, Any] = {
         "policy": "random" if random_policy else ("greedy" if greedy else "sampled"),
         "model": config.model,

@@ -54,13 +54,13 @@ def load_policy(run_dir: Path, device: str = "cpu") -> TrainedPolicy:
     """The greedy policy of a training run's latest checkpoint, with the camera size it was trained on."""
     import torch
 
-    from navga3c.ga3c.evaluate import load_trained, observation_tensors
+    from navga3c.ga3c.evaluate import batch_tensors, load_trained
 
     net, config = load_trained(run_dir, device=device)
 
     def policy(obs: dict[str, np.ndarray], state: Any) -> tuple[int, Any]:
         with torch.inference_mode():
-            out, state = net(*observation_tensors(obs, device), state)
+            out, state = net(*batch_tensors([obs], device), state)
         return int(out.logits[0, 0].argmax()), state
 
     sim = SimConfig(image_width=config.image_size, image_height=config.image_size)

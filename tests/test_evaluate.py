@@ -1,0 +1,46 @@
+"""Evaluation of a run's network, driven as a fleet: each episode's result is its own, however many run at once."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from navga3c.ga3c.checkpoint import FINAL_WEIGHTS, save_atomically
+from navga3c.ga3c.config import TrainConfig
+from navga3c.ga3c.evaluate import evaluate
+from navga3c.model.network import NavGA3CNet
+
+
+@pytest.fixture
+def run_dir(tmp_path: Path) -> Path:
+    """A finished run as git keeps it: its config and final weights (an untrained d2p network)."""
+    config = TrainConfig(model="d2p", image_size=32, max_steps=40)
+    config.save(tmp_path / "config.yaml")
+    torch.manual_seed(0)
+    net = NavGA3CNet(config.image_size, config.image_size, aux=config.aux)
+    save_atomically({"model": net.state_dict()}, tmp_path / FINAL_WEIGHTS)
+    return tmp_path
+
+
+def test_episodes_do_not_depend_on_how_many_are_driven_at_once(run_dir: Path):
+    one = evaluate(run_dir, episodes=3, random_policy=True, random_start=True, seed=5, write=False, robots=1)
+    two = evaluate(run_dir, episodes=3, random_policy=True, random_start=True, seed=5, write=False, robots=2)
+    assert one["per_episode"] == two["per_episode"]
+    assert len({(e["steps"], round(e["distance"], 6)) for e in one["per_episode"]}) == 3, "three different episodes"
+    alone = evaluate(run_dir, episodes=1, random_policy=True, random_start=True, seed=6, write=False)
+    assert alone["per_episode"][0] == one["per_episode"][1], "episode i is the episode of seed + i"
+
+
+def test_network_evaluation_measures_heads_and_shows_the_first_episode(run_dir: Path):
+    pictures: list[tuple[int, np.ndarray]] = []
+    metrics = evaluate(run_dir, episodes=3, seed=1, robots=2, frame_sink=lambda s, p: pictures.append((s, p)))
+    assert metrics == {**metrics, "episodes": 3, "model": "d2p", "policy": "sampled"}
+    assert 0 <= metrics["d2_depth_accuracy"] <= 1 and 0 <= metrics["position_accuracy"] <= 1
+    assert metrics["position_grid_distance"] >= 0 and "d1_depth_accuracy" not in metrics
+    first = metrics["per_episode"][0]
+    assert [s for s, _ in pictures] == list(range(first["steps"])), "one picture per step of episode 0"
+    assert pictures[0][1].ndim == 3 and pictures[0][1].shape[2] == 3
+    assert (run_dir / "eval.json").is_file()
+    with pytest.raises(ValueError, match="episodes and robots must be at least 1"):
+        evaluate(run_dir, episodes=0)
