@@ -53,8 +53,13 @@ def trained_frames(run_dir: Path) -> int:
     try:
         return int(load_checkpoint(Checkpoints(run_dir / "checkpoints", 1).latest())["frames"])
     except CheckpointError:
-        finished = run_dir / TRAINED_FILE
-        return int(json.loads(finished.read_text())["frames"]) if finished.is_file() else 0
+        return int(read_trained(run_dir).get("frames", 0))
+
+
+def read_trained(run_dir: Path) -> dict:
+    """A finished run's ``trained.json`` (frames, updates, episodes, seconds); empty if it is not finished."""
+    path = run_dir / TRAINED_FILE
+    return json.loads(path.read_text()) if path.is_file() else {}
 
 
 def write_trained(run_dir: Path, payload: dict) -> None:

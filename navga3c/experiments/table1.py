@@ -20,6 +20,7 @@ from navga3c.experiments.runs import (
     RANDOM_START_EVAL_FILE,
     read_episodes,
     read_eval,
+    read_trained,
     trained_frames,
     write_trained,
 )
@@ -30,7 +31,9 @@ from navga3c.ga3c.server import GA3C
 from navga3c.model.presets import PAPER_NAMES, PRESETS
 
 FINAL_FRACTION = 0.1  # "final" = mean over the episodes of the last 10% of the budget
-RUN_FIELDS = ("preset", "seed", "frames", "episodes", "final_reward", "final_distance", "auc_reward", "auc_distance")
+EARLY_FRACTION = 1 / 3  # "early AUC" = mean over the first third (the paper: "faster at first")
+RUN_FIELDS = ("preset", "seed", "frames", "episodes", "final_reward", "final_distance", "auc_reward", "auc_distance",
+              "early_auc_distance", "hours")  # fmt: skip
 EVAL_FIELDS = ("mean_distance", "collision_rate", "d1_depth_accuracy", "d2_depth_accuracy", "position_accuracy",
                "position_grid_distance")  # fmt: skip
 RANDOM_START_FIELDS = ("mean_distance", "collision_rate", "position_accuracy")
@@ -99,14 +102,14 @@ def evaluate_run(folder: Path, episodes: int, seed: int) -> None:
             )
 
 
-def _auc(episodes_frames: np.ndarray, values: np.ndarray, budget: int) -> float:
-    """Mean of a per-episode value over the frame budget (the area under its curve divided by the budget)."""
+def _auc(episodes_frames: np.ndarray, values: np.ndarray, until: float) -> float:
+    """Mean of a per-episode value over frames 0..``until`` (the area under its curve divided by ``until``)."""
     if len(values) == 0:
         return float("nan")
-    grid = np.linspace(0, budget, 201)
+    grid = np.linspace(0, until, 201)
     index = np.searchsorted(episodes_frames, grid, side="right") - 1
     curve = np.where(index >= 0, values[np.clip(index, 0, None)], values[0])
-    return float(np.trapezoid(curve, grid) / budget)
+    return float(np.trapezoid(curve, grid) / until)
 
 
 def run_row(folder: Path, preset: str, seed: int, budget: int) -> dict[str, Any]:
@@ -117,6 +120,8 @@ def run_row(folder: Path, preset: str, seed: int, budget: int) -> dict[str, Any]
     row["final_distance"] = float(np.mean(episodes.distance[final])) if final.any() else float("nan")
     row["auc_reward"] = _auc(episodes.frames, episodes.reward, budget)
     row["auc_distance"] = _auc(episodes.frames, episodes.distance, budget)
+    row["early_auc_distance"] = _auc(episodes.frames, episodes.distance, EARLY_FRACTION * budget)
+    row["hours"] = read_trained(folder).get("seconds", float("nan")) / 3600
     evaluation = read_eval(folder) or {}
     for key in EVAL_FIELDS:
         row[f"eval_{key}"] = evaluation.get(key, float("nan"))
@@ -127,12 +132,13 @@ def run_row(folder: Path, preset: str, seed: int, budget: int) -> dict[str, Any]
 
 
 def summarize(root: Path, seeds: int, budget: int, csv_path: Path, markdown_path: Path) -> list[dict[str, Any]]:
-    """One CSV row per run and a Markdown table of mean ± standard deviation over seeds per preset."""
+    """One CSV row per finished run and a Markdown table of mean ± sample standard deviation over seeds per
+    preset, with the hours of training they took."""
     rows = [
         run_row(run_folder(root, preset, seed), preset, seed, budget)
         for preset in PRESETS
         for seed in range(seeds)
-        if run_folder(root, preset, seed).is_dir()
+        if trained_frames(run_folder(root, preset, seed)) >= budget
     ]
     csv_path.parent.mkdir(parents=True, exist_ok=True)
     with csv_path.open("w", newline="") as f:
@@ -140,7 +146,7 @@ def summarize(root: Path, seeds: int, budget: int, csv_path: Path, markdown_path
         writer.writeheader()
         writer.writerows(rows)
     columns = (
-        ["final_reward", "final_distance", "auc_reward", "auc_distance"]
+        ["final_reward", "final_distance", "auc_reward", "auc_distance", "early_auc_distance"]
         + [f"eval_{k}" for k in EVAL_FIELDS]
         + [f"random_start_{k}" for k in RANDOM_START_FIELDS]
     )
@@ -149,14 +155,17 @@ def summarize(root: Path, seeds: int, budget: int, csv_path: Path, markdown_path
         "|---|---|" + "---|" * len(columns),
     ]
     for preset in PRESETS:
-        mine = [r for r in rows if r["preset"] == preset and r["frames"] >= budget]
+        mine = [r for r in rows if r["preset"] == preset]
         if not mine:
             continue
         cells = []
         for column in columns:
             values = np.array([r[column] for r in mine], dtype=float)
             values = values[~np.isnan(values)]
-            cells.append(f"{values.mean():.3g} ± {values.std():.2g}" if len(values) else "–")
+            spread = f" ± {values.std(ddof=1):.2g}" if len(values) > 1 else ""
+            cells.append(f"{values.mean():.3g}{spread}" if len(values) else "–")
         lines.append(f"| {PAPER_NAMES[preset]} | {len(mine)} | " + " | ".join(cells) + " |")
+    hours = sum(r["hours"] for r in rows)
+    lines.append(f"\n{len(rows)} finished runs of {budget:,} frames; {hours:.1f} hours of training in all.")
     markdown_path.write_text("\n".join(lines) + "\n")
     return rows
