@@ -13,7 +13,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from navga3c.experiments.runs import Episodes, read_episodes  # noqa: E402
+from navga3c.experiments.runs import Episodes, read_episodes, read_trained  # noqa: E402
 from navga3c.experiments.table1 import run_folder  # noqa: E402
 from navga3c.model.presets import PAPER_NAMES, PRESETS  # noqa: E402
 
@@ -53,17 +53,20 @@ def _by_episodes(runs: list[Episodes], metric: str, window: int) -> np.ndarray:
 def _band(ax: plt.Axes, x: np.ndarray, curves: np.ndarray, label: str) -> None:
     seen = ~np.isnan(curves).all(axis=0)  # frames no seed has reached yet stay blank
     x, curves = x[seen], curves[:, seen]
-    mean, std = np.nanmean(curves, axis=0), np.nanstd(curves, axis=0)
+    mean = np.nanmean(curves, axis=0)
+    std = np.nanstd(curves, axis=0, ddof=1) if len(curves) > 1 else np.zeros_like(mean)
     line = ax.plot(x, mean, label=f"{label} (n={len(curves)})", lw=1.5)[0]
     ax.fill_between(x, mean - std, mean + std, color=line.get_color(), alpha=0.2, lw=0)
 
 
 def plot_figures(root: Path, seeds: int, out_dir: Path, window: int = 50) -> list[Path]:
-    """Write one PNG per figure (2 × 2 panels: reward and distance against episodes and frames)."""
+    """Write one PNG per figure (2 × 2 panels: reward and distance against episodes and frames) from the
+    finished runs (those with ``trained.json``)."""
     out_dir.mkdir(parents=True, exist_ok=True)
+    folders = {preset: [run_folder(root, preset, seed) for seed in range(seeds)] for preset in PRESETS}
     runs = {
-        preset: [e for seed in range(seeds) if len(e := read_episodes(run_folder(root, preset, seed))) > window]
-        for preset in PRESETS
+        preset: [e for f in mine if read_trained(f) and len(e := read_episodes(f)) > window]
+        for preset, mine in folders.items()
     }
     written = []
     for name, presets in FIGURES.items():
