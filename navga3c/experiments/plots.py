@@ -54,7 +54,8 @@ def _band(ax: plt.Axes, x: np.ndarray, curves: np.ndarray, label: str) -> None:
     seen = ~np.isnan(curves).all(axis=0)  # frames no seed has reached yet stay blank
     x, curves = x[seen], curves[:, seen]
     mean = np.nanmean(curves, axis=0)
-    std = np.nanstd(curves, axis=0, ddof=1) if len(curves) > 1 else np.zeros_like(mean)
+    count = np.sum(~np.isnan(curves), axis=0)  # sample s.d. where two or more seeds have reached, else 0
+    std = np.sqrt(np.nansum((curves - mean) ** 2, axis=0) / np.maximum(count - 1, 1))
     line = ax.plot(x, mean, label=f"{label} (n={len(curves)})", lw=1.5)[0]
     ax.fill_between(x, mean - std, mean + std, color=line.get_color(), alpha=0.2, lw=0)
 
