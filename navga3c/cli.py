@@ -206,11 +206,11 @@ def experiment_table1(
     eval_episodes: Annotated[
         int, typer.Option(help="evaluation episodes per finished run, from the start pose and from random poses")
     ] = 10,
-    summary_only: Annotated[bool, typer.Option(help="only write docs/runs.csv and docs/table1.md")] = False,
+    summary_only: Annotated[bool, typer.Option(help="only write docs/runs.csv, table1.md and claims.md")] = False,
     set_: Annotated[list[str] | None, typer.Option("--set", help="config field for every run, KEY=VALUE")] = None,
 ) -> None:
     """Train all eight Table I presets × seeds (resuming unfinished runs, skipping finished ones), then
-    write docs/runs.csv and the summary table docs/table1.md."""
+    write docs/runs.csv, the summary table docs/table1.md and the paper's statements checked, docs/claims.md."""
     from navga3c.experiments.table1 import summarize, train_all
     from navga3c.model.presets import PRESETS
 
@@ -220,8 +220,8 @@ def experiment_table1(
         if unknown:
             raise _fail(f"--preset {', '.join(unknown)}: not a Table I preset ({' '.join(PRESETS)})", 2)
         train_all(root, seeds, frames, eval_episodes, _parse_sets(set_), presets=chosen, max_runs=max_runs)
-    rows = summarize(root, seeds, frames, Path("docs/runs.csv"), Path("docs/table1.md"))
-    typer.echo(f"{len(rows)} runs summarised in docs/runs.csv and docs/table1.md")
+    rows = summarize(root, seeds, frames, Path("docs/runs.csv"), Path("docs/table1.md"), Path("docs/claims.md"))
+    typer.echo(f"{len(rows)} runs summarised in docs/runs.csv, docs/table1.md and docs/claims.md")
 
 
 @experiment_app.command("fig4")

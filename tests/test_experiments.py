@@ -35,13 +35,14 @@ def test_table1_pipeline_trains_skips_summarises_and_plots(tmp_path: Path):
     train_all(root, seeds=2, frames=400, eval_episodes=2, overrides=TINY, presets=presets)  # all finished
     assert [f.joinpath("eval.json").stat().st_mtime_ns for f in folders] == stamps, "finished runs are skipped"
 
-    rows = summarize(root, 2, 400, tmp_path / "runs.csv", tmp_path / "table1.md")
+    rows = summarize(root, 2, 400, tmp_path / "runs.csv", tmp_path / "table1.md", tmp_path / "claims.md")
     assert [(r["preset"], r["seed"]) for r in rows] == [("none", 0), ("none", 1), ("d2p", 0), ("d2p", 1)]
     with (tmp_path / "runs.csv").open() as f:
         table = list(csv.DictReader(f))
     assert {"preset", "seed", "frames", "final_reward", "auc_reward", "final_distance", "auc_distance"} <= set(table[0])
     markdown = (tmp_path / "table1.md").read_text()
     assert "| NavGA3C | 2 |" in markdown and "| NavGA3C+D2P | 2 |" in markdown and "±" in markdown
+    assert "| NavGA3C+D2P > NavGA3C+D1D2, reward AUC | – |" in (tmp_path / "claims.md").read_text(), "not yet run"
     d2p = [r for r in rows if r["preset"] == "d2p"]
     assert all(0 <= r["eval_d2_depth_accuracy"] <= 1 and 0 <= r["eval_position_accuracy"] <= 1 for r in d2p)
 

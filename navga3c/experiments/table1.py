@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from navga3c.experiments.claims import write_claims
 from navga3c.experiments.runs import (
     EVAL_FILE,
     RANDOM_START_EVAL_FILE,
@@ -33,7 +34,7 @@ from navga3c.model.presets import PAPER_NAMES, PRESETS
 FINAL_FRACTION = 0.1  # "final" = mean over the episodes of the last 10% of the budget
 EARLY_FRACTION = 1 / 3  # "early AUC" = mean over the first third (the paper: "faster at first")
 RUN_FIELDS = ("preset", "seed", "frames", "episodes", "final_reward", "final_distance", "auc_reward", "auc_distance",
-              "early_auc_distance", "hours")  # fmt: skip
+              "early_auc_reward", "early_auc_distance", "hours")  # fmt: skip
 EVAL_FIELDS = ("mean_distance", "collision_rate", "d1_depth_accuracy", "d2_depth_accuracy", "position_accuracy",
                "position_grid_distance")  # fmt: skip
 RANDOM_START_FIELDS = ("mean_distance", "collision_rate", "position_accuracy")
@@ -119,6 +120,7 @@ def run_row(folder: Path, preset: str, seed: int, budget: int) -> dict[str, Any]
     row["final_reward"] = float(np.mean(episodes.reward[final])) if final.any() else float("nan")
     row["final_distance"] = float(np.mean(episodes.distance[final])) if final.any() else float("nan")
     row["auc_reward"] = _auc(episodes.frames, episodes.reward, budget)
+    row["early_auc_reward"] = _auc(episodes.frames, episodes.reward, EARLY_FRACTION * budget)
     row["auc_distance"] = _auc(episodes.frames, episodes.distance, budget)
     row["early_auc_distance"] = _auc(episodes.frames, episodes.distance, EARLY_FRACTION * budget)
     row["hours"] = read_trained(folder).get("seconds", float("nan")) / 3600
@@ -131,9 +133,11 @@ def run_row(folder: Path, preset: str, seed: int, budget: int) -> dict[str, Any]
     return row
 
 
-def summarize(root: Path, seeds: int, budget: int, csv_path: Path, markdown_path: Path) -> list[dict[str, Any]]:
-    """One CSV row per finished run and a Markdown table of mean ± sample standard deviation over seeds per
-    preset, with the hours of training they took."""
+def summarize(
+    root: Path, seeds: int, budget: int, csv_path: Path, markdown_path: Path, claims_path: Path | None = None
+) -> list[dict[str, Any]]:
+    """One CSV row per finished run, a Markdown table of mean ± sample standard deviation over seeds per
+    preset with the hours of training they took, and (to ``claims_path``) the paper's statements checked."""
     rows = [
         run_row(run_folder(root, preset, seed), preset, seed, budget)
         for preset in PRESETS
@@ -146,7 +150,7 @@ def summarize(root: Path, seeds: int, budget: int, csv_path: Path, markdown_path
         writer.writeheader()
         writer.writerows(rows)
     columns = (
-        ["final_reward", "final_distance", "auc_reward", "auc_distance", "early_auc_distance"]
+        ["final_reward", "final_distance", "auc_reward", "auc_distance", "early_auc_reward", "early_auc_distance"]
         + [f"eval_{k}" for k in EVAL_FIELDS]
         + [f"random_start_{k}" for k in RANDOM_START_FIELDS]
     )
@@ -168,4 +172,6 @@ def summarize(root: Path, seeds: int, budget: int, csv_path: Path, markdown_path
     hours = sum(r["hours"] for r in rows)
     lines.append(f"\n{len(rows)} finished runs of {budget:,} frames; {hours:.1f} hours of training in all.")
     markdown_path.write_text("\n".join(lines) + "\n")
+    if claims_path is not None:
+        write_claims(rows, claims_path)
     return rows

@@ -1,0 +1,140 @@
+"""The paper's statements about Fig. 5 (§III), each checked against the Table I runs: a statement is a set of
+comparisons between two models on one column of ``docs/runs.csv``, and a comparison agrees when the
+difference of the means over seeds is more than two standard errors in the stated direction.
+
+"Effective" in the paper is the reward accumulated along training (its Fig. 5), so it is compared here as
+the area under the reward curve over the budget; "faster at first" over the first third of the budget;
+"the curves meet" as the final reward.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+
+from navga3c.model.presets import PAPER_NAMES, PRESETS
+
+EFFECTIVE, EARLY, FINAL = "auc_reward", "early_auc_reward", "final_reward"
+COLUMN_NAMES = {EFFECTIVE: "reward AUC", EARLY: "early reward AUC", FINAL: "final reward"}
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """``first`` is above ``second`` on ``column`` (``higher``), or the two are alike (``similar``)."""
+
+    first: str
+    second: str
+    column: str
+    kind: Literal["higher", "similar"] = "higher"
+
+
+@dataclass(frozen=True)
+class Claim:
+    text: str
+    comparisons: tuple[Comparison, ...]
+
+
+def _above_all(first: str, others: tuple[str, ...], column: str) -> tuple[Comparison, ...]:
+    return tuple(Comparison(first, other, column) for other in others)
+
+
+CLAIMS = (
+    Claim("D2 is the most effective single auxiliary task", _above_all("d2", ("none", "d1", "p"), EFFECTIVE)),
+    Claim(
+        "D1 is the second most effective single task, learns faster than NavGA3C at first, then the curves meet",
+        (Comparison("d1", "p", EFFECTIVE), Comparison("d1", "none", EARLY), Comparison("d1", "none", FINAL, "similar")),
+    ),
+    Claim(
+        "P is the least effective of all",
+        tuple(Comparison(other, "p", EFFECTIVE) for other in PRESETS if other != "p"),
+    ),
+    Claim("D2P is the most effective two-task model", _above_all("d2p", ("d1d2", "d1p"), EFFECTIVE)),
+    Claim(
+        "D1D2 is the second two-task model, faster than NavGA3C at first, then close to it",
+        (
+            Comparison("d1d2", "d1p", EFFECTIVE),
+            Comparison("d1d2", "none", EARLY),
+            Comparison("d1d2", "none", FINAL, "similar"),
+        ),
+    ),
+    Claim("D1P is less effective than NavGA3C", (Comparison("none", "d1p", EFFECTIVE),)),
+    Claim(
+        "D2P learns like D2",
+        (Comparison("d2p", "d2", EFFECTIVE, "similar"), Comparison("d2p", "d2", FINAL, "similar")),
+    ),
+    Claim(
+        "D2P is the best model overall (conclusions)",
+        _above_all("d2p", tuple(p for p in PRESETS if p not in ("d2p", "d2")), EFFECTIVE),
+    ),
+)
+
+
+def _verdict(comparison: Comparison, difference: float, error: float) -> str:
+    beyond = abs(difference) > 2 * error
+    if comparison.kind == "similar":
+        return "differs" if beyond else "agrees"
+    if not beyond:
+        return "within the spread"
+    return "agrees" if difference > 0 else "contradicts"
+
+
+def _summary(verdicts: list[str]) -> str:
+    for missing in ("not yet run", "one seed only"):
+        if missing in verdicts:
+            return missing
+    agree = verdicts.count("agrees")
+    against = verdicts.count("contradicts") + verdicts.count("differs")
+    if agree == len(verdicts):
+        return "**agrees**"
+    if agree == 0:
+        return "**does not agree**" if against else "**not shown**"
+    return "**partly**"
+
+
+def _mean(values: np.ndarray, spread: float, signed: bool = False) -> str:
+    text = f"{values.mean():+.1f}" if signed else f"{values.mean():.1f}"
+    return text + ("" if math.isnan(spread) else f" ± {spread:.1f}") + ("" if signed else f" (n={len(values)})")
+
+
+def write_claims(rows: list[dict[str, Any]], path: Path) -> None:
+    """One Markdown table: every statement, its comparisons with means ± s.d. over seeds, and verdicts."""
+    lines = [
+        "| the paper says | comparison | first | second | difference ± s.e. | verdict |",
+        "|---|---|---|---|---|---|",
+    ]
+    for claim in CLAIMS:
+        verdicts: list[str] = []
+        cells: list[list[str]] = []
+        for comparison in claim.comparisons:
+            values = [
+                np.array([r[comparison.column] for r in rows if r["preset"] == preset], dtype=float)
+                for preset in (comparison.first, comparison.second)
+            ]
+            relation = ">" if comparison.kind == "higher" else "≈"
+            name = (
+                f"{PAPER_NAMES[comparison.first]} {relation} {PAPER_NAMES[comparison.second]}, "
+                f"{COLUMN_NAMES[comparison.column]}"
+            )
+            if any(len(v) == 0 for v in values):
+                verdicts.append("not yet run")
+                cells.append([name, "–", "–", "–", "not yet run"])
+                continue
+            spreads = [v.std(ddof=1) if len(v) > 1 else math.nan for v in values]
+            difference = float(values[0].mean() - values[1].mean())
+            error = math.sqrt(sum(s**2 / len(v) for s, v in zip(spreads, values, strict=True)))
+            verdict = "one seed only" if math.isnan(error) else _verdict(comparison, difference, error)
+            verdicts.append(verdict)
+            described = [_mean(v, s) for v, s in zip(values, spreads, strict=True)]
+            cells.append([name, *described, _mean(np.array([difference]), error, signed=True), verdict])
+        for i, cell in enumerate(cells):
+            first = f"{claim.text} — {_summary(verdicts)}" if i == 0 else ""
+            lines.append(f"| {first} | " + " | ".join(cell) + " |")
+    lines.append(
+        "\nA comparison agrees when the difference of the means is more than two standard errors in the stated "
+        "direction (for ≈: no more than two); `within the spread` means the seeds cannot tell."
+    )
+    path.write_text("\n".join(lines) + "\n")
