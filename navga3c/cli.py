@@ -211,6 +211,7 @@ def experiment_table1(
 ) -> None:
     """Train all eight Table I presets × seeds (resuming unfinished runs, skipping finished ones), then
     write docs/runs.csv, the summary table docs/table1.md and the paper's statements checked, docs/claims.md."""
+    from navga3c.experiments.report import embed_generated
     from navga3c.experiments.table1 import summarize, train_all
     from navga3c.model.presets import PRESETS
 
@@ -220,8 +221,10 @@ def experiment_table1(
         if unknown:
             raise _fail(f"--preset {', '.join(unknown)}: not a Table I preset ({' '.join(PRESETS)})", 2)
         train_all(root, seeds, frames, eval_episodes, _parse_sets(set_), presets=chosen, max_runs=max_runs)
-    rows = summarize(root, seeds, frames, Path("docs/runs.csv"), Path("docs/table1.md"), Path("docs/claims.md"))
-    typer.echo(f"{len(rows)} runs summarised in docs/runs.csv, docs/table1.md and docs/claims.md")
+    table, claims = Path("docs/table1.md"), Path("docs/claims.md")
+    rows = summarize(root, seeds, frames, Path("docs/runs.csv"), table, claims)
+    embedded = embed_generated(Path("docs/results.md"), {"table1": table, "claims": claims})
+    typer.echo(f"{len(rows)} runs summarised in docs/runs.csv, {table} and {claims}; in docs/results.md: {embedded}")
 
 
 @experiment_app.command("fig4")

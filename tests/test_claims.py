@@ -1,8 +1,10 @@
-"""The paper's statements checked against runs: agreement needs a difference beyond two standard errors."""
+"""The paper's statements checked against runs (agreement needs a difference beyond two standard errors),
+and the generated tables kept in step inside docs/results.md."""
 
 from pathlib import Path
 
 from navga3c.experiments.claims import CLAIMS, EARLY, EFFECTIVE, FINAL, write_claims
+from navga3c.experiments.report import embed_generated
 from navga3c.model.presets import PRESETS
 
 
@@ -41,3 +43,14 @@ def test_claims_agree_contradict_or_cannot_tell(tmp_path: Path):
     assert verdict_of(path, CLAIMS[5].text) == "not yet run"
     write_claims(rows(paper_order, spread=1.0, seeds=1), path)
     assert verdict_of(path, CLAIMS[0].text) == "one seed only"
+
+
+def test_generated_sections_of_a_document_follow_their_files(tmp_path: Path):
+    table = tmp_path / "table.md"
+    table.write_text("| new | table |\n")
+    document = tmp_path / "results.md"
+    document.write_text("# Results\n<!-- generated: table1 -->\n| old |\n<!-- end: table1 -->\nprose stays\n")
+    assert embed_generated(document, {"table1": table, "claims": table}) == ["table1"]
+    expected = "# Results\n<!-- generated: table1 -->\n| new | table |\n<!-- end: table1 -->\nprose stays\n"
+    assert document.read_text() == expected
+    assert embed_generated(tmp_path / "absent.md", {"table1": table}) == []

@@ -38,6 +38,20 @@ RUN_FIELDS = ("preset", "seed", "frames", "episodes", "final_reward", "final_dis
 EVAL_FIELDS = ("mean_distance", "collision_rate", "d1_depth_accuracy", "d2_depth_accuracy", "position_accuracy",
                "position_grid_distance")  # fmt: skip
 RANDOM_START_FIELDS = ("mean_distance", "collision_rate", "position_accuracy")
+TABLE_COLUMNS = {  # docs/runs.csv column → its title in the Markdown table
+    "final_reward": "final R", "final_distance": "final m", "auc_reward": "AUC R", "auc_distance": "AUC m",
+    "early_auc_reward": "early AUC R", "early_auc_distance": "early AUC m",
+    "eval_mean_distance": "eval m", "eval_collision_rate": "eval crash", "eval_d1_depth_accuracy": "D1 acc",
+    "eval_d2_depth_accuracy": "D2 acc", "eval_position_accuracy": "P top-1", "eval_position_grid_distance": "P cells",
+    "random_start_mean_distance": "elsewhere m", "random_start_collision_rate": "elsewhere crash",
+    "random_start_position_accuracy": "elsewhere P top-1",
+}  # fmt: skip
+TABLE_LEGEND = (
+    "R: reward, m: metres per episode; final: last 10% of the budget; AUC: mean over the budget, early: over its "
+    "first third. eval: new episodes from the start pose; crash: share ending in a wall; D1/D2 acc: depth cells "
+    "right; P top-1: position cell right; P cells: mean grid distance of the guess; elsewhere: episodes "
+    "from random start poses."
+)
 
 
 def run_folder(root: Path, preset: str, seed: int) -> Path:
@@ -149,21 +163,16 @@ def summarize(
         writer = csv.DictWriter(f, fieldnames=list(rows[0]) if rows else list(RUN_FIELDS))
         writer.writeheader()
         writer.writerows(rows)
-    columns = (
-        ["final_reward", "final_distance", "auc_reward", "auc_distance", "early_auc_reward", "early_auc_distance"]
-        + [f"eval_{k}" for k in EVAL_FIELDS]
-        + [f"random_start_{k}" for k in RANDOM_START_FIELDS]
-    )
     lines = [
-        "| model | runs | " + " | ".join(columns) + " |",
-        "|---|---|" + "---|" * len(columns),
+        "| model | runs | " + " | ".join(TABLE_COLUMNS.values()) + " |",
+        "|---|---|" + "---|" * len(TABLE_COLUMNS),
     ]
     for preset in PRESETS:
         mine = [r for r in rows if r["preset"] == preset]
         if not mine:
             continue
         cells = []
-        for column in columns:
+        for column in TABLE_COLUMNS:
             values = np.array([r[column] for r in mine], dtype=float)
             values = values[~np.isnan(values)]
             spread = f" ± {values.std(ddof=1):.2g}" if len(values) > 1 else ""
@@ -171,6 +180,7 @@ def summarize(
         lines.append(f"| {PAPER_NAMES[preset]} | {len(mine)} | " + " | ".join(cells) + " |")
     hours = sum(r["hours"] for r in rows)
     lines.append(f"\n{len(rows)} finished runs of {budget:,} frames; {hours:.1f} hours of training in all.")
+    lines.append(f"\n{TABLE_LEGEND}")
     markdown_path.write_text("\n".join(lines) + "\n")
     if claims_path is not None:
         write_claims(rows, claims_path)
