@@ -1,6 +1,11 @@
 """The agent's LSTM-state and rollout handling, with a real environment, link and predictor in one process."""
 
+import multiprocessing
+import os
+import signal
+import struct
 import threading
+import time
 from pathlib import Path
 
 import numpy as np
@@ -11,7 +16,7 @@ from navga3c.bench.train_bench import synthetic_rollout
 from navga3c.envs.nav_env import CorridorEnv, RobotFleet, SeparateRobots
 from navga3c.ga3c.agent import _loop
 from navga3c.ga3c.config import TrainConfig
-from navga3c.ga3c.link import ServerLink
+from navga3c.ga3c.link import AgentLink, EpisodeReport, ServerLink
 from navga3c.ga3c.stats import Stats
 from navga3c.ga3c.workers import Predictor, SharedModel
 from navga3c.model.network import LSTMState
@@ -125,4 +130,31 @@ def test_a_full_rollout_queue_holds_the_agent_back_until_stopped():
     threading.Timer(0.5, stop.set).start()
     assert not agent_link.send_rollout(rollout, stop), "the queue is full: the agent waits, then stops"
     assert len(link.rollout(timeout=5)) == 3 and link.rollout(timeout=0.2) is None
+    link.close()
+
+
+def _die_in_the_middle_of_a_message(link: AgentLink, written) -> None:
+    """An agent process that has written the start of a 1 MB message when it is killed."""
+    os.write(link._outbox.fileno(), struct.pack("!i", 1 << 20) + b"x" * 4096)  # the pipe's own framing
+    written.set()
+    time.sleep(60)
+
+
+def test_an_agent_killed_in_the_middle_of_a_message_leaves_the_others_talking():
+    ctx = multiprocessing.get_context("spawn")
+    link = ServerLink(ctx)
+    victim_link, written = link.connect(0), ctx.Event()
+    victim = ctx.Process(target=_die_in_the_middle_of_a_message, args=(victim_link, written), daemon=True)
+    victim.start()
+    victim_link.handed_over()
+    assert written.wait(30)
+    os.kill(victim.pid, signal.SIGKILL)
+    victim.join(timeout=10)
+    other, stop = link.connect(1), threading.Event()
+    for length in (3, 4, 5):
+        assert other.send_rollout(synthetic_rollout(16, length, np.random.default_rng(length)), stop)
+        other.report_episode(EpisodeReport(1, 1.0, length, 0.5, False))
+    assert [len(link.rollout(timeout=10) or ()) for _ in range(3)] == [3, 4, 5]
+    time.sleep(0.5)
+    assert [r.length for r in link.episodes()] == [3, 4, 5]
     link.close()

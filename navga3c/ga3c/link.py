@@ -10,7 +10,9 @@ from __future__ import annotations
 
 import multiprocessing as mp
 import queue
+import threading
 from dataclasses import dataclass
+from multiprocessing.connection import Connection, wait
 from multiprocessing.context import SpawnContext
 from typing import Any
 
@@ -20,6 +22,7 @@ State = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]  # h1, c1, h2, c2:
 Observation = dict[str, np.ndarray]  # one robot's observation, or several robots' stacked on a first axis
 OBSERVATION_KEYS = ("rgb", "prev_reward", "velocity", "prev_action")  # in the order the network takes them
 POLL_SECONDS = 0.2
+REQUEST, ROLLOUT, EPISODE = "request", "rollout", "episode"  # what an agent sends
 
 
 @dataclass
@@ -63,18 +66,28 @@ class EpisodeReport:
 
 
 class AgentLink:
-    """An agent's end: ask for predictions, hand in rollouts and episode reports."""
+    """An agent's end: ask for predictions, hand in rollouts and episode reports.
 
-    def __init__(
-        self, key: int, requests: Any, replies: Any, rollouts: Any, episodes: Any, credits: Any | None
-    ) -> None:
+    Everything the agent sends goes through a pipe of its own, so an agent killed in the middle of a message
+    breaks only its own pipe (a queue shared by all agents would be left locked or half-written for the
+    others); replies come on a queue of its own.
+    """
+
+    def __init__(self, key: int, outbox: Connection, replies: Any, credits: Any | None) -> None:
         self.key = key
-        self._requests, self._replies, self._rollouts, self._episodes = requests, replies, rollouts, episodes
-        self._credits = credits
+        self._outbox, self._replies, self._credits = outbox, replies, credits
+
+    def _send(self, message: tuple[str, Any]) -> bool:
+        try:
+            self._outbox.send(message)
+            return True
+        except OSError:  # the server closed its end: the run is over
+            return False
 
     def predict(self, obs: Observation, state: State, stop: Any) -> Prediction | None:
         """The policy, value and next state for the robots' stacked ``obs``; None once ``stop`` is set."""
-        self._requests.put((self.key, obs, state))
+        if not self._send((REQUEST, (self.key, obs, state))):
+            return None
         while not stop.is_set():
             try:
                 return self._replies.get(timeout=POLL_SECONDS)
@@ -83,51 +96,93 @@ class AgentLink:
         return None
 
     def send_rollout(self, rollout: Rollout, stop: Any) -> bool:
-        """Hand in a rollout, waiting while the trainers' queue is full (backpressure: agents never run
-        more than the queue's capacity ahead of the trainers); False once ``stop`` is set."""
+        """Hand in a rollout, waiting while this agent has no credit (backpressure: it never runs more than
+        its credits ahead of the trainers); False once ``stop`` is set."""
         while not stop.is_set():
             if self._credits is None or self._credits.acquire(timeout=POLL_SECONDS):
-                self._rollouts.put((self.key, rollout))
-                return True
+                return self._send((ROLLOUT, (self.key, rollout)))
         return False
 
     def report_episode(self, report: EpisodeReport) -> None:
-        self._episodes.put(report)
+        self._send((EPISODE, report))
+
+    def handed_over(self) -> None:
+        """Close the server's copy of the sending end once the agent process has its own, so that the server
+        reads the end of the pipe when the agent dies."""
+        self._outbox.close()
 
     def close(self) -> None:
-        """Let the agent process exit without waiting for unread messages to be flushed."""
-        for q in (self._requests, self._replies, self._rollouts, self._episodes):
-            q.cancel_join_thread()
+        """Let the agent process exit without waiting for anything unread."""
+        self._outbox.close()
+        self._replies.cancel_join_thread()
 
 
 class ServerLink:
-    """The server's end: batches of prediction requests, replies, rollouts and episode reports."""
+    """The server's end: batches of prediction requests, replies, rollouts and episode reports.
+
+    One reader thread takes every agent's messages off its pipe as they come and sorts them into the
+    requests, rollouts and episode reports that predictors, trainers and the run loop take.
+    """
 
     def __init__(self, ctx: SpawnContext | None = None, rollout_capacity: int = 0) -> None:
         """``rollout_capacity``: most rollouts of one agent waiting for the trainers (0: no limit). Each
         agent has credits of its own, so an agent killed with rollouts in flight takes only its own along."""
         self._ctx = ctx or mp.get_context("spawn")
-        self._requests = self._ctx.Queue()
-        self._rollouts = self._ctx.Queue()
-        self._episodes = self._ctx.Queue()
+        self._requests: queue.Queue[tuple[int, Observation, State]] = queue.Queue()
+        self._rollouts: queue.Queue[tuple[int, Rollout]] = queue.Queue()
+        self._episodes: queue.Queue[EpisodeReport] = queue.Queue()
         self._replies: dict[int, Any] = {}
         self._capacity = rollout_capacity
         self._credits: dict[int, Any] = {}
+        self._inboxes: dict[int, Connection] = {}
+        self._retired: list[Connection] = []
+        self._lock = threading.Lock()
+        self._closed = threading.Event()
+        self._reader = threading.Thread(target=self._read, name="link-reader", daemon=True)
+        self._reader.start()
 
     def connect(self, key: int) -> AgentLink:
         """A link for a new agent; ``key`` must be unique over the run (a replacement gets a new key)."""
+        inbox, outbox = self._ctx.Pipe(duplex=False)
         self._replies[key] = self._ctx.Queue()
         if self._capacity:
             self._credits[key] = self._ctx.BoundedSemaphore(self._capacity)
-        credits = self._credits.get(key)
-        return AgentLink(key, self._requests, self._replies[key], self._rollouts, self._episodes, credits)
+        with self._lock:
+            self._inboxes[key] = inbox
+        return AgentLink(key, outbox, self._replies[key], self._credits.get(key))
 
     def disconnect(self, key: int) -> None:
-        """Forget an agent: replies to requests it left behind are dropped."""
+        """Forget an agent: what it sends from now on and replies to requests it left behind are dropped."""
         self._credits.pop(key, None)
+        with self._lock:
+            inbox = self._inboxes.pop(key, None)
+            if inbox is not None:
+                self._retired.append(inbox)  # closed by the reader, which may be waiting on it
         reply_queue = self._replies.pop(key, None)
         if reply_queue is not None:
             reply_queue.cancel_join_thread()
+
+    def _read(self) -> None:
+        """The reader thread: sort every agent's messages, drop the pipes of agents that died."""
+        while not self._closed.is_set():
+            with self._lock:
+                for inbox in self._retired:
+                    inbox.close()
+                self._retired.clear()
+                keys = {inbox: key for key, inbox in self._inboxes.items()}
+            if not keys:
+                self._closed.wait(POLL_SECONDS)
+                continue
+            for inbox in wait(list(keys), timeout=POLL_SECONDS):
+                try:
+                    kind, payload = inbox.recv()  # type: ignore[union-attr]
+                except (EOFError, OSError):  # the agent died, perhaps in the middle of a message
+                    with self._lock:
+                        if self._inboxes.get(keys[inbox]) is inbox:
+                            del self._inboxes[keys[inbox]]
+                    inbox.close()  # type: ignore[union-attr]
+                    continue
+                {REQUEST: self._requests, ROLLOUT: self._rollouts, EPISODE: self._episodes}[kind].put(payload)
 
     def requests(self, max_batch: int, timeout: float) -> list[tuple[int, Observation, State]]:
         """Wait up to ``timeout`` for one request, then take whatever else is queued, up to ``max_batch`` requests."""
@@ -166,8 +221,11 @@ class ServerLink:
                 return reports
 
     def close(self) -> None:
+        """Stop reading (after the agents have stopped) and drop every agent's pipe and reply queue."""
+        self._closed.set()
+        self._reader.join(timeout=5 * POLL_SECONDS)
         for key in list(self._replies):
             self.disconnect(key)
-        for q in (self._requests, self._rollouts, self._episodes):
-            q.cancel_join_thread()
-            q.close()
+        for inbox in self._retired:
+            inbox.close()
+        self._retired.clear()

@@ -130,6 +130,7 @@ class GA3C:
             daemon=True,
         )
         process.start()
+        link.handed_over()
         return AgentHandle(key, process, stop)
 
     def _stop_agents(self, handles: list[AgentHandle]) -> None:
