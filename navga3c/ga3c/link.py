@@ -70,19 +70,34 @@ class AgentLink:
 
     Everything the agent sends goes through a pipe of its own, so an agent killed in the middle of a message
     breaks only its own pipe (a queue shared by all agents would be left locked or half-written for the
-    others); replies come on a queue of its own.
+    others); replies come on a queue of its own. A sender thread, started in the agent process, pickles
+    and writes the messages, so the agent steps its robots while its rollouts drain.
     """
 
     def __init__(self, key: int, outbox: Connection, replies: Any, credits: Any | None) -> None:
         self.key = key
         self._outbox, self._replies, self._credits = outbox, replies, credits
+        self._pending: queue.Queue[tuple[str, Any] | None] | None = None
+        self._sender: threading.Thread | None = None
+        self._broken = False
 
     def _send(self, message: tuple[str, Any]) -> bool:
-        try:
-            self._outbox.send(message)
-            return True
-        except OSError:  # the server closed its end: the run is over
-            return False
+        """Queue ``message`` for the sender thread; False once the server has closed its end."""
+        if self._pending is None:
+            self._pending = queue.Queue()
+            self._sender = threading.Thread(target=self._feed, args=(self._pending,), name="link-sender", daemon=True)
+            self._sender.start()
+        if not self._broken:
+            self._pending.put(message)
+        return not self._broken
+
+    def _feed(self, pending: queue.Queue[tuple[str, Any] | None]) -> None:
+        while (message := pending.get()) is not None:
+            try:
+                self._outbox.send(message)
+            except OSError:  # the server closed its end: the run is over
+                self._broken = True
+                return
 
     def predict(self, obs: Observation, state: State, stop: Any) -> Prediction | None:
         """The policy, value and next state for the robots' stacked ``obs``; None once ``stop`` is set."""
@@ -112,7 +127,10 @@ class AgentLink:
         self._outbox.close()
 
     def close(self) -> None:
-        """Let the agent process exit without waiting for anything unread."""
+        """Let the agent process exit: what is still queued goes within a second or not at all."""
+        if self._pending is not None and self._sender is not None:
+            self._pending.put(None)
+            self._sender.join(timeout=1.0)
         self._outbox.close()
         self._replies.cancel_join_thread()
 
