@@ -45,4 +45,5 @@ def test_training_over_ros_multimaster_trains_and_leaves_no_process(tmp_path: Pa
     assert ga3c.stats.frames >= 300 and ga3c.stats.updates > 0
     # A master that finds its port taken exits and the launcher tries the next port, so count those at once.
     assert most == {"rosmaster": 2, "navga3c.ros.sim_node": 2}, "one master and one simulator node per agent"
-    assert not wait_gone(set(commands)), f"left behind: {[commands[p] for p in alive(set(commands))]}"
+    ours = {pid for pid, command in commands.items() if "multiprocessing.resource_tracker" not in command}
+    assert not wait_gone(ours), f"left behind: {[commands[p] for p in alive(ours)]}"  # the tracker lives with us
