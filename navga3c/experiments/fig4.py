@@ -16,6 +16,8 @@ from navga3c.ga3c.evaluate import VideoSink, evaluate
 def fig4(run_dir: Path, out_dir: Path, steps: tuple[int, ...] = (50, 300, 900), seed: int = 777) -> list[Path]:
     """Drive one episode of ``run_dir``'s policy; write ``<run>-step<N>.png`` and ``<run>.mp4`` in ``out_dir``."""
     out_dir.mkdir(parents=True, exist_ok=True)
+    for old in out_dir.glob(f"{run_dir.name}-step*.png"):  # an earlier episode's steps: not this one's
+        old.unlink()
     video = VideoSink(out_dir / f"{run_dir.name}.mp4")
     written: list[Path] = []
 
