@@ -95,9 +95,8 @@ def _summary(verdicts: list[str]) -> str:
     return "**partly**"
 
 
-def _mean(values: np.ndarray, spread: float, signed: bool = False) -> str:
-    text = f"{values.mean():+.1f}" if signed else f"{values.mean():.1f}"
-    return text + ("" if math.isnan(spread) else f" ± {spread:.1f}") + ("" if signed else f" (n={len(values)})")
+def _with_spread(value: str, spread: float) -> str:
+    return value if math.isnan(spread) else f"{value} ± {spread:.1f}"
 
 
 def write_claims(rows: list[dict[str, Any]], path: Path) -> None:
@@ -128,8 +127,10 @@ def write_claims(rows: list[dict[str, Any]], path: Path) -> None:
             error = math.sqrt(sum(s**2 / len(v) for s, v in zip(spreads, values, strict=True)))
             verdict = "one seed only" if math.isnan(error) else _verdict(comparison, difference, error)
             verdicts.append(verdict)
-            described = [_mean(v, s) for v, s in zip(values, spreads, strict=True)]
-            cells.append([name, *described, _mean(np.array([difference]), error, signed=True), verdict])
+            described = [
+                f"{_with_spread(f'{v.mean():.1f}', s)} (n={len(v)})" for v, s in zip(values, spreads, strict=True)
+            ]
+            cells.append([name, *described, _with_spread(f"{difference:+.1f}", error), verdict])
         for i, cell in enumerate(cells):
             first = f"{claim.text} — {_summary(verdicts)}" if i == 0 else ""
             lines.append(f"| {first} | " + " | ".join(cell) + " |")

@@ -33,8 +33,6 @@ from navga3c.model.presets import PAPER_NAMES, PRESETS
 
 FINAL_FRACTION = 0.1  # "final" = mean over the episodes of the last 10% of the budget
 EARLY_FRACTION = 1 / 3  # "early AUC" = mean over the first third (the paper: "faster at first")
-RUN_FIELDS = ("preset", "seed", "frames", "episodes", "final_reward", "final_distance", "auc_reward", "auc_distance",
-              "early_auc_reward", "early_auc_distance", "hours")  # fmt: skip
 EVAL_FIELDS = ("mean_distance", "collision_rate", "d1_depth_accuracy", "d2_depth_accuracy", "position_accuracy",
                "position_grid_distance")  # fmt: skip
 RANDOM_START_FIELDS = ("mean_distance", "collision_rate", "position_accuracy")
@@ -46,6 +44,7 @@ TABLE_COLUMNS = {  # docs/runs.csv column → its title in the Markdown table
     "random_start_mean_distance": "elsewhere m", "random_start_collision_rate": "elsewhere crash",
     "random_start_position_accuracy": "elsewhere P top-1",
 }  # fmt: skip
+RUN_FIELDS = ("preset", "seed", "frames", "episodes", "hours", *TABLE_COLUMNS)  # docs/runs.csv when no run is finished
 TABLE_LEGEND = (
     "R: reward, m: metres per episode; final: last 10% of the budget; AUC: mean over the budget, early: over its "
     "first third. eval: new episodes from the start pose; crash: share ending in a wall; D1/D2 acc: depth cells "
