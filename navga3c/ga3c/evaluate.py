@@ -111,84 +111,86 @@ def evaluate(
         random_start=config.random_start if random_start is None else random_start,
         render_mode="rgb_array",
     )
-    envs = fleet.envs
-    upcoming = iter(range(episodes))
-    running: list[_Episode | None] = [None] * len(envs)
-    observations: list[dict[str, np.ndarray]] = [{} for _ in envs]
-    infos: list[dict[str, Any]] = [{} for _ in envs]
-    state: LSTMState = net.initial_state(len(envs), device)
+    try:
+        envs = fleet.envs
+        upcoming = iter(range(episodes))
+        running: list[_Episode | None] = [None] * len(envs)
+        observations: list[dict[str, np.ndarray]] = [{} for _ in envs]
+        infos: list[dict[str, Any]] = [{} for _ in envs]
+        state: LSTMState = net.initial_state(len(envs), device)
 
-    def start_next(robot: int) -> None:
-        """Start the next episode on ``robot``; with none left, park it at the start pose (stepped, unused)."""
-        index = next(upcoming, None)
-        observations[robot], infos[robot] = envs[robot].reset(seed=None if index is None else seed + index)
-        for part in state:
-            part[robot] = 0.0
-        running[robot] = None if index is None else _Episode(index, np.random.default_rng([seed + index, 1]))
+        def start_next(robot: int) -> None:
+            """Start the next episode on ``robot``; with none left, park it at the start pose (stepped, unused)."""
+            index = next(upcoming, None)
+            observations[robot], infos[robot] = envs[robot].reset(seed=None if index is None else seed + index)
+            for part in state:
+                part[robot] = 0.0
+            running[robot] = None if index is None else _Episode(index, np.random.default_rng([seed + index, 1]))
 
-    for robot in range(len(envs)):
-        start_next(robot)
-    by_index: dict[int, dict[str, Any]] = {}
-    hits: dict[str, list[float]] = {"d1": [], "d2": [], "p": [], "grid": []}
-    while any(running):
-        with torch.no_grad():  # not inference_mode: a robot's state rows are zeroed in place
-            out, state = net(*batch_tensors(observations, device), state)
-        probs = torch.softmax(out.logits[0], -1).double().cpu().numpy()
-        depth_guesses = {
-            head: logits[0].argmax(-1).cpu().numpy()
-            for head, logits in (("d1", out.d1), ("d2", out.d2))
-            if logits is not None
-        }
-        shown_depth = depth_guesses.get("d2", depth_guesses.get("d1"))  # the picture shows D2 where there is one
-        position_probs = None if out.p is None else torch.softmax(out.p[0], -1).cpu().numpy()
-        actions = []
-        for robot, episode in enumerate(running):
-            if episode is None:
-                actions.append(0)
-                continue
-            info = infos[robot]
-            true_depth = info["depth_label"]
-            for head, guesses in depth_guesses.items():
-                hits[head].append(float(np.mean(guesses[robot].reshape(true_depth.shape) == true_depth)))
-            guess = None if position_probs is None else int(position_probs[robot].argmax())
-            if guess is not None:
-                hits["p"].append(float(guess == info["position_label"]))
-                hits["grid"].append(_grid_distance(guess, info["position_label"]))
-            if frame_sink is not None and episode.index == 0:
-                env = envs[robot]
-                caption = f"{config.model} | step {env.steps} | distance {info['distance']:.2f} m"
-                frame_sink(
-                    env.steps,
-                    prediction_frame(
-                        observations[robot]["rgb"],
-                        env.render(guess),
-                        true_depth,
-                        None if shown_depth is None else shown_depth[robot].reshape(true_depth.shape),
-                        None if position_probs is None else position_probs[robot],
-                        caption,
-                    ),
-                )
-            if random_policy:
-                actions.append(int(episode.rng.integers(NUM_ACTIONS)))
-            elif greedy:
-                actions.append(int(probs[robot].argmax()))
-            else:
-                actions.append(int(episode.rng.choice(NUM_ACTIONS, p=probs[robot] / probs[robot].sum())))
-        for robot, (obs, reward, terminated, truncated, info) in enumerate(fleet.step(actions)):
-            observations[robot], infos[robot] = obs, info
-            episode = running[robot]
-            if episode is not None:
-                episode.reward += reward
+        for robot in range(len(envs)):
+            start_next(robot)
+        by_index: dict[int, dict[str, Any]] = {}
+        hits: dict[str, list[float]] = {"d1": [], "d2": [], "p": [], "grid": []}
+        while any(running):
+            with torch.no_grad():  # not inference_mode: a robot's state rows are zeroed in place
+                out, state = net(*batch_tensors(observations, device), state)
+            probs = torch.softmax(out.logits[0], -1).double().cpu().numpy()
+            depth_guesses = {
+                head: logits[0].argmax(-1).cpu().numpy()
+                for head, logits in (("d1", out.d1), ("d2", out.d2))
+                if logits is not None
+            }
+            shown_depth = depth_guesses.get("d2", depth_guesses.get("d1"))  # the picture shows D2 where there is one
+            position_probs = None if out.p is None else torch.softmax(out.p[0], -1).cpu().numpy()
+            actions = []
+            for robot, episode in enumerate(running):
+                if episode is None:
+                    actions.append(0)
+                    continue
+                info = infos[robot]
+                true_depth = info["depth_label"]
+                for head, guesses in depth_guesses.items():
+                    hits[head].append(float(np.mean(guesses[robot].reshape(true_depth.shape) == true_depth)))
+                guess = None if position_probs is None else int(position_probs[robot].argmax())
+                if guess is not None:
+                    hits["p"].append(float(guess == info["position_label"]))
+                    hits["grid"].append(_grid_distance(guess, info["position_label"]))
+                if frame_sink is not None and episode.index == 0:
+                    env = envs[robot]
+                    caption = f"{config.model} | step {env.steps} | distance {info['distance']:.2f} m"
+                    frame_sink(
+                        env.steps,
+                        prediction_frame(
+                            observations[robot]["rgb"],
+                            env.render(guess),
+                            true_depth,
+                            None if shown_depth is None else shown_depth[robot].reshape(true_depth.shape),
+                            None if position_probs is None else position_probs[robot],
+                            caption,
+                        ),
+                    )
+                if random_policy:
+                    actions.append(int(episode.rng.integers(NUM_ACTIONS)))
+                elif greedy:
+                    actions.append(int(probs[robot].argmax()))
+                else:
+                    actions.append(int(episode.rng.choice(NUM_ACTIONS, p=probs[robot] / probs[robot].sum())))
+            for robot, (obs, reward, terminated, truncated, info) in enumerate(fleet.step(actions)):
+                observations[robot], infos[robot] = obs, info
+                episode = running[robot]
+                if episode is not None:
+                    episode.reward += reward
+                    if terminated or truncated:
+                        by_index[episode.index] = {
+                            "reward": episode.reward,
+                            "distance": info["distance"],
+                            "steps": envs[robot].steps,
+                            "collision": bool(info["collision"]),
+                        }
                 if terminated or truncated:
-                    by_index[episode.index] = {
-                        "reward": episode.reward,
-                        "distance": info["distance"],
-                        "steps": envs[robot].steps,
-                        "collision": bool(info["collision"]),
-                    }
-            if terminated or truncated:
-                start_next(robot)
-    fleet.close()
+                    start_next(robot)
+    finally:  # a failing evaluation does not keep its GL contexts
+        fleet.close()
     results = [by_index[i] for i in range(episodes)]
     metrics: dict[str, Any] = {
         "policy": "random" if random_policy else ("greedy" if greedy else "sampled"),
