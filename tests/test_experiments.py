@@ -3,12 +3,13 @@
 import csv
 from pathlib import Path
 
+import numpy as np
 from PIL import Image
 
 from navga3c.experiments.fig4 import fig4
 from navga3c.experiments.plots import plot_figures
 from navga3c.experiments.runs import read_episodes, trained_frames
-from navga3c.experiments.table1 import run_folder, summarize, train_all
+from navga3c.experiments.table1 import _mean_and_spread, run_folder, summarize, train_all
 
 TINY = {"image_size": 32, "agents": 2, "robots_per_agent": 2, "predictors": 1, "trainers": 1, "unroll": 10,
         "max_steps": 60}  # fmt: skip
@@ -54,3 +55,10 @@ def test_table1_pipeline_trains_skips_summarises_and_plots(tmp_path: Path):
     written = fig4(folders[2], tmp_path / "fig4", steps=(5, 20))
     assert [p.name for p in written] == ["d2p-s0-step5.png", "d2p-s0-step20.png", "d2p-s0.mp4"]
     assert written[-1].stat().st_size > 1000
+
+
+def test_table_cells_round_the_mean_to_the_place_of_the_spread():
+    assert _mean_and_spread(np.array([171.0, 183.6])) == "177 ± 9"
+    assert _mean_and_spread(np.array([0.0, 0.1])) == "0.050 ± 0.071"
+    assert _mean_and_spread(np.array([40.0, 40.0002])) == "40.0 ± 0.0"
+    assert _mean_and_spread(np.array([0.9281])) == "0.928"

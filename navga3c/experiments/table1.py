@@ -8,6 +8,7 @@ evaluated from the training start pose (``eval.json``) and from random start pos
 from __future__ import annotations
 
 import csv
+import math
 import shutil
 import time
 from pathlib import Path
@@ -146,6 +147,23 @@ def run_row(folder: Path, preset: str, seed: int, budget: int) -> dict[str, Any]
     return row
 
 
+def _decimals(value: float, figures: int) -> int:
+    """Decimal places that show ``value`` to ``figures`` significant figures."""
+    return max(0, figures - 1 - math.floor(math.log10(abs(value)))) if value else figures
+
+
+def _mean_and_spread(values: np.ndarray) -> str:
+    """The mean and, over two or more seeds, the sample s.d., both to the place of the s.d.'s second figure
+    (at most the mean's third)."""
+    mean = float(values.mean())
+    decimals = _decimals(mean, 3)
+    if len(values) < 2:
+        return f"{mean:.{decimals}f}"
+    spread = float(values.std(ddof=1))
+    decimals = min(decimals, _decimals(spread, 2)) if spread else decimals
+    return f"{mean:.{decimals}f} ± {spread:.{decimals}f}"
+
+
 def summarize(
     root: Path, seeds: int, budget: int, csv_path: Path, markdown_path: Path, claims_path: Path | None = None
 ) -> list[dict[str, Any]]:
@@ -174,8 +192,7 @@ def summarize(
         for column in TABLE_COLUMNS:
             values = np.array([r[column] for r in mine], dtype=float)
             values = values[~np.isnan(values)]
-            spread = f" ± {values.std(ddof=1):.2g}" if len(values) > 1 else ""
-            cells.append(f"{values.mean():.3g}{spread}" if len(values) else "–")
+            cells.append(_mean_and_spread(values) if len(values) else "–")
         lines.append(f"| {PAPER_NAMES[preset]} | {len(mine)} | " + " | ".join(cells) + " |")
     hours = sum(r["hours"] for r in rows)
     lines.append(f"\n{len(rows)} finished runs of {budget:,} frames; {hours:.1f} hours of training in all.")
