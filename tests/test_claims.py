@@ -38,6 +38,8 @@ def test_claims_agree_contradict_or_cannot_tell(tmp_path: Path):
     write_claims(rows(paper_order, spread=60.0), path)  # seeds far apart: nothing can be told
     assert verdict_of(path, CLAIMS[5].text) == "**not shown**"
     assert "within the spread" in path.read_text()
+    alike_auc = next(line for line in path.read_text().splitlines() if "NavGA3C+D2P ≈ NavGA3C+D2, reward AUC" in line)
+    assert alike_auc.endswith("| within the spread |"), "equal means with a wide spread are not shown to be alike"
 
     write_claims(rows({p: 50 for p in PRESETS if p != "d1p"}, spread=1.0), path)
     assert verdict_of(path, CLAIMS[5].text) == "not yet run"

@@ -1,6 +1,8 @@
 """The paper's statements about Fig. 5 (§III), each checked against the Table I runs: a statement is a set of
 comparisons between two models on one column of ``docs/runs.csv``, and a comparison agrees when the
-difference of the means over seeds is more than two standard errors in the stated direction.
+difference of the means over seeds is more than two standard errors in the stated direction. Two models
+are alike when the difference, widened by two standard errors, stays within ``SIMILAR_MARGIN`` of the larger
+mean; a difference beyond two standard errors says they differ; anything between cannot be told.
 
 "Effective" in the paper is the reward accumulated along training (its Fig. 5), so it is compared here as
 the area under the reward curve over the budget; "faster at first" over the first third of the budget;
@@ -19,6 +21,7 @@ import numpy as np
 from navga3c.model.presets import PAPER_NAMES, PRESETS
 
 EFFECTIVE, EARLY, FINAL = "auc_reward", "early_auc_reward", "final_reward"
+SIMILAR_MARGIN = 0.1  # "alike": within 10% of the larger mean, two standard errors included
 COLUMN_NAMES = {EFFECTIVE: "reward AUC", EARLY: "early reward AUC", FINAL: "final reward"}
 
 
@@ -73,10 +76,14 @@ CLAIMS = (
 )
 
 
-def _verdict(comparison: Comparison, difference: float, error: float) -> str:
+def _verdict(comparison: Comparison, means: tuple[float, float], error: float) -> str:
+    difference = means[0] - means[1]
     beyond = abs(difference) > 2 * error
     if comparison.kind == "similar":
-        return "differs" if beyond else "agrees"
+        if beyond:
+            return "differs"
+        alike = abs(difference) + 2 * error <= SIMILAR_MARGIN * max(abs(m) for m in means)
+        return "agrees" if alike else "within the spread"
     if not beyond:
         return "within the spread"
     return "agrees" if difference > 0 else "contradicts"
@@ -123,9 +130,10 @@ def write_claims(rows: list[dict[str, Any]], path: Path) -> None:
                 cells.append([name, "–", "–", "–", "not yet run"])
                 continue
             spreads = [v.std(ddof=1) if len(v) > 1 else math.nan for v in values]
-            difference = float(values[0].mean() - values[1].mean())
+            means = (float(values[0].mean()), float(values[1].mean()))
+            difference = means[0] - means[1]
             error = math.sqrt(sum(s**2 / len(v) for s, v in zip(spreads, values, strict=True)))
-            verdict = "one seed only" if math.isnan(error) else _verdict(comparison, difference, error)
+            verdict = "one seed only" if math.isnan(error) else _verdict(comparison, means, error)
             verdicts.append(verdict)
             described = [
                 f"{_with_spread(f'{v.mean():.1f}', s)} (n={len(v)})" for v, s in zip(values, spreads, strict=True)
@@ -136,6 +144,8 @@ def write_claims(rows: list[dict[str, Any]], path: Path) -> None:
             lines.append(f"| {first} | " + " | ".join(cell) + " |")
     lines.append(
         "\nA comparison agrees when the difference of the means is more than two standard errors in the stated "
-        "direction (for ≈: no more than two); `within the spread` means the seeds cannot tell."
+        "direction; for ≈, when the difference and two standard errors together stay within "
+        f"{SIMILAR_MARGIN:.0%} of the larger mean, and `differs` when the difference is beyond two standard "
+        "errors; `within the spread` means the seeds cannot tell."
     )
     path.write_text("\n".join(lines) + "\n")
