@@ -99,7 +99,7 @@ def _summary(verdicts: list[str]) -> str:
         return "**agrees**"
     if agree == 0:
         return "**does not agree**" if against else "**not shown**"
-    return "**partly**"
+    return f"**partly** ({agree} of {len(verdicts)} agree, {against} against)"
 
 
 def _with_spread(value: str, spread: float) -> str:
