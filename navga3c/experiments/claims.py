@@ -76,13 +76,14 @@ CLAIMS = (
 )
 
 
-def _verdict(comparison: Comparison, means: tuple[float, float], error: float) -> str:
-    difference = means[0] - means[1]
+def _verdict(kind: str, difference: float, error: float, scale: float) -> str:
+    """The verdict on a ``kind`` comparison ("higher" or "similar") whose difference of means has standard
+    error ``error``; ``scale`` is the larger of the two means in size (the reference of the "alike" margin)."""
     beyond = abs(difference) > 2 * error
-    if comparison.kind == "similar":
+    if kind == "similar":
         if beyond:
             return "differs"
-        alike = abs(difference) + 2 * error <= SIMILAR_MARGIN * max(abs(m) for m in means)
+        alike = abs(difference) + 2 * error <= SIMILAR_MARGIN * scale
         return "agrees" if alike else "within the spread"
     if not beyond:
         return "within the spread"
@@ -133,7 +134,8 @@ def write_claims(rows: list[dict[str, Any]], path: Path) -> None:
             means = (float(values[0].mean()), float(values[1].mean()))
             difference = means[0] - means[1]
             error = math.sqrt(sum(s**2 / len(v) for s, v in zip(spreads, values, strict=True)))
-            verdict = "one seed only" if math.isnan(error) else _verdict(comparison, means, error)
+            scale = max(abs(m) for m in means)
+            verdict = "one seed only" if math.isnan(error) else _verdict(comparison.kind, difference, error, scale)
             verdicts.append(verdict)
             described = [
                 f"{_with_spread(f'{v.mean():.1f}', s)} (n={len(v)})" for v, s in zip(values, spreads, strict=True)

@@ -77,6 +77,102 @@ class _Episode:
     reward: float = 0.0
 
 
+def _action(policy: str, probs: np.ndarray, rng: np.random.Generator) -> int:
+    """One robot's action: uniform at random, the most likely, or sampled from the policy ``probs``."""
+    if policy == "random":
+        return int(rng.integers(NUM_ACTIONS))
+    if policy == "greedy":
+        return int(probs.argmax())
+    return int(rng.choice(NUM_ACTIONS, p=probs / probs.sum()))
+
+
+def _drive(
+    fleet: RobotFleet,
+    net: NavGA3CNet,
+    config: TrainConfig,
+    episodes: int,
+    policy: str,
+    seed: int,
+    frame_sink: Callable[[int, np.ndarray], None] | None,
+    device: str,
+) -> tuple[list[dict[str, Any]], dict[str, list[float]]]:
+    """Drive ``episodes`` on the fleet; return each episode's result in order and, per step, how well the
+    heads guessed (``d1``/``d2``: share of depth cells right, ``p``: position right, ``grid``: cells off)."""
+    envs = fleet.envs
+    upcoming = iter(range(episodes))
+    running: list[_Episode | None] = [None] * len(envs)
+    observations: list[dict[str, np.ndarray]] = [{} for _ in envs]
+    infos: list[dict[str, Any]] = [{} for _ in envs]
+    state: LSTMState = net.initial_state(len(envs), device)
+
+    def start_next(robot: int) -> None:
+        """Start the next episode on ``robot``; with none left, park it at the start pose (stepped, unused)."""
+        index = next(upcoming, None)
+        observations[robot], infos[robot] = envs[robot].reset(seed=None if index is None else seed + index)
+        for part in state:
+            part[robot] = 0.0
+        running[robot] = None if index is None else _Episode(index, np.random.default_rng([seed + index, 1]))
+
+    for robot in range(len(envs)):
+        start_next(robot)
+    by_index: dict[int, dict[str, Any]] = {}
+    hits: dict[str, list[float]] = {"d1": [], "d2": [], "p": [], "grid": []}
+    while any(running):
+        with torch.no_grad():  # not inference_mode: a robot's state rows are zeroed in place
+            out, state = net(*batch_tensors(observations, device), state)
+        probs = torch.softmax(out.logits[0], -1).double().cpu().numpy()
+        depth_guesses = {
+            head: logits[0].argmax(-1).cpu().numpy()
+            for head, logits in (("d1", out.d1), ("d2", out.d2))
+            if logits is not None
+        }
+        shown_depth = depth_guesses.get("d2", depth_guesses.get("d1"))  # the picture shows D2 where there is one
+        position_probs = None if out.p is None else torch.softmax(out.p[0], -1).cpu().numpy()
+        actions = []
+        for robot, episode in enumerate(running):
+            if episode is None:
+                actions.append(0)
+                continue
+            info = infos[robot]
+            true_depth = info["depth_label"]
+            for head, guesses in depth_guesses.items():
+                hits[head].append(float(np.mean(guesses[robot].reshape(true_depth.shape) == true_depth)))
+            guess = None if position_probs is None else int(position_probs[robot].argmax())
+            if guess is not None:
+                hits["p"].append(float(guess == info["position_label"]))
+                hits["grid"].append(_grid_distance(guess, info["position_label"]))
+            if frame_sink is not None and episode.index == 0:
+                env = envs[robot]
+                caption = f"{config.model} | step {env.steps} | distance {info['distance']:.2f} m"
+                frame_sink(
+                    env.steps,
+                    prediction_frame(
+                        observations[robot]["rgb"],
+                        env.render(guess),
+                        true_depth,
+                        None if shown_depth is None else shown_depth[robot].reshape(true_depth.shape),
+                        None if position_probs is None else position_probs[robot],
+                        caption,
+                    ),
+                )
+            actions.append(_action(policy, probs[robot], episode.rng))
+        for robot, (obs, reward, terminated, truncated, info) in enumerate(fleet.step(actions)):
+            observations[robot], infos[robot] = obs, info
+            episode = running[robot]
+            if episode is not None:
+                episode.reward += reward
+                if terminated or truncated:
+                    by_index[episode.index] = {
+                        "reward": episode.reward,
+                        "distance": info["distance"],
+                        "steps": envs[robot].steps,
+                        "collision": bool(info["collision"]),
+                    }
+            if terminated or truncated:
+                start_next(robot)
+    return [by_index[i] for i in range(episodes)], hits
+
+
 def evaluate(
     run_dir: Path,
     episodes: int = 20,
@@ -103,6 +199,7 @@ def evaluate(
         raise ValueError(f"episodes and robots must be at least 1, got {episodes} and {robots}")
     net, config = load_trained(run_dir, device=device)
     torch.set_num_threads(config.torch_threads)  # more threads than free cores make small batches crawl
+    policy = "random" if random_policy else ("greedy" if greedy else "sampled")
     fleet = RobotFleet(
         min(robots, episodes),
         config.map,
@@ -112,88 +209,11 @@ def evaluate(
         render_mode="rgb_array",
     )
     try:
-        envs = fleet.envs
-        upcoming = iter(range(episodes))
-        running: list[_Episode | None] = [None] * len(envs)
-        observations: list[dict[str, np.ndarray]] = [{} for _ in envs]
-        infos: list[dict[str, Any]] = [{} for _ in envs]
-        state: LSTMState = net.initial_state(len(envs), device)
-
-        def start_next(robot: int) -> None:
-            """Start the next episode on ``robot``; with none left, park it at the start pose (stepped, unused)."""
-            index = next(upcoming, None)
-            observations[robot], infos[robot] = envs[robot].reset(seed=None if index is None else seed + index)
-            for part in state:
-                part[robot] = 0.0
-            running[robot] = None if index is None else _Episode(index, np.random.default_rng([seed + index, 1]))
-
-        for robot in range(len(envs)):
-            start_next(robot)
-        by_index: dict[int, dict[str, Any]] = {}
-        hits: dict[str, list[float]] = {"d1": [], "d2": [], "p": [], "grid": []}
-        while any(running):
-            with torch.no_grad():  # not inference_mode: a robot's state rows are zeroed in place
-                out, state = net(*batch_tensors(observations, device), state)
-            probs = torch.softmax(out.logits[0], -1).double().cpu().numpy()
-            depth_guesses = {
-                head: logits[0].argmax(-1).cpu().numpy()
-                for head, logits in (("d1", out.d1), ("d2", out.d2))
-                if logits is not None
-            }
-            shown_depth = depth_guesses.get("d2", depth_guesses.get("d1"))  # the picture shows D2 where there is one
-            position_probs = None if out.p is None else torch.softmax(out.p[0], -1).cpu().numpy()
-            actions = []
-            for robot, episode in enumerate(running):
-                if episode is None:
-                    actions.append(0)
-                    continue
-                info = infos[robot]
-                true_depth = info["depth_label"]
-                for head, guesses in depth_guesses.items():
-                    hits[head].append(float(np.mean(guesses[robot].reshape(true_depth.shape) == true_depth)))
-                guess = None if position_probs is None else int(position_probs[robot].argmax())
-                if guess is not None:
-                    hits["p"].append(float(guess == info["position_label"]))
-                    hits["grid"].append(_grid_distance(guess, info["position_label"]))
-                if frame_sink is not None and episode.index == 0:
-                    env = envs[robot]
-                    caption = f"{config.model} | step {env.steps} | distance {info['distance']:.2f} m"
-                    frame_sink(
-                        env.steps,
-                        prediction_frame(
-                            observations[robot]["rgb"],
-                            env.render(guess),
-                            true_depth,
-                            None if shown_depth is None else shown_depth[robot].reshape(true_depth.shape),
-                            None if position_probs is None else position_probs[robot],
-                            caption,
-                        ),
-                    )
-                if random_policy:
-                    actions.append(int(episode.rng.integers(NUM_ACTIONS)))
-                elif greedy:
-                    actions.append(int(probs[robot].argmax()))
-                else:
-                    actions.append(int(episode.rng.choice(NUM_ACTIONS, p=probs[robot] / probs[robot].sum())))
-            for robot, (obs, reward, terminated, truncated, info) in enumerate(fleet.step(actions)):
-                observations[robot], infos[robot] = obs, info
-                episode = running[robot]
-                if episode is not None:
-                    episode.reward += reward
-                    if terminated or truncated:
-                        by_index[episode.index] = {
-                            "reward": episode.reward,
-                            "distance": info["distance"],
-                            "steps": envs[robot].steps,
-                            "collision": bool(info["collision"]),
-                        }
-                if terminated or truncated:
-                    start_next(robot)
+        results, hits = _drive(fleet, net, config, episodes, policy, seed, frame_sink, device)
     finally:  # a failing evaluation does not keep its GL contexts
         fleet.close()
-    results = [by_index[i] for i in range(episodes)]
     metrics: dict[str, Any] = {
-        "policy": "random" if random_policy else ("greedy" if greedy else "sampled"),
+        "policy": policy,
         "model": config.model,
         "episodes": episodes,
         "mean_reward": float(np.mean([r["reward"] for r in results])),
