@@ -242,7 +242,13 @@ def experiment_fig4(
 
 @app.command()
 def plot(
-    root: RootOption = Path("experiments/table1"),
+    root: Annotated[
+        list[Path] | None,
+        typer.Option(
+            help="folder of the experiment's run folders; repeat it to draw each model from the first folder "
+            "that has it [experiments/table1]"
+        ),
+    ] = None,
     seeds: SeedsOption = 3,
     out: Annotated[Path, typer.Option(help="folder for the PNGs")] = Path("docs/figures"),
     window: Annotated[int, typer.Option(help="episodes in the trailing mean")] = 50,
@@ -252,7 +258,11 @@ def plot(
     episode against episodes and frames, mean ± s.d. over seeds; or one run's curve (--run)."""
     from navga3c.experiments.plots import plot_figures, plot_run
 
-    paths = [plot_run(run, out / f"{run.name}.png", window)] if run else plot_figures(root, seeds, out, window)
+    paths = (
+        [plot_run(run, out / f"{run.name}.png", window)]
+        if run
+        else plot_figures(root or [Path("experiments/table1")], seeds, out, window)
+    )
     for path in paths:
         typer.echo(f"wrote {path}")
 

@@ -1,13 +1,14 @@
 """The experiment pipeline on real (tiny) runs: train, resume-skip, summarise, plot, Fig. 4 pictures."""
 
 import csv
+import shutil
 from pathlib import Path
 
 import numpy as np
 from PIL import Image
 
 from navga3c.experiments.fig4 import fig4
-from navga3c.experiments.plots import plot_figures
+from navga3c.experiments.plots import finished_runs, plot_figures
 from navga3c.experiments.runs import read_episodes, trained_frames
 from navga3c.experiments.table1 import _mean_and_spread, run_folder, summarize, train_all
 
@@ -47,10 +48,15 @@ def test_table1_pipeline_trains_skips_summarises_and_plots(tmp_path: Path):
     d2p = [r for r in rows if r["preset"] == "d2p"]
     assert all(0 <= r["eval_d2_depth_accuracy"] <= 1 and 0 <= r["eval_position_accuracy"] <= 1 for r in d2p)
 
-    pictures = plot_figures(root, 2, tmp_path / "figures", window=3)
+    pictures = plot_figures([root], 2, tmp_path / "figures", window=3)
     assert {p.name for p in pictures} == {"fig5a.png", "fig5b.png", "all.png"}
     assert Image.open(pictures[0]).size[0] > 800
     assert len(read_episodes(folders[0])) > 3
+    # A later folder with one longer d2p run is drawn for d2p; the other models come from the table.
+    longer = tmp_path / "longer"
+    shutil.copytree(folders[3], run_folder(longer, "d2p", 0))
+    runs = finished_runs([longer, root], 2, window=3)
+    assert len(runs["d2p"]) == 1 and len(runs["none"]) == 2 and runs["d1"] == []
 
     written = fig4(folders[2], tmp_path / "fig4", steps=(5, 20))
     assert [p.name for p in written] == ["d2p-s0-step5.png", "d2p-s0-step20.png", "d2p-s0.mp4"]

@@ -5,6 +5,7 @@ and against frames, smoothed, the mean over seeds with a band of one standard de
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 
 import matplotlib
@@ -60,15 +61,25 @@ def _band(ax: plt.Axes, x: np.ndarray, curves: np.ndarray, label: str) -> None:
     ax.fill_between(x, mean - std, mean + std, color=line.get_color(), alpha=0.2, lw=0)
 
 
-def plot_figures(root: Path, seeds: int, out_dir: Path, window: int = 50) -> list[Path]:
+def finished_runs(roots: Sequence[Path], seeds: int, window: int) -> dict[str, list[Episodes]]:
+    """Per preset, the episode logs of its finished runs (those with ``trained.json`` and more than ``window``
+    episodes) in the first of ``roots`` that has any: a later experiment folder (longer runs of some models)
+    can be drawn against the table's runs of the others."""
+    runs: dict[str, list[Episodes]] = {}
+    for preset in PRESETS:
+        for root in roots:
+            folders = [run_folder(root, preset, seed) for seed in range(seeds)]
+            runs[preset] = [e for f in folders if read_trained(f) and len(e := read_episodes(f)) > window]
+            if runs[preset]:
+                break
+    return runs
+
+
+def plot_figures(roots: Sequence[Path], seeds: int, out_dir: Path, window: int = 50) -> list[Path]:
     """Write one PNG per figure (2 × 2 panels: reward and distance against episodes and frames) from the
-    finished runs (those with ``trained.json``)."""
+    finished runs of each preset in the first of ``roots`` that has them."""
     out_dir.mkdir(parents=True, exist_ok=True)
-    folders = {preset: [run_folder(root, preset, seed) for seed in range(seeds)] for preset in PRESETS}
-    runs = {
-        preset: [e for f in mine if read_trained(f) and len(e := read_episodes(f)) > window]
-        for preset, mine in folders.items()
-    }
+    runs = finished_runs(roots, seeds, window)
     written = []
     for name, presets in FIGURES.items():
         present = [p for p in presets if runs[p]]
