@@ -207,6 +207,9 @@ def experiment_table1(
         int, typer.Option(help="evaluation episodes per finished run, from the start pose and from random poses")
     ] = 10,
     summary_only: Annotated[bool, typer.Option(help="only write docs/runs.csv, table1.md and claims.md")] = False,
+    out: Annotated[
+        Path, typer.Option(help="folder for runs.csv, table1.md and claims.md (put into docs/results.md if docs)")
+    ] = Path("docs"),
     set_: Annotated[list[str] | None, typer.Option("--set", help="config field for every run, KEY=VALUE")] = None,
 ) -> None:
     """Train all eight Table I presets × seeds (resuming unfinished runs, skipping finished ones), then
@@ -221,10 +224,13 @@ def experiment_table1(
         if unknown:
             raise _fail(f"--preset {', '.join(unknown)}: not a Table I preset ({' '.join(PRESETS)})", 2)
         train_all(root, seeds, frames, eval_episodes, _parse_sets(set_), presets=chosen, max_runs=max_runs)
-    table, claims = Path("docs/table1.md"), Path("docs/claims.md")
-    rows = summarize(root, seeds, frames, Path("docs/runs.csv"), table, claims)
-    embedded = embed_generated(Path("docs/results.md"), {"table1": table, "claims": claims})
-    typer.echo(f"{len(rows)} runs summarised in docs/runs.csv, {table} and {claims}; in docs/results.md: {embedded}")
+    out.mkdir(parents=True, exist_ok=True)
+    table, claims = out / "table1.md", out / "claims.md"
+    rows = summarize(root, seeds, frames, out / "runs.csv", table, claims)
+    typer.echo(f"{len(rows)} runs summarised in {out / 'runs.csv'}, {table} and {claims}")
+    if out == Path("docs"):
+        embedded = embed_generated(Path("docs/results.md"), {"table1": table, "claims": claims})
+        typer.echo(f"tables put into docs/results.md: {embedded}")
 
 
 @experiment_app.command("fig4")

@@ -36,6 +36,9 @@ def test_table1_pipeline_trains_skips_summarises_and_plots(tmp_path: Path):
     stamps = [f.joinpath("eval.json").stat().st_mtime_ns for f in folders]
     train_all(root, seeds=2, frames=400, eval_episodes=2, overrides=TINY, presets=presets)  # all finished
     assert [f.joinpath("eval.json").stat().st_mtime_ns for f in folders] == stamps, "finished runs are skipped"
+    (folders[0] / "trained.json").unlink()  # as after `navga3c train --resume` to the budget
+    assert train_all(root, seeds=2, frames=400, eval_episodes=2, overrides=TINY, presets=presets) == 0
+    assert trained_frames(folders[0]) >= 400 and (folders[0] / "trained.json").is_file(), "marked finished"
 
     rows = summarize(root, 2, 400, tmp_path / "runs.csv", tmp_path / "table1.md", tmp_path / "claims.md")
     assert [(r["preset"], r["seed"]) for r in rows] == [("none", 0), ("none", 1), ("d2p", 0), ("d2p", 1)]

@@ -87,8 +87,9 @@ def train_all(
                 if ga3c.stats.frames < frames:  # stopped by a signal: the experiment stops too, resumable
                     print(f"{preset} seed {seed}: {reason} at {ga3c.stats.frames} frames; run again to resume")
                     return trained
-                write_trained(folder, load_checkpoint(Checkpoints(folder / "checkpoints", 1).latest()))
             if trained_frames(folder) >= frames:
+                if not read_trained(folder):  # trained here, or continued by ``navga3c train --resume``
+                    write_trained(folder, load_checkpoint(Checkpoints(folder / "checkpoints", 1).latest()))
                 evaluate_run(folder, eval_episodes, seed)
     return trained
 
