@@ -208,7 +208,7 @@ def experiment_table1(
     ] = 10,
     summary_only: Annotated[bool, typer.Option(help="only write docs/runs.csv, table1.md and claims.md")] = False,
     out: Annotated[
-        Path, typer.Option(help="folder for runs.csv, table1.md and claims.md (put into docs/results.md if docs)")
+        Path, typer.Option(help="folder for runs.csv, table1.md and claims.md (put into its results.md if it has one)")
     ] = Path("docs"),
     set_: Annotated[list[str] | None, typer.Option("--set", help="config field for every run, KEY=VALUE")] = None,
 ) -> None:
@@ -228,9 +228,9 @@ def experiment_table1(
     table, claims = out / "table1.md", out / "claims.md"
     rows = summarize(root, seeds, frames, out / "runs.csv", table, claims)
     typer.echo(f"{len(rows)} runs summarised in {out / 'runs.csv'}, {table} and {claims}")
-    if out == Path("docs"):
-        embedded = embed_generated(Path("docs/results.md"), {"table1": table, "claims": claims})
-        typer.echo(f"tables put into docs/results.md: {embedded}")
+    embedded = embed_generated(out / "results.md", {"table1": table, "claims": claims})  # [] where there is none
+    if embedded:
+        typer.echo(f"tables put into {out / 'results.md'}: {embedded}")
 
 
 @experiment_app.command("fig4")
