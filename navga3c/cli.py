@@ -156,34 +156,57 @@ def train(
 
 @app.command("eval")
 def eval_(
-    run_dir: Annotated[Path, typer.Argument(help="run folder written by navga3c train")],
+    run_dir: Annotated[Path | None, typer.Argument(help="run folder written by navga3c train")] = None,
     episodes: Annotated[int, typer.Option(help="episodes to drive")] = 20,
-    greedy: Annotated[bool, typer.Option(help="take the most likely action instead of sampling")] = False,
-    random_policy: Annotated[bool, typer.Option(help="drive with uniformly random actions (baseline)")] = False,
+    baseline: Annotated[
+        str | None, typer.Option(help="drive a scripted baseline instead: random, spin, straight, wall-follower")
+    ] = None,
+    map: Annotated[str | None, typer.Option(help="map name or .yaml path [the run's; corridor for a baseline]")] = None,
+    max_steps: Annotated[int | None, typer.Option(help="episode step limit [the run's; 2000 for a baseline]")] = None,
     random_start: Annotated[bool | None, typer.Option(help="random start poses [as in training]")] = None,
+    out: Annotated[Path | None, typer.Option(help="folder for a baseline's eval.json and trajectories")] = None,
+    greedy: Annotated[bool, typer.Option(help="take the most likely action instead of sampling")] = False,
+    random_policy: Annotated[bool, typer.Option(help="random actions on the run's task (eval-random.json)")] = False,
     seed: Annotated[int, typer.Option(help="seed of starts and sampling")] = 12345,
     video: Annotated[Path | None, typer.Option(help="video of the first episode (.mp4 or .gif)")] = None,
     device: Annotated[str, typer.Option(help="torch device")] = "cpu",
 ) -> None:
-    """Drive episodes with a run's latest checkpoint; print and write eval.json (reward, distance, collisions,
-    depth and position accuracy)."""
+    """Drive episodes with a run's latest checkpoint (or a scripted --baseline); print and write eval.json
+    (reward, path, displacement, coverage, collisions per km, success rate, depth and position accuracy)
+    and eval-trajectories.csv (every pose)."""
     from navga3c.ga3c.checkpoint import CheckpointError
-    from navga3c.ga3c.evaluate import VideoSink, evaluate
+    from navga3c.ga3c.evaluate import VideoSink, evaluate, evaluate_baseline
 
-    if video is None and not random_policy:
-        video = run_dir / "eval.mp4"
+    if (run_dir is None) == (baseline is None):
+        raise _fail("give a run folder or --baseline NAME (not both)", 2)
     try:
-        sink = None if video is None else VideoSink(video)
-        try:
-            metrics = evaluate(run_dir, episodes, greedy, random_policy, random_start, seed, sink, device)
-        finally:
-            if sink is not None:
-                sink.close()
-    except (CheckpointError, FileNotFoundError) as err:
+        if baseline is not None:
+            if out is None:
+                raise _fail("--baseline needs --out DIR for its eval.json", 2)
+            metrics = evaluate_baseline(
+                baseline, out, map or "corridor", episodes, bool(random_start), seed, max_steps or 2000
+            )
+            written = out / "eval.json"
+        else:
+            assert run_dir is not None
+            if video is None and not random_policy:
+                video = run_dir / "eval.mp4"
+            sink = None if video is None else VideoSink(video)
+            try:
+                metrics = evaluate(
+                    run_dir, episodes, greedy, random_policy, random_start, seed, sink, device,
+                    map=map, max_steps=max_steps,
+                )  # fmt: skip
+            finally:
+                if sink is not None:
+                    sink.close()
+            written = run_dir / ("eval-random.json" if random_policy else "eval.json")
+    except (CheckpointError, FileNotFoundError, ValueError) as err:
         raise _fail(str(err)) from None
     for key, value in metrics.items():
         if key != "per_episode":
             typer.echo(f"{key}: {value:.4f}" if isinstance(value, float) else f"{key}: {value}")
+    typer.echo(f"wrote {written} and {written.with_name(written.stem + '-trajectories.csv')}")
     if video is not None:
         typer.echo(f"video: {video}")
 

@@ -85,7 +85,7 @@ def test_state_is_carried_between_rollouts_and_zeroed_at_episode_end(robots: int
         assert [len(r) for r in rollouts][:6] == [3, 3, 1, 3, 3, 1], "rollouts are cut at the episode end"
         check_robot(net, rollouts[:6])
     assert sorted(r.agent for r in reports) == sorted(list(range(robots)) * 2)
-    assert {r.length for r in reports} == {7} and not any(r.collision for r in reports)
+    assert {r.steps for r in reports} == {7} and not any(r.collided for r in reports)
     if robots > 1:
         assert not np.array_equal(got[0].actions, got[1].actions), "robots sample their own actions"
     fleet.close()
@@ -118,7 +118,7 @@ def test_a_collision_ends_the_rollout_with_zero_bootstrap(tmp_path: Path):
     for rollout in rollouts:
         assert len(rollout) < 10 and rollout.bootstrap == 0.0
         assert rollout.rewards[-1] == -env.reward_config.collision_penalty
-    assert reports[0].collision
+    assert reports[0].collided
     env.close()
 
 
@@ -153,8 +153,8 @@ def test_an_agent_killed_in_the_middle_of_a_message_leaves_the_others_talking():
     other, stop = link.connect(1), threading.Event()
     for length in (3, 4, 5):
         assert other.send_rollout(synthetic_rollout(16, length, np.random.default_rng(length)), stop)
-        other.report_episode(EpisodeReport(1, 1.0, length, 0.5, False))
+        other.report_episode(EpisodeReport(1, 1.0, length, 0.5, 0.4, 2, False))
     assert [len(link.rollout(timeout=10) or ()) for _ in range(3)] == [3, 4, 5]
     time.sleep(0.5)
-    assert [r.length for r in link.episodes()] == [3, 4, 5]
+    assert [r.steps for r in link.episodes()] == [3, 4, 5]
     link.close()

@@ -27,7 +27,7 @@ def test_episodes_do_not_depend_on_how_many_are_driven_at_once(run_dir: Path):
     one = evaluate(run_dir, episodes=3, random_policy=True, random_start=True, seed=5, write=False, robots=1)
     two = evaluate(run_dir, episodes=3, random_policy=True, random_start=True, seed=5, write=False, robots=2)
     assert one["per_episode"] == two["per_episode"]
-    assert len({(e["steps"], round(e["distance"], 6)) for e in one["per_episode"]}) == 3, "three different episodes"
+    assert len({(e["steps"], round(e["path_m"], 6)) for e in one["per_episode"]}) == 3, "three different episodes"
     alone = evaluate(run_dir, episodes=1, random_policy=True, random_start=True, seed=6, write=False)
     assert alone["per_episode"][0] == one["per_episode"][1], "episode i is the episode of seed + i"
 

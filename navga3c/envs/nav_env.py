@@ -14,7 +14,9 @@ Observation (a ``Dict``):
   ``prev_action``  float32 (21,), one-hot of the previous action (all zeros after reset).
 
 ``info``: ``depth_label`` int64 (4, 16) in 0..7, ``position_label`` int in 0..255, ``pose`` float64
-(x, y, yaw), ``distance`` metres driven this episode, ``collision`` bool, ``lidar`` float64 ranges.
+(x, y, yaw), ``distance`` metres driven this episode, ``collision`` bool, ``lidar`` float64 ranges, and
+the episode's navigation metrics so far (:mod:`navga3c.envs.metrics`): ``path_m`` (= ``distance``),
+``max_displacement_m``, ``coverage_cells``.
 """
 
 from __future__ import annotations
@@ -28,7 +30,15 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from navga3c.envs.signals import RewardConfig, depth_label, position_label, step_reward
+from navga3c.envs.metrics import EpisodeTrack
+from navga3c.envs.signals import (
+    NoveltyMemory,
+    RewardConfig,
+    depth_label,
+    position_label,
+    reward_bounds,
+    step_reward,
+)
 from navga3c.envs.topdown import draw_topdown, map_image
 from navga3c.sim.maps import Map, load_map
 from navga3c.sim.scene import SimConfig
@@ -100,13 +110,11 @@ class NavEnvBase(gym.Env, ABC):
         self.random_start = random_start
         self.render_mode = render_mode
         h, w = self.sim_config.image_height, self.sim_config.image_width
-        rc = self.reward_config
+        low_reward, high_reward = reward_bounds(self.reward_config)
         self.observation_space = gym.spaces.Dict(
             {
                 "rgb": gym.spaces.Box(0, 255, (h, w, 3), np.uint8),
-                "prev_reward": gym.spaces.Box(
-                    -(rc.collision_penalty + rc.proximity_weight), rc.progress_weight, (1,), np.float32
-                ),
+                "prev_reward": gym.spaces.Box(low_reward, high_reward, (1,), np.float32),
                 "velocity": gym.spaces.Box(-MAX_SPEED, MAX_SPEED, (2,), np.float32),
                 "prev_action": gym.spaces.Box(0.0, 1.0, (NUM_ACTIONS,), np.float32),
             }
@@ -115,8 +123,8 @@ class NavEnvBase(gym.Env, ABC):
         self._nominal_step = FORWARD_SPEED * self.sim_config.control_period
         self._start_cells = self._clear_cells()
         self._map_picture: np.ndarray | None = None
-        self._steps = 0
-        self._distance = 0.0
+        self._novelty = NoveltyMemory(self.reward_config.novelty_cell, self.reward_config.novelty_memory)
+        self._track = EpisodeTrack(self.world.width, self.world.height, 0.0, 0.0)
         self._trajectory: list[tuple[float, float]] = []
         self._last: Sensed | None = None
 
@@ -155,8 +163,10 @@ class NavEnvBase(gym.Env, ABC):
         """Start an episode at the map's start pose, a random clear pose (``random_start``) or ``options['pose']``."""
         super().reset(seed=seed)
         sensed = self._place(self._start_pose(options))
-        self._steps, self._distance = 0, 0.0
-        self._trajectory = [(float(sensed.pose[0]), float(sensed.pose[1]))]
+        x, y = float(sensed.pose[0]), float(sensed.pose[1])
+        self._track = EpisodeTrack(self.world.width, self.world.height, x, y)
+        self._novelty.reset(x, y)
+        self._trajectory = [(x, y)]
         self._last = sensed
         return self._observation(sensed, 0.0, None), self._info(sensed)
 
@@ -176,21 +186,20 @@ class NavEnvBase(gym.Env, ABC):
     ) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
         """Reward, episode end, observation and info of ``action`` once the robot sensed its result."""
         assert self._last is not None
-        before = self._last.pose
-        moved = math.hypot(sensed.pose[0] - before[0], sensed.pose[1] - before[1])
-        self._steps += 1
-        self._distance += moved
-        self._trajectory.append((float(sensed.pose[0]), float(sensed.pose[1])))
+        x, y = float(sensed.pose[0]), float(sensed.pose[1])
+        moved = self._track.advance(x, y, sensed.collided)
+        self._trajectory.append((x, y))
         self._last = sensed
         reward = step_reward(
             moved,
             self._nominal_step,
+            self._novelty.visit(x, y),
             sensed.ranges,
             sensed.collided,
             self.sim_config.robot_radius,
             self.reward_config,
         )
-        truncated = self._steps >= self.max_steps and not sensed.collided
+        truncated = self._track.steps >= self.max_steps and not sensed.collided
         return self._observation(sensed, reward, action), reward, sensed.collided, truncated, self._info(sensed)
 
     def _observation(self, sensed: Sensed, reward: float, action: int | None) -> dict[str, np.ndarray]:
@@ -202,15 +211,23 @@ class NavEnvBase(gym.Env, ABC):
             "depth_label": depth_label(sensed.depth),
             "position_label": position_label(x, y, self.world.width, self.world.height),
             "pose": sensed.pose.copy(),
-            "distance": self._distance,
+            "distance": self._track.path_m,
             "collision": sensed.collided,
             "lidar": sensed.ranges,
+            "path_m": self._track.path_m,
+            "max_displacement_m": self._track.max_displacement_m,
+            "coverage_cells": self._track.coverage_cells,
         }
 
     @property
     def steps(self) -> int:
         """Steps taken in the current episode."""
-        return self._steps
+        return self._track.steps
+
+    @property
+    def trajectory(self) -> list[tuple[float, float]]:
+        """(x, y) of every step of the current episode, the start first."""
+        return self._trajectory
 
     @property
     def last_depth(self) -> np.ndarray | None:

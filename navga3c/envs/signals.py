@@ -10,15 +10,28 @@ and the ROS environment compute identical rewards and labels from what they sens
   or 1, the far end of a corridor and empty sky are class 7.
 - Position label (task P): the map's bounding box cut into a 16 × 16 grid, row-major, row 0 at the
   north (+y) edge like the map file and the top-down view: ``label = row * 16 + col``.
-- Reward: the paper computes it from the lidar "to estimate the distance from the wall"; ours pays for
-  distance driven and takes off for the nearest lidar reading inside a safety distance; hitting a wall
-  ends the episode with a penalty. With the default weights a step that does not crash earns between
-  about 0 and 0.1, so ending an episode early never pays.
+- Reward: the paper computes it from the lidar "to estimate the distance from the wall", and its goal
+  is a robot that "can move as far as possible". Ours has three terms:
+
+  * **progress** (``kind``): ``novelty`` (the default) pays ``novelty_reward`` for each cell of a
+    ``novelty_cell`` metre grid the robot enters that it has not been in for ``novelty_memory`` steps
+    (0: this episode), so only ground newly covered pays and circling, dithering or oscillating in one
+    place earns nothing after the first few cells; ``path`` pays ``progress_weight`` per step driven at
+    full speed wherever it goes (the earlier reward, kept for comparison: it pays a spinning robot as much
+    as one that drives the corridors);
+  * **proximity**: up to ``proximity_weight`` taken off when the nearest lidar range is under
+    ``safe_distance``;
+  * **collision**: hitting a wall ends the episode with ``-collision_penalty``.
+
+  With the defaults, driving into new ground earns 2.0 per 0.4 m cell, 0.1 per step on average, the
+  same scale as the path reward; docs/training.md shows what the baselines earn on each.
 """
 
 from __future__ import annotations
 
+import math
 from functools import lru_cache
+from typing import Literal
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
@@ -29,11 +42,17 @@ POSITION_GRID = 16
 
 
 class RewardConfig(BaseModel):
-    """Weights of the lidar-based reward."""
+    """Terms and weights of the reward (see the module docstring)."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    progress_weight: float = Field(0.1, ge=0, description="reward for a full step of driving forward")
+    kind: Literal["novelty", "path"] = Field(
+        "novelty", description="progress term: novelty pays new ground only; path pays every metre (circling too)"
+    )
+    novelty_reward: float = Field(2.0, ge=0, description="novelty: reward for entering a cell not visited recently")
+    novelty_cell: float = Field(0.4, gt=0, description="novelty: side of the grid cells in metres")
+    novelty_memory: int = Field(0, ge=0, description="novelty: steps after which a cell pays again (0: never)")
+    progress_weight: float = Field(0.1, ge=0, description="path: reward for a full step of driving forward")
     proximity_weight: float = Field(0.1, ge=0, description="most taken off when the nearest wall is at the base")
     safe_distance: float = Field(0.45, gt=0, description="lidar range (m) below which the proximity cost starts")
     collision_penalty: float = Field(2.0, ge=0, description="reward of the step that hits a wall is minus this")
@@ -77,14 +96,56 @@ def position_cell_center(label: int, width: float, height: float) -> tuple[float
     return (col + 0.5) * width / POSITION_GRID, height - (row + 0.5) * height / POSITION_GRID
 
 
+class NoveltyMemory:
+    """The cells of a ``cell`` metre grid an episode has visited and the step of each last visit."""
+
+    def __init__(self, cell: float, memory: int) -> None:
+        self.cell, self.memory = cell, memory
+        self._last_visit: dict[tuple[int, int], int] = {}
+        self._step = 0
+
+    def reset(self, x: float, y: float) -> None:
+        self._last_visit = {self._key(x, y): 0}
+        self._step = 0
+
+    def _key(self, x: float, y: float) -> tuple[int, int]:
+        return math.floor(x / self.cell), math.floor(y / self.cell)
+
+    def visit(self, x: float, y: float) -> bool:
+        """Record the robot at (x, y) one step later; True if its cell is new ground."""
+        self._step += 1
+        key = self._key(x, y)
+        last = self._last_visit.get(key)
+        self._last_visit[key] = self._step
+        if last is None:
+            return True
+        return self.memory > 0 and self._step - last > self.memory
+
+
 def step_reward(
-    moved: float, nominal_step: float, ranges: np.ndarray, collided: bool, robot_radius: float, config: RewardConfig
+    moved: float,
+    nominal_step: float,
+    new_ground: bool,
+    ranges: np.ndarray,
+    collided: bool,
+    robot_radius: float,
+    config: RewardConfig,
 ) -> float:
-    """Reward of one step: ``moved`` metres driven of ``nominal_step`` commanded, lidar ``ranges`` after it."""
+    """Reward of one step: ``moved`` metres driven of ``nominal_step`` commanded, whether it entered
+    ``new_ground`` (see :class:`NoveltyMemory`), lidar ``ranges`` after it."""
     if collided:
         return -config.collision_penalty
-    progress = min(moved / nominal_step, 1.0) if nominal_step > 0 else 0.0
+    if config.kind == "novelty":
+        progress = config.novelty_reward if new_ground else 0.0
+    else:
+        progress = config.progress_weight * (min(moved / nominal_step, 1.0) if nominal_step > 0 else 0.0)
     clearance = float(np.min(ranges))
     span = max(config.safe_distance - robot_radius, 1e-6)
     closeness = float(np.clip((config.safe_distance - clearance) / span, 0.0, 1.0))
-    return config.progress_weight * progress - config.proximity_weight * closeness
+    return progress - config.proximity_weight * closeness
+
+
+def reward_bounds(config: RewardConfig) -> tuple[float, float]:
+    """Lowest and highest reward of one step."""
+    top = config.novelty_reward if config.kind == "novelty" else config.progress_weight
+    return -(config.collision_penalty + config.proximity_weight), top

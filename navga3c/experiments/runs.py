@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import json
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -16,29 +17,44 @@ TRAINED_FILE = "trained.json"
 
 @dataclass
 class Episodes:
-    """A run's ``episodes.csv`` as arrays, one entry per episode in the order they ended."""
+    """A run's ``episodes.csv`` as arrays, one entry per episode in the order they ended. ``distance`` is the
+    path in metres; runs logged before the navigation metrics have NaN displacement and coverage."""
 
     frames: np.ndarray
     reward: np.ndarray
     distance: np.ndarray
     collision: np.ndarray
+    max_displacement: np.ndarray
+    coverage: np.ndarray
 
     def __len__(self) -> int:
         return len(self.frames)
 
 
+# episodes.csv column of each field, as written now and as written before the navigation metrics.
+_COLUMNS = {
+    "frames": ("frames", "frames"),
+    "reward": ("reward", "reward"),
+    "distance": ("path_m", "distance"),
+    "collision": ("collided", "collision"),
+    "max_displacement": ("max_displacement_m", None),
+    "coverage": ("coverage_cells", None),
+}
+
+
 def read_episodes(run_dir: Path) -> Episodes:
     path = run_dir / "episodes.csv"
     if not path.is_file():
-        return Episodes(*(np.zeros(0) for _ in range(4)))
+        return Episodes(*(np.zeros(0) for _ in _COLUMNS))
     with path.open() as f:
         rows = list(csv.DictReader(f))
-    return Episodes(
-        frames=np.array([float(r["frames"]) for r in rows]),
-        reward=np.array([float(r["reward"]) for r in rows]),
-        distance=np.array([float(r["distance"]) for r in rows]),
-        collision=np.array([float(r["collision"]) for r in rows]),
-    )
+    new = not rows or "path_m" in rows[0]
+
+    def column(names: tuple[str, str | None]) -> np.ndarray:
+        name = names[0] if new else names[1]
+        return np.array([float(r[name]) if name else math.nan for r in rows])
+
+    return Episodes(**{field: column(names) for field, names in _COLUMNS.items()})
 
 
 def read_seconds(run_dir: Path) -> np.ndarray:

@@ -36,7 +36,12 @@ def make_robots(config: TrainConfig, first: int) -> RobotFleet | SeparateRobots:
     """The robots ``first``, ``first + 1``, ... of an agent (numbers unique in the run): a fleet in the
     embedded simulator, or simulators each behind its own ROS master (the paper's ROS multimaster), each
     restarted on a fresh master if it dies."""
-    options = {"image_size": config.image_size, "max_steps": config.max_steps, "random_start": config.random_start}
+    options = {
+        "image_size": config.image_size,
+        "max_steps": config.max_steps,
+        "random_start": config.random_start,
+        "reward": config.reward,
+    }
     if config.backend == "ros":
         from navga3c.ros.launcher import ManagedRosEnv  # imports rospy: only for the ROS backend
 
@@ -185,7 +190,17 @@ def _record(
         bootstrap = float(last.values[0])
     if not link.send_rollout(robot.buffer.build(bootstrap), stop):
         return False
-    distance, collision = robot.info["distance"], bool(robot.info["collision"])
-    link.report_episode(EpisodeReport(robot.robot, robot.episode_reward, robot.episode_length, distance, collision))
+    info = robot.info
+    link.report_episode(
+        EpisodeReport(
+            robot.robot,
+            robot.episode_reward,
+            robot.episode_length,
+            info["path_m"],
+            info["max_displacement_m"],
+            info["coverage_cells"],
+            bool(info["collision"]),
+        )
+    )
     robot.restart()
     return True

@@ -5,9 +5,11 @@ From the paper (§II-C): training batch 50; RMSProp without momentum, learning r
 default is 3 agent processes of 8 robots each, 1 predictor and 1 trainer, the fastest counts that
 ``navga3c bench train`` found (benchmarks/NOTES.md); ``--robots 1 --predictors 2 --trainers 2`` gives the
 paper's. Not in the paper (our choices): unroll length 20, discount 0.99, entropy weight 0.001,
-value-loss weight 0.5, RMSProp decay 0.99 and ε 0.1 (GA3C's), gradient-norm clip 40, image 84 × 84,
+value-loss weight 0.5, RMSProp decay 0.99 and ε 0.1 (GA3C's values, in PyTorch's RMSprop: see
+:mod:`navga3c.model.optim` for GA3C's own form), gradient-norm clip 40, image 84 × 84,
 control period 0.1 s and episode limit 2,000 steps, 40 m (env defaults). ``train_batch`` counts frames, as
 GA3C's TRAINING_MIN_BATCH_SIZE does: a trainer concatenates whole rollouts until it holds at least 50.
+``reward`` holds the task's reward (:class:`navga3c.envs.signals.RewardConfig`), saved with the run.
 """
 
 from __future__ import annotations
@@ -18,6 +20,8 @@ from typing import Literal
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
+from navga3c.envs.signals import RewardConfig
+from navga3c.model.optim import OptimizerName
 from navga3c.model.presets import PRESETS, AuxWeights, preset
 
 
@@ -30,6 +34,7 @@ class TrainConfig(BaseModel):
     max_steps: int = Field(2000, ge=1, description="episode step limit (2,000 steps of 0.1 s: 40 m)")
     random_start: bool = Field(False, description="start episodes at random clear poses instead of the map start")
     backend: Literal["embedded", "ros"] = Field("embedded", description="simulator in-process or behind ROS")
+    reward: RewardConfig = Field(default_factory=RewardConfig, description="terms and weights of the reward")
 
     agents: int = Field(3, ge=1, le=64, description="agent processes")
     robots_per_agent: int = Field(8, ge=1, le=64, description="robots (environments) each agent process drives")
@@ -48,6 +53,8 @@ class TrainConfig(BaseModel):
     entropy_beta: float = Field(0.001, ge=0)
     value_weight: float = Field(0.5, ge=0)
     log_epsilon: float = Field(1e-6, gt=0)
+    loss_reduction: Literal["mean", "sum"] = Field("mean", description="losses averaged or summed (GA3C) over steps")
+    optimizer: OptimizerName = Field("rmsprop", description="rmsprop (PyTorch's) or ga3c-rmsprop (TensorFlow's)")
     lr: float = Field(5e-4, gt=0)
     rmsprop_alpha: float = Field(0.99, gt=0, lt=1)
     rmsprop_eps: float = Field(0.1, gt=0)
@@ -81,4 +88,7 @@ class TrainConfig(BaseModel):
     def load(cls, path: Path) -> TrainConfig:
         if not path.is_file():
             raise FileNotFoundError(f"{path}: no training config (is this a run folder?)")
-        return cls(**yaml.safe_load(path.read_text()))
+        fields = yaml.safe_load(path.read_text())
+        # Runs saved before the reward was part of the config all trained with the path reward.
+        fields.setdefault("reward", {"kind": "path"})
+        return cls(**fields)

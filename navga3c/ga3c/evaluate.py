@@ -1,23 +1,29 @@
-"""``navga3c eval``: drive episodes with a trained checkpoint and measure what the paper reports —
-reward and distance per episode, collisions — and how well the auxiliary heads predict depth and position.
-The pictures of the first episode, in the form of the paper's Fig. 4, can go to a video (:class:`VideoSink`).
+"""``navga3c eval``: drive episodes with a trained checkpoint or a scripted baseline and measure what the
+paper reports (reward and distance per episode, collisions), the navigation metrics of
+:mod:`navga3c.envs.metrics` (path, largest displacement, coverage, collisions per km, success), and how
+well the auxiliary heads predict depth and position. Every pose of every episode goes to a trajectories
+CSV beside the JSON, from which the metrics can be recomputed. The pictures of the first episode, in the
+form of the paper's Fig. 4, can go to a video (:class:`VideoSink`).
 """
 
 from __future__ import annotations
 
+import csv
 import json
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 import imageio.v2 as imageio
 import numpy as np
 import torch
 
+from navga3c.envs.baselines import Baseline, baseline
+from navga3c.envs.metrics import EPISODE_METRICS, SUCCESS_CELLS, summarize
 from navga3c.envs.nav_env import NUM_ACTIONS, RobotFleet
-from navga3c.envs.signals import POSITION_GRID
+from navga3c.envs.signals import POSITION_GRID, RewardConfig
 from navga3c.ga3c.checkpoint import FINAL_WEIGHTS, CheckpointError, Checkpoints, load_into
 from navga3c.ga3c.config import TrainConfig
 from navga3c.ga3c.link import OBSERVATION_KEYS
@@ -25,6 +31,8 @@ from navga3c.model.network import LSTMState, NavGA3CNet
 from navga3c.prediction_view import prediction_frame
 
 EVAL_ROBOTS = 10  # episodes driven at once, as one fleet
+BASELINE_IMAGE_SIZE = 32  # the baselines do not look at the camera: a small image is rendered for speed
+FrameSink = Callable[[int, np.ndarray], None]
 
 
 class VideoSink:
@@ -70,63 +78,71 @@ def _grid_distance(a: int, b: int) -> float:
 
 @dataclass
 class _Episode:
-    """One evaluation episode on one robot of the fleet: its index, its own action sampler, its reward."""
+    """One evaluation episode on one robot of the fleet: its index, its own action sampler, its reward and
+    its poses (x, y, yaw) from the start."""
 
     index: int
     rng: np.random.Generator
     reward: float = 0.0
+    poses: list[tuple[float, float, float]] = field(default_factory=list)
 
 
-def _action(policy: str, probs: np.ndarray, rng: np.random.Generator) -> int:
-    """One robot's action: uniform at random, the most likely, or sampled from the policy ``probs``."""
-    if policy == "random":
-        return int(rng.integers(NUM_ACTIONS))
-    if policy == "greedy":
-        return int(probs.argmax())
-    return int(rng.choice(NUM_ACTIONS, p=probs / probs.sum()))
+class Driver(Protocol):
+    """Chooses the actions of every robot of the fleet, one step at a time."""
+
+    def start(self, robot: int) -> None:
+        """A new episode begins on ``robot``."""
+
+    def actions(
+        self, envs: list[Any], observations: list[dict[str, np.ndarray]], infos: list[dict[str, Any]], running: list
+    ) -> list[int]:
+        """An action for each robot (any action for robots whose ``running`` entry is None)."""
 
 
-def _drive(
-    fleet: RobotFleet,
-    net: NavGA3CNet,
-    config: TrainConfig,
-    episodes: int,
-    policy: str,
-    seed: int,
-    frame_sink: Callable[[int, np.ndarray], None] | None,
-    device: str,
-) -> tuple[list[dict[str, Any]], dict[str, list[float]]]:
-    """Drive ``episodes`` on the fleet; return each episode's result in order and, per step, how well the
-    heads guessed (``d1``/``d2``: share of depth cells right, ``p``: position right, ``grid``: cells off)."""
-    envs = fleet.envs
-    upcoming = iter(range(episodes))
-    running: list[_Episode | None] = [None] * len(envs)
-    observations: list[dict[str, np.ndarray]] = [{} for _ in envs]
-    infos: list[dict[str, Any]] = [{} for _ in envs]
-    state: LSTMState = net.initial_state(len(envs), device)
+class BaselineDriver:
+    """A scripted policy for every robot (:mod:`navga3c.envs.baselines`)."""
 
-    def start_next(robot: int) -> None:
-        """Start the next episode on ``robot``; with none left, park it at the start pose (stepped, unused)."""
-        index = next(upcoming, None)
-        observations[robot], infos[robot] = envs[robot].reset(seed=None if index is None else seed + index)
-        for part in state:
+    def __init__(self, policy: Baseline) -> None:
+        self.policy = policy
+
+    def start(self, robot: int) -> None:
+        pass
+
+    def actions(
+        self, envs: list[Any], observations: list[dict[str, np.ndarray]], infos: list[dict[str, Any]], running: list
+    ) -> list[int]:
+        return [
+            0 if e is None else self.policy(o, i, e.rng) for o, i, e in zip(observations, infos, running, strict=True)
+        ]
+
+
+class NetworkDriver:
+    """A trained network for every robot, one batched forward pass per step; measures how well its heads
+    guess (``d1``/``d2``: share of depth cells right, ``p``: position right, ``grid``: cells off) and draws
+    the Fig. 4 picture of every step of episode 0 for ``frame_sink``."""
+
+    def __init__(
+        self, net: NavGA3CNet, robots: int, greedy: bool, caption: str, frame_sink: FrameSink | None, device: str
+    ) -> None:
+        self.net, self.greedy, self.caption, self.frame_sink, self.device = net, greedy, caption, frame_sink, device
+        self.state: LSTMState = net.initial_state(robots, device)
+        self.hits: dict[str, list[float]] = {"d1": [], "d2": [], "p": [], "grid": []}
+
+    def start(self, robot: int) -> None:
+        for part in self.state:
             part[robot] = 0.0
-        running[robot] = None if index is None else _Episode(index, np.random.default_rng([seed + index, 1]))
 
-    for robot in range(len(envs)):
-        start_next(robot)
-    by_index: dict[int, dict[str, Any]] = {}
-    hits: dict[str, list[float]] = {"d1": [], "d2": [], "p": [], "grid": []}
-    while any(running):
+    def actions(
+        self, envs: list[Any], observations: list[dict[str, np.ndarray]], infos: list[dict[str, Any]], running: list
+    ) -> list[int]:
         with torch.no_grad():  # not inference_mode: a robot's state rows are zeroed in place
-            out, state = net(*batch_tensors(observations, device), state)
+            out, self.state = self.net(*batch_tensors(observations, self.device), self.state)
         probs = torch.softmax(out.logits[0], -1).double().cpu().numpy()
         depth_guesses = {
             head: logits[0].argmax(-1).cpu().numpy()
             for head, logits in (("d1", out.d1), ("d2", out.d2))
             if logits is not None
         }
-        shown_depth = depth_guesses.get("d2", depth_guesses.get("d1"))  # the picture shows D2 where there is one
         position_probs = None if out.p is None else torch.softmax(out.p[0], -1).cpu().numpy()
         actions = []
         for robot, episode in enumerate(running):
@@ -134,43 +150,170 @@ def _drive(
                 actions.append(0)
                 continue
             info = infos[robot]
-            true_depth = info["depth_label"]
             for head, guesses in depth_guesses.items():
-                hits[head].append(float(np.mean(guesses[robot].reshape(true_depth.shape) == true_depth)))
+                self.hits[head].append(
+                    float(np.mean(guesses[robot].reshape(info["depth_label"].shape) == info["depth_label"]))
+                )
             guess = None if position_probs is None else int(position_probs[robot].argmax())
             if guess is not None:
-                hits["p"].append(float(guess == info["position_label"]))
-                hits["grid"].append(_grid_distance(guess, info["position_label"]))
-            if frame_sink is not None and episode.index == 0:
-                env = envs[robot]
-                caption = f"{config.model} | step {env.steps} | distance {info['distance']:.2f} m"
-                frame_sink(
-                    env.steps,
-                    prediction_frame(
-                        observations[robot]["rgb"],
-                        env.render(guess),
-                        true_depth,
-                        None if shown_depth is None else shown_depth[robot].reshape(true_depth.shape),
-                        None if position_probs is None else position_probs[robot],
-                        caption,
-                    ),
-                )
-            actions.append(_action(policy, probs[robot], episode.rng))
+                self.hits["p"].append(float(guess == info["position_label"]))
+                self.hits["grid"].append(_grid_distance(guess, info["position_label"]))
+            if self.frame_sink is not None and episode.index == 0:
+                shown = depth_guesses.get("d2", depth_guesses.get("d1"))  # the picture shows D2 where there is one
+                self._draw(envs[robot], observations[robot], info, guess, shown, position_probs, robot)
+            if self.greedy:
+                actions.append(int(probs[robot].argmax()))
+            else:
+                actions.append(int(episode.rng.choice(NUM_ACTIONS, p=probs[robot] / probs[robot].sum())))
+        return actions
+
+    def _draw(
+        self,
+        env: Any,
+        obs: dict[str, np.ndarray],
+        info: dict[str, Any],
+        guess: int | None,
+        depth: np.ndarray | None,
+        position_probs: np.ndarray | None,
+        robot: int,
+    ) -> None:
+        assert self.frame_sink is not None
+        true_depth = info["depth_label"]
+        caption = f"{self.caption} | step {env.steps} | distance {info['distance']:.2f} m"
+        picture = prediction_frame(
+            obs["rgb"],
+            env.render(guess),
+            true_depth,
+            None if depth is None else depth[robot].reshape(true_depth.shape),
+            None if position_probs is None else position_probs[robot],
+            caption,
+        )
+        self.frame_sink(env.steps, picture)
+
+    def metrics(self) -> dict[str, float]:
+        names = {"d1": "d1_depth_accuracy", "d2": "d2_depth_accuracy", "p": "position_accuracy"}
+        out = {name: float(np.mean(self.hits[head])) for head, name in names.items() if self.hits[head]}
+        if self.hits["grid"]:
+            out["position_grid_distance"] = float(np.mean(self.hits["grid"]))
+        return out
+
+
+def _pose(info: dict[str, Any]) -> tuple[float, float, float]:
+    x, y, yaw = (float(v) for v in info["pose"])
+    return x, y, yaw
+
+
+def _drive(fleet: RobotFleet, driver: Driver, episodes: int, seed: int) -> list[dict[str, Any]]:
+    """Drive ``episodes`` on the fleet; return each episode in order: its reward, navigation metrics and poses."""
+    envs = fleet.envs
+    upcoming = iter(range(episodes))
+    running: list[_Episode | None] = [None] * len(envs)
+    observations: list[dict[str, np.ndarray]] = [{} for _ in envs]
+    infos: list[dict[str, Any]] = [{} for _ in envs]
+
+    def start_next(robot: int) -> None:
+        """Start the next episode on ``robot``; with none left, park it at the start pose (stepped, unused)."""
+        index = next(upcoming, None)
+        observations[robot], infos[robot] = envs[robot].reset(seed=None if index is None else seed + index)
+        driver.start(robot)
+        running[robot] = None if index is None else _Episode(index, np.random.default_rng([seed + index, 1]))
+        if index is not None:
+            running[robot].poses.append(_pose(infos[robot]))  # type: ignore[union-attr]
+
+    for robot in range(len(envs)):
+        start_next(robot)
+    finished: dict[int, dict[str, Any]] = {}
+    while any(running):
+        actions = driver.actions(envs, observations, infos, running)
         for robot, (obs, reward, terminated, truncated, info) in enumerate(fleet.step(actions)):
             observations[robot], infos[robot] = obs, info
             episode = running[robot]
             if episode is not None:
                 episode.reward += reward
+                episode.poses.append(_pose(info))
                 if terminated or truncated:
-                    by_index[episode.index] = {
+                    finished[episode.index] = {
                         "reward": episode.reward,
-                        "distance": info["distance"],
+                        **{k: info[k] for k in ("path_m", "max_displacement_m", "coverage_cells")},
+                        "collided": bool(info["collision"]),
                         "steps": envs[robot].steps,
-                        "collision": bool(info["collision"]),
+                        "poses": episode.poses,
                     }
             if terminated or truncated:
                 start_next(robot)
-    return [by_index[i] for i in range(episodes)], hits
+    return [finished[i] for i in range(episodes)]
+
+
+def trajectories_path(json_path: Path) -> Path:
+    """The trajectories CSV written beside an evaluation's JSON (``eval.json`` → ``eval-trajectories.csv``)."""
+    return json_path.with_name(f"{json_path.stem}-trajectories.csv")
+
+
+def write_trajectories(path: Path, results: list[dict[str, Any]]) -> None:
+    """``episode,step,x,y,yaw``, one row per pose, the start pose as step 0 (floats written exactly)."""
+    with path.open("w", newline="") as f:
+        writer = csv.writer(f)
+        writer.writerow(("episode", "step", "x", "y", "yaw"))
+        for episode, result in enumerate(results):
+            writer.writerows(
+                (episode, step, repr(x), repr(y), repr(yaw)) for step, (x, y, yaw) in enumerate(result["poses"])
+            )
+
+
+def read_trajectories(path: Path) -> list[list[tuple[float, float, float]]]:
+    """The poses of each episode of a trajectories CSV."""
+    episodes: list[list[tuple[float, float, float]]] = []
+    with path.open() as f:
+        for row in csv.DictReader(f):
+            if int(row["episode"]) == len(episodes):
+                episodes.append([])
+            episodes[-1].append((float(row["x"]), float(row["y"]), float(row["yaw"])))
+    return episodes
+
+
+def _run(
+    driver: Driver,
+    episodes: int,
+    robots: int,
+    seed: int,
+    header: dict[str, Any],
+    **env_options: Any,
+) -> tuple[dict[str, Any], list[dict[str, Any]]]:
+    """Drive ``episodes`` with ``driver`` on a fleet of ``env_options``; the metrics (``header`` first, the
+    episodes last) and each episode's result with its poses."""
+    if episodes < 1 or robots < 1:
+        raise ValueError(f"episodes and robots must be at least 1, got {episodes} and {robots}")
+    fleet = RobotFleet(min(robots, episodes), render_mode="rgb_array", **env_options)
+    world = fleet.envs[0].world
+    try:
+        results = _drive(fleet, driver, episodes, seed)
+    finally:  # a failing evaluation does not keep its GL contexts
+        fleet.close()
+    max_steps = env_options["max_steps"]
+    per_episode = [{k: r[k] for k in ("reward", *EPISODE_METRICS)} for r in results]
+    metrics: dict[str, Any] = {
+        **header,
+        "map": world.name,
+        "map_width_m": world.width,
+        "map_height_m": world.height,
+        "max_steps": max_steps,
+        "random_start": env_options["random_start"],
+        "reward_kind": env_options["reward"].kind,
+        "episodes": episodes,
+        "mean_reward": float(np.mean([r["reward"] for r in results])),
+        "mean_distance": float(np.mean([r["path_m"] for r in results])),
+        **summarize(per_episode, max_steps, SUCCESS_CELLS),
+        "full_episode_rate": float(np.mean([not r["collided"] and r["steps"] >= max_steps for r in results])),
+        "per_episode": per_episode,
+    }
+    return metrics, results
+
+
+def _write(path: Path, metrics: dict[str, Any], results: list[dict[str, Any]]) -> None:
+    """The metrics as JSON at ``path`` and the episodes' poses in the trajectories CSV beside it."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    write_trajectories(trajectories_path(path), results)
+    path.write_text(json.dumps(metrics, indent=2))
 
 
 def evaluate(
@@ -180,56 +323,79 @@ def evaluate(
     random_policy: bool = False,
     random_start: bool | None = None,
     seed: int = 12345,
-    frame_sink: Callable[[int, np.ndarray], None] | None = None,
+    frame_sink: FrameSink | None = None,
     device: str = "cpu",
     write: bool = True,
     out_name: str | None = None,
     robots: int = EVAL_ROBOTS,
+    map: str | None = None,
+    max_steps: int | None = None,
 ) -> dict[str, Any]:
-    """Run ``episodes`` and return (and, if ``write``, write to ``run_dir/eval.json``, ``eval-random.json``
-    for the random policy, or ``run_dir/out_name``) the metrics.
+    """Run ``episodes`` with a run's network and return (and, if ``write``, write to ``run_dir/eval.json``,
+    ``eval-random.json`` for the random policy, or ``run_dir/out_name``, with its trajectories CSV) the metrics.
 
-    Up to ``robots`` episodes are driven at once as a :class:`RobotFleet` with one batched forward pass per
-    step; episode ``i`` starts from ``reset(seed=seed + i)`` and samples its actions from its own generator,
-    so its result does not depend on how many are driven together. ``random_policy`` drives with uniformly
-    random actions instead of the network (the baseline). ``frame_sink(step, picture)`` receives the Fig. 4
-    picture of every step of the first episode.
+    The run's map, step limit, start poses and reward are used unless ``map``, ``max_steps`` or
+    ``random_start`` say otherwise. Up to ``robots`` episodes are driven at once as a :class:`RobotFleet` with
+    one batched forward pass per step; episode ``i`` starts from ``reset(seed=seed + i)`` and samples its
+    actions from its own generator, so its result does not depend on how many are driven together.
+    ``random_policy`` drives with uniformly random actions instead of the network (the baseline).
+    ``frame_sink(step, picture)`` receives the Fig. 4 picture of every step of the first episode.
     """
-    if episodes < 1 or robots < 1:
-        raise ValueError(f"episodes and robots must be at least 1, got {episodes} and {robots}")
     net, config = load_trained(run_dir, device=device)
     torch.set_num_threads(config.torch_threads)  # more threads than free cores make small batches crawl
-    policy = "random" if random_policy else ("greedy" if greedy else "sampled")
-    fleet = RobotFleet(
-        min(robots, episodes),
-        config.map,
+    count = min(robots, max(episodes, 1))
+    driver: Driver
+    if random_policy:
+        driver, policy = BaselineDriver(baseline("random")), "random"
+    else:
+        policy = "greedy" if greedy else "sampled"
+        driver = NetworkDriver(net, count, greedy, config.model, frame_sink, device)
+    name = out_name or ("eval-random.json" if random_policy else "eval.json")
+    metrics, results = _run(
+        driver,
+        episodes,
+        robots,
+        seed,
+        {"policy": policy, "model": config.model},
+        map=map or config.map,
         image_size=config.image_size,
-        max_steps=config.max_steps,
+        max_steps=max_steps or config.max_steps,
         random_start=config.random_start if random_start is None else random_start,
-        render_mode="rgb_array",
+        reward=config.reward,
     )
-    try:
-        results, hits = _drive(fleet, net, config, episodes, policy, seed, frame_sink, device)
-    finally:  # a failing evaluation does not keep its GL contexts
-        fleet.close()
-    metrics: dict[str, Any] = {
-        "policy": policy,
-        "model": config.model,
-        "episodes": episodes,
-        "mean_reward": float(np.mean([r["reward"] for r in results])),
-        "mean_distance": float(np.mean([r["distance"] for r in results])),
-        "mean_steps": float(np.mean([r["steps"] for r in results])),
-        "collision_rate": float(np.mean([r["collision"] for r in results])),
-        "full_episode_rate": float(np.mean([not r["collision"] and r["steps"] >= config.max_steps for r in results])),
-    }
-    if not random_policy:
-        for head, name in (("d1", "d1_depth_accuracy"), ("d2", "d2_depth_accuracy"), ("p", "position_accuracy")):
-            if hits[head]:
-                metrics[name] = float(np.mean(hits[head]))
-        if hits["grid"]:
-            metrics["position_grid_distance"] = float(np.mean(hits["grid"]))
-    metrics["per_episode"] = results
+    if isinstance(driver, NetworkDriver):
+        per_episode = metrics.pop("per_episode")
+        metrics.update(driver.metrics(), per_episode=per_episode)
     if write:
-        name = out_name or ("eval-random.json" if random_policy else "eval.json")
-        (run_dir / name).write_text(json.dumps(metrics, indent=2))
+        _write(run_dir / name, metrics, results)
+    return metrics
+
+
+def evaluate_baseline(
+    name: str,
+    out: Path | None,
+    map: str = "corridor",
+    episodes: int = 20,
+    random_start: bool = False,
+    seed: int = 12345,
+    max_steps: int = 2000,
+    reward: RewardConfig | None = None,
+    robots: int = EVAL_ROBOTS,
+) -> dict[str, Any]:
+    """Drive ``episodes`` with the scripted baseline ``name`` (no run folder needed); the metrics in the form
+    of :func:`evaluate`'s, written to ``out/eval.json`` and ``out/eval-trajectories.csv`` when ``out`` is given."""
+    metrics, results = _run(
+        BaselineDriver(baseline(name)),
+        episodes,
+        robots,
+        seed,
+        {"policy": name, "model": None},
+        map=map,
+        image_size=BASELINE_IMAGE_SIZE,
+        max_steps=max_steps,
+        random_start=random_start,
+        reward=reward or RewardConfig(),
+    )
+    if out is not None:
+        _write(out / "eval.json", metrics, results)
     return metrics

@@ -58,11 +58,15 @@ class Rollout:
 
 @dataclass
 class EpisodeReport:
+    """One finished episode: its return and navigation metrics (see :mod:`navga3c.envs.metrics`)."""
+
     agent: int  # the robot: agent key × robots per agent + its index in the agent
     reward: float
-    length: int
-    distance: float
-    collision: bool
+    steps: int
+    path_m: float
+    max_displacement_m: float
+    coverage_cells: int
+    collided: bool
 
 
 class AgentLink:

@@ -17,10 +17,11 @@ from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from torch.utils.tensorboard import SummaryWriter
 
+from navga3c.envs.metrics import EPISODE_METRICS
 from navga3c.ga3c.link import EpisodeReport
 
 EPISODE_WINDOW = 20
-EPISODE_FIELDS = ("episode", "frames", "seconds", "agent", "reward", "length", "distance", "collision")
+EPISODE_FIELDS = ("episode", "frames", "seconds", "agent", "reward", *EPISODE_METRICS)
 
 
 class Stats:
@@ -79,9 +80,11 @@ class Stats:
             if self.recent:
                 n = len(self.recent)
                 out["episode_reward"] = sum(e.reward for e in self.recent) / n
-                out["episode_distance"] = sum(e.distance for e in self.recent) / n
-                out["episode_length"] = sum(e.length for e in self.recent) / n
-                out["collision_rate"] = sum(e.collision for e in self.recent) / n
+                out["episode_path_m"] = sum(e.path_m for e in self.recent) / n
+                out["episode_max_displacement_m"] = sum(e.max_displacement_m for e in self.recent) / n
+                out["episode_coverage_cells"] = sum(e.coverage_cells for e in self.recent) / n
+                out["episode_steps"] = sum(e.steps for e in self.recent) / n
+                out["collision_rate"] = sum(e.collided for e in self.recent) / n
             return out
 
 
@@ -115,7 +118,8 @@ class RunLog:
     def episode(self, report: EpisodeReport) -> None:
         number = self.stats.add_episode(report)
         row: list[Any] = [number, self.stats.frames, round(self.stats.seconds, 2), report.agent]
-        row += [round(report.reward, 4), report.length, round(report.distance, 4), int(report.collision)]
+        row += [round(report.reward, 4), round(report.path_m, 4), round(report.max_displacement_m, 4)]
+        row += [report.coverage_cells, int(report.collided), report.steps]
         self._csv.writerow(row)
 
     def line(self, rates: dict[str, float], summary: dict[str, float]) -> str:
@@ -123,7 +127,10 @@ class RunLog:
         for key, label in (
             ("policy_lag", "lag"),
             ("episode_reward", "reward"),
-            ("episode_distance", "dist"),
+            ("episode_path_m", "path"),
+            ("episode_max_displacement_m", "disp"),
+            ("episode_coverage_cells", "cells"),
+            ("collision_rate", "crash"),
             ("policy_loss", "π"),
             ("value_loss", "V"),
             ("entropy", "H"),

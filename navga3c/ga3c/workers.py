@@ -23,6 +23,7 @@ from navga3c.ga3c.link import OBSERVATION_KEYS, Prediction, Rollout, ServerLink
 from navga3c.ga3c.stats import Stats
 from navga3c.model.losses import LossConfig, Targets, navga3c_loss
 from navga3c.model.network import LSTMState, NavGA3CNet
+from navga3c.model.optim import make_optimizer
 from navga3c.model.presets import AuxWeights
 
 POLL_SECONDS = 0.1
@@ -39,8 +40,8 @@ class SharedModel:
         self.device = device
         self.aux: AuxWeights = config.aux
         self.net = NavGA3CNet(config.image_size, config.image_size, aux=self.aux).to(device)
-        self.optimizer = torch.optim.RMSprop(
-            self.net.parameters(), lr=config.lr, alpha=config.rmsprop_alpha, eps=config.rmsprop_eps, momentum=0.0
+        self.optimizer = make_optimizer(
+            config.optimizer, self.net.parameters(), config.lr, config.rmsprop_alpha, config.rmsprop_eps
         )
         self.lock = threading.Lock()
         self.version = 0  # optimiser steps so far
@@ -169,7 +170,7 @@ class Trainer(Worker):
         super().__init__(name, on_error)
         self.shared, self.link, self.stats = shared, link, stats
         self.train_batch, self.grad_clip = config.train_batch, config.grad_clip
-        self.loss_config = LossConfig(config.gamma, config.entropy_beta, config.value_weight, config.log_epsilon)
+        self.loss_config = LossConfig.of(config)
 
     def step(self) -> None:
         rollouts: list[Rollout] = []

@@ -1,12 +1,14 @@
 """A3C losses with GA3C's log(π + ε) and the supervised auxiliary cross-entropies scaled by β (paper §II-A).
 
 All tensors are time-major (T, B); ``mask`` is 1 on real steps and 0 on the padding of short rollouts.
-Every term is a mean over real steps (and over the 64 cells for depth).
+Every term is a mean over real steps (``reduction="mean"``) or, as GA3C has it, a sum (``"sum"``); depth
+losses are means over the 64 cells either way.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any, Literal
 
 import torch
 import torch.nn.functional as F
@@ -21,6 +23,12 @@ class LossConfig:
     entropy_beta: float = 0.001
     value_weight: float = 0.5
     log_epsilon: float = 1e-6
+    reduction: Literal["mean", "sum"] = "mean"
+
+    @classmethod
+    def of(cls, config: Any) -> LossConfig:
+        """The loss settings of a training config."""
+        return cls(config.gamma, config.entropy_beta, config.value_weight, config.log_epsilon, config.loss_reduction)
 
 
 @dataclass
@@ -49,6 +57,10 @@ def _masked_mean(x: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
     return (x * mask).sum() / mask.sum().clamp(min=1)
 
 
+def _reduce(x: torch.Tensor, mask: torch.Tensor, reduction: str) -> torch.Tensor:
+    return (x * mask).sum() if reduction == "sum" else _masked_mean(x, mask)
+
+
 def _cross_entropy(logits: torch.Tensor, labels: torch.Tensor) -> torch.Tensor:
     """Per-element cross-entropy of (..., C) logits against (...) labels."""
     return F.cross_entropy(logits.flatten(0, -2), labels.flatten(), reduction="none").view(labels.shape)
@@ -64,9 +76,10 @@ def navga3c_loss(
     log_probs = torch.log(probs + config.log_epsilon)
     advantage = returns - out.value
     chosen = log_probs.gather(-1, targets.actions.unsqueeze(-1)).squeeze(-1)
-    policy_loss = -_masked_mean(chosen * advantage.detach(), mask)
-    entropy = _masked_mean(-(probs * log_probs).sum(-1), mask)
-    value_loss = _masked_mean(advantage.pow(2), mask)
+    reduction = config.reduction
+    policy_loss = -_reduce(chosen * advantage.detach(), mask, reduction)
+    entropy = _reduce(-(probs * log_probs).sum(-1), mask, reduction)
+    value_loss = _reduce(advantage.pow(2), mask, reduction)
     total = policy_loss - config.entropy_beta * entropy + config.value_weight * value_loss
     parts = {"policy_loss": policy_loss.item(), "value_loss": value_loss.item(), "entropy": entropy.item()}
     for name, logits, labels, beta in (
@@ -80,7 +93,7 @@ def navga3c_loss(
         correct = (logits.argmax(-1) == labels).float()
         if loss.dim() == 3:  # depth: mean over the 64 cells
             loss, correct = loss.mean(-1), correct.mean(-1)
-        loss = _masked_mean(loss, mask)
+        loss = _reduce(loss, mask, reduction)
         total = total + beta * loss
         parts[f"{name}_loss"] = loss.item()
         parts[f"{name}_accuracy"] = _masked_mean(correct, mask).item()

@@ -29,7 +29,7 @@ from nav_msgs.msg import Odometry
 from sensor_msgs.msg import Image, LaserScan, Range
 
 from navga3c.envs.nav_env import ACTIONS, FORWARD_SPEED, NUM_ACTIONS, observation
-from navga3c.envs.signals import RewardConfig, step_reward
+from navga3c.envs.signals import NoveltyMemory, RewardConfig, step_reward
 from navga3c.ros import RosError
 from navga3c.ros.env import contact
 from navga3c.ros.interface import Topics, image_array, odom_pose_velocity, scan_ranges, twist_msg
@@ -64,7 +64,7 @@ def load_policy(run_dir: Path, device: str = "cpu") -> TrainedPolicy:
         return int(out.logits[0, 0].argmax()), state
 
     sim = SimConfig(image_width=config.image_size, image_height=config.image_size)
-    return TrainedPolicy(policy, net.initial_state(1, device), sim=sim)
+    return TrainedPolicy(policy, net.initial_state(1, device), sim=sim, reward=config.reward)
 
 
 @dataclass
@@ -132,6 +132,8 @@ class Driver:
             messages = self._act(0.0, 0.0, period)
             obs = self._observation(messages, 0.0, None)
             pose, _ = odom_pose_velocity(messages[t.odom])
+            novelty = NoveltyMemory(trained.reward.novelty_cell, trained.reward.novelty_memory)
+            novelty.reset(pose[0], pose[1])
             for _ in range(steps):
                 action, state = trained.policy(obs, state)
                 if not 0 <= int(action) < NUM_ACTIONS:
@@ -143,7 +145,10 @@ class Driver:
                 moved = math.hypot(pose[0] - before[0], pose[1] - before[1])
                 ranges = scan_ranges(messages[t.scan])
                 collided = contact(messages, t, ranges, self.sim.robot_radius)
-                reward = step_reward(moved, nominal, ranges, collided, self.sim.robot_radius, trained.reward)
+                new_ground = novelty.visit(pose[0], pose[1])
+                reward = step_reward(
+                    moved, nominal, new_ground, ranges, collided, self.sim.robot_radius, trained.reward
+                )
                 rewards.append(reward)
                 distance += moved
                 obs = self._observation(messages, reward, action)
