@@ -1,4 +1,4 @@
-"""Environment throughput (issue: foundation). Same as ``navga3c bench env``; arguments are passed on."""
+"""Environment throughput. Same as ``navga3c bench env``; arguments are passed on."""
 
 from navga3c.cli import app
 

@@ -1,4 +1,4 @@
-"""Steps/s over ROS, one master per env, against the embedded env (issue 5's bar). Same as ``navga3c bench ros``."""
+"""Steps/s over ROS, one master per env, against the embedded env. Same as ``navga3c bench ros``."""
 
 from navga3c.cli import app
 

@@ -1,4 +1,4 @@
-"""Training throughput against the machine's bound (throughput issue). Same as ``navga3c bench train``:
+"""Training throughput against the machine's bound. Same as ``navga3c bench train``:
 the default counts (3 agents × 8 robots, 1 predictor, 1 trainer), 2 agents × 8 robots, and the paper's
 3 agents × 1 robot, 2 predictors, 2 trainers."""
 

@@ -92,12 +92,18 @@ def _parse_sets(items: list[str] | None) -> dict[str, Any]:
     """``--set KEY=VALUE`` options as config fields (values parsed as YAML: numbers, booleans, strings)."""
     import yaml
 
+    from navga3c.ga3c.config import merged
+
     fields: dict[str, Any] = {}
     for item in items or []:
         key, sep, value = item.partition("=")
         if not sep:
-            raise _fail(f"--set {item!r}: expected KEY=VALUE", 2)
-        fields[key.replace("-", "_")] = yaml.safe_load(value)
+            raise _fail(f"--set {item!r}: expected KEY=VALUE (KEY may be nested: reward.kind=path)", 2)
+        *parents, name = key.replace("-", "_").split(".")
+        field: dict[str, Any] = {name: yaml.safe_load(value)}
+        for parent in reversed(parents):
+            field = {parent: field}
+        fields = merged(fields, field)
     return fields
 
 
@@ -118,6 +124,9 @@ def train(
     backend: Annotated[str | None, typer.Option(help="embedded or ros [embedded]")] = None,
     run_dir: Annotated[Path | None, typer.Option(help="run folder [runs/<model>-<map>-s<seed>-<time>]")] = None,
     resume: Annotated[Path | None, typer.Option(help="continue the run in this folder")] = None,
+    settings: Annotated[
+        str | None, typer.Option(help="named learning settings: default, or paper (GA3C's RMSProp, summed losses)")
+    ] = None,
     set_: Annotated[
         list[str] | None, typer.Option("--set", help="any other config field, KEY=VALUE (see docs/training.md)")
     ] = None,
@@ -128,7 +137,8 @@ def train(
     from pydantic import ValidationError
 
     from navga3c.ga3c.checkpoint import CheckpointError
-    from navga3c.ga3c.config import TrainConfig
+    from navga3c.ga3c.config import TrainConfig, merged
+    from navga3c.ga3c.config import settings as named_settings
     from navga3c.ga3c.server import GA3C, TrainingError
 
     given = {
@@ -136,11 +146,15 @@ def train(
         "trainers": trainers, "robots_per_agent": robots, "dynamic": dynamic, "image_size": image_size,
         "seed": seed, "device": device, "backend": backend, "time_limit": None if minutes is None else minutes * 60,
     }  # fmt: skip
-    overrides = {k: v for k, v in given.items() if v is not None} | _parse_sets(set_)
     try:
+        overrides = merged(
+            named_settings(settings) if settings else {},
+            {k: v for k, v in given.items() if v is not None},
+            _parse_sets(set_),
+        )
         if resume is not None:
             folder = resume
-            config = TrainConfig(**{**TrainConfig.load(folder / "config.yaml").model_dump(), **overrides})
+            config = TrainConfig(**merged(TrainConfig.load(folder / "config.yaml").model_dump(), overrides))
         else:
             config = TrainConfig(**overrides)
             stamp = time.strftime("%Y%m%d-%H%M%S")
@@ -256,6 +270,29 @@ def experiment_table1(
         typer.echo(f"tables put into {out / 'results.md'}: {embedded}")
 
 
+@experiment_app.command("reward-check")
+def experiment_reward_check(
+    run_dirs: Annotated[list[Path] | None, typer.Argument(help="trained runs to put beside the baselines")] = None,
+    episodes: Annotated[int, typer.Option(help="episodes per policy and reward")] = 20,
+    map: MapOption = "corridor",
+    out: Annotated[Path, typer.Option(help="Markdown table to write")] = Path("docs/reward-check.md"),
+) -> None:
+    """What every baseline (and the given runs) earn under the novelty and the path reward, beside path,
+    displacement, coverage, collisions per km and success: the table of docs/training.md."""
+    from navga3c.experiments.report import embed_generated
+    from navga3c.experiments.reward_check import markdown, reward_check
+
+    try:
+        rows = reward_check(run_dirs or [], episodes, map)
+    except (FileNotFoundError, ValueError) as err:
+        raise _fail(str(err)) from None
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(markdown(rows, episodes, map))
+    typer.echo(out.read_text())
+    if embed_generated(out.parent / "training.md", {"reward-check": out}):
+        typer.echo(f"table put into {out.parent / 'training.md'}")
+
+
 @experiment_app.command("fig4")
 def experiment_fig4(
     run_dirs: Annotated[list[Path], typer.Argument(help="trained run folders (e.g. d2p and d1d2p)")],
@@ -296,7 +333,7 @@ def plot(
         typer.echo(f"wrote {path}")
 
 
-# ROS 1 commands (issue 5): defined in navga3c/ros/cli.py, which imports ROS only when a command runs.
+# ROS 1 commands: defined in navga3c/ros/cli.py, which imports ROS only when a command runs.
 from navga3c.ros.cli import bench_ros, ros_drive, ros_sim  # noqa: E402
 
 app.command("ros-sim")(ros_sim)

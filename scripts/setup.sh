@@ -17,7 +17,7 @@ fi
 .venv/bin/python -m pip install --quiet -c constraints.txt torch
 .venv/bin/python -m pip install --quiet -c constraints.txt -e ".[dev]"
 
-# ROS 1 from Debian (DESIGN §6): rospy is not on PyPI, so the Debian packages are installed (once; later runs
+# ROS 1 from Debian (docs/ros.md): rospy is not on PyPI, so the Debian packages are installed (once; later runs
 # only check) and their dist-packages folder is appended to the venv's path by a .pth file, after the venv's
 # own packages, which therefore win over Debian's. python3-netifaces is needed by rosgraph but not declared.
 ROS_PACKAGES="python3-rospy python3-rosmaster python3-std-msgs python3-sensor-msgs python3-geometry-msgs

@@ -47,6 +47,7 @@ def test_table1_pipeline_trains_skips_summarises_and_plots(tmp_path: Path):
     assert {"preset", "seed", "frames", "final_reward", "auc_reward", "final_distance", "auc_distance"} <= set(table[0])
     markdown = (tmp_path / "table1.md").read_text()
     assert "| NavGA3C | 2 |" in markdown and "| NavGA3C+D2P | 2 |" in markdown and "±" in markdown
+    assert "| baseline: wall-follower | – | – |" in markdown and "| baseline: spin |" in markdown
     assert "| NavGA3C+D2P > NavGA3C+D1D2, reward AUC | – |" in (tmp_path / "claims.md").read_text(), "not yet run"
     d2p = [r for r in rows if r["preset"] == "d2p"]
     assert all(0 <= r["eval_d2_depth_accuracy"] <= 1 and 0 <= r["eval_position_accuracy"] <= 1 for r in d2p)

@@ -13,11 +13,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
+import yaml
 from procs import alive, descendants, own_descendants
 
 from navga3c.bench.train_bench import synthetic_rollout
 from navga3c.ga3c.checkpoint import CheckpointError, Checkpoints, load_checkpoint
-from navga3c.ga3c.config import TrainConfig
+from navga3c.ga3c.config import TrainConfig, merged, settings
 from navga3c.ga3c.link import ServerLink
 from navga3c.ga3c.server import GA3C, CountAdjuster, Counts, TrainingError, resolve_device
 from navga3c.ga3c.stats import Stats
@@ -51,7 +52,8 @@ def test_trains_checkpoints_resumes_and_leaves_no_process(tmp_path: Path):
     assert "frame budget" in reason
     assert (run / "config.yaml").is_file() and TrainConfig.load(run / "config.yaml") == config
     rows = (run / "episodes.csv").read_text().splitlines()
-    assert rows[0].startswith("episode,frames") and len(rows) > 1
+    assert rows[0] == "episode,frames,seconds,agent,reward,path_m,max_displacement_m,coverage_cells,collided,steps"
+    assert len(rows) > 1
     assert any((run / "tensorboard").iterdir())
     first = load_checkpoint(Checkpoints(run / "checkpoints", 3).latest())
     assert first["frames"] >= 600 and first["updates"] > 0
@@ -183,6 +185,22 @@ def test_bad_config_values_are_refused():
     if not torch.cuda.is_available():
         with pytest.raises(ValueError, match="CUDA is not available"):
             resolve_device("cuda")
+
+
+def test_reward_and_named_settings_are_part_of_the_saved_config(tmp_path: Path):
+    config = TrainConfig(**merged(settings("paper"), {"reward": {"kind": "path"}}, {"reward": {"novelty_cell": 0.5}}))
+    assert config.optimizer == "ga3c-rmsprop" and config.loss_reduction == "sum"
+    assert config.reward.kind == "path" and config.reward.novelty_cell == 0.5, "nested fields merge one by one"
+    config.save(tmp_path / "config.yaml")
+    assert TrainConfig.load(tmp_path / "config.yaml") == config
+    old = TrainConfig().model_dump()
+    del old["reward"]  # a run saved before the reward was in the config trained with the path reward
+    (tmp_path / "config.yaml").write_text(yaml.safe_dump(old))
+    assert TrainConfig.load(tmp_path / "config.yaml").reward.kind == "path"
+    with pytest.raises(ValueError, match="unknown settings 'fast': choose one of default, paper"):
+        settings("fast")
+    with pytest.raises(ValueError, match="kind"):
+        TrainConfig(reward={"kind": "speed"})
 
 
 def test_dynamic_adjustment_keeps_changes_that_help_and_undoes_the_others():

@@ -2,8 +2,10 @@ import numpy as np
 import pytest
 import torch
 
+from navga3c.ga3c.config import TrainConfig
 from navga3c.model.losses import LossConfig, Targets, navga3c_loss, nstep_returns
 from navga3c.model.network import NavGA3CNet
+from navga3c.model.optim import GA3CRMSprop, make_optimizer
 from navga3c.model.presets import PRESETS, AuxWeights
 
 T, B, SIZE = 3, 2, 40
@@ -152,12 +154,15 @@ def test_padding_does_not_change_the_loss_or_its_gradients():
         torch.testing.assert_close(a, b, rtol=1e-5, atol=1e-7)
 
 
-def test_policy_gradient_learns_a_contextual_bandit():
-    """The right action is told by the image's colour; A3C with RMSProp must find it within seconds."""
+@pytest.mark.parametrize("optimizer", ["rmsprop", "ga3c-rmsprop"])
+def test_policy_gradient_learns_a_contextual_bandit(optimizer: str):
+    """The right action is told by the image's colour; A3C with the optimiser and loss settings training
+    uses (TrainConfig's defaults, either optimiser) must find it within seconds."""
+    config = TrainConfig(optimizer=optimizer)
     torch.manual_seed(3)
     rng = np.random.default_rng(3)
     net = NavGA3CNet(SIZE, SIZE, aux=PRESETS["d2p"])
-    optimizer = torch.optim.RMSprop(net.parameters(), lr=LR, alpha=0.99, eps=1e-5)
+    optimizer = make_optimizer(config.optimizer, net.parameters(), config.lr, config.rmsprop_alpha, config.rmsprop_eps)
     correct = {0: 3, 1: 17}  # red image → action 3, blue image → action 17
     batch = 32
 
@@ -176,7 +181,7 @@ def test_policy_gradient_learns_a_contextual_bandit():
         rewards = torch.tensor([float(a == correct[c]) for a, c in zip(actions.tolist(), colour, strict=True)])
         t = Targets(actions[None], rewards[None], torch.zeros(batch), torch.ones(1, batch),
                     torch.zeros(1, batch, 64, dtype=torch.long), torch.zeros(1, batch, dtype=torch.long))  # fmt: skip
-        loss, _ = navga3c_loss(out, t, PRESETS["d2p"], LossConfig(entropy_beta=0.001))
+        loss, _ = navga3c_loss(out, t, PRESETS["d2p"], LossConfig.of(config))
         optimizer.zero_grad()
         loss.backward()
         optimizer.step()
@@ -186,3 +191,39 @@ def test_policy_gradient_learns_a_contextual_bandit():
     chosen = out.logits[0].argmax(-1).numpy()
     accuracy = np.mean([a == correct[c] for a, c in zip(chosen, colour, strict=True)])
     assert accuracy > 0.95
+
+
+def test_ga3c_rmsprop_follows_tensorflows_formula():
+    """ms ← α·ms + (1 − α)·g², θ ← θ − lr·g / √(ms + ε), ms starting at 1 (TensorFlow's RMSProp in GA3C)."""
+    lr, alpha, eps = 0.01, 0.9, 0.1
+    theta = torch.tensor([1.0, -2.0, 0.5], requires_grad=True)
+    optimizer = GA3CRMSprop([theta], lr=lr, alpha=alpha, eps=eps)
+    expected, mean_square = theta.detach().numpy().astype(np.float64), np.ones(3)
+    for step in range(4):
+        optimizer.zero_grad()
+        loss = (theta**2).sum() * (step + 1)
+        loss.backward()
+        grad = 2 * (step + 1) * expected
+        mean_square = alpha * mean_square + (1 - alpha) * grad**2
+        expected = expected - lr * grad / np.sqrt(mean_square + eps)
+        optimizer.step()
+        np.testing.assert_allclose(theta.detach().numpy(), expected, rtol=1e-5)
+    with pytest.raises(ValueError, match="unknown optimizer"):
+        make_optimizer("adam", [theta], lr, alpha, eps)  # type: ignore[arg-type]
+
+
+def test_summed_losses_are_the_mean_times_the_real_steps():
+    torch.manual_seed(0)
+    net = NavGA3CNet(SIZE, SIZE, aux=PRESETS["d2p"])
+    steps, batch = 3, 2
+    x = (torch.randint(0, 255, (steps, batch, SIZE, SIZE, 3), dtype=torch.uint8), torch.zeros(steps, batch, 1),
+         torch.zeros(steps, batch, 2), torch.zeros(steps, batch, 21))  # fmt: skip
+    mask = torch.tensor([[1.0, 1.0], [1.0, 1.0], [1.0, 0.0]])
+    labels = torch.zeros(steps, batch, 64, dtype=torch.long), torch.zeros(steps, batch, dtype=torch.long)
+    actions, rewards = torch.zeros(steps, batch, dtype=torch.long), torch.ones(steps, batch)
+    t = Targets(actions, rewards, torch.zeros(batch), mask, *labels)
+    out, _ = net(*x, net.initial_state(batch))
+    _, mean = navga3c_loss(out, t, PRESETS["d2p"], LossConfig(reduction="mean"))
+    _, summed = navga3c_loss(out, t, PRESETS["d2p"], LossConfig(reduction="sum"))
+    for part in ("policy_loss", "value_loss", "entropy", "d2_loss", "p_loss", "total_loss"):
+        assert summed[part] == pytest.approx(5 * mean[part], rel=1e-5), part

@@ -1,4 +1,4 @@
-"""``navga3c bench env``: environment steps per second, one process and one process per core (issue bar §5)."""
+"""``navga3c bench env``: environment steps per second, one process and one process per core."""
 
 from __future__ import annotations
 

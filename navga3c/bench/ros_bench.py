@@ -1,4 +1,4 @@
-"""``navga3c bench ros``: steps/s over ROS, one master per env, against the embedded env (issue 5's bar).
+"""``navga3c bench ros``: steps/s over ROS, one master per env, against the embedded env.
 
 Both runs use the same number of environment processes, random actions and image size, one after the
 other in one invocation. Over ROS each process is an agent's :class:`~navga3c.ros.launcher.ManagedRosEnv`

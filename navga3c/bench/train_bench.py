@@ -1,4 +1,4 @@
-"""``navga3c bench train``: how close training runs to this machine's limit (throughput issue).
+"""``navga3c bench train``: how close training runs to this machine's limit.
 
 In one run it measures (a) the environment alone, one process per core, each driving a fleet of
 ``robots_per_agent`` robots as a training agent does; (b) the network alone:

@@ -278,7 +278,7 @@ StepResult = tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]
 
 class RobotFleet:
     """Several robots in one map and process, stepped together: physics robot by robot, then every camera
-    in one render pass with one read-back (DESIGN §5). ``envs[i]`` is robot i's own environment (reset it
+    in one render pass with one read-back (docs/architecture.md). ``envs[i]`` is robot i's own environment (reset it
     there); :meth:`step` gives what ``env.step`` would, for every robot."""
 
     def __init__(self, robots: int, map: str | Path | Map = "corridor", **kwargs: Any) -> None:

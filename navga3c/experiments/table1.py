@@ -2,7 +2,8 @@
 all other settings equal. Runs are resumable and finished ones are skipped, so the table can be completed
 across sittings; the summary goes to ``docs/runs.csv`` and a Markdown table. Each finished run is
 evaluated from the training start pose (``eval.json``) and from random start poses
-(``eval-random-start.json``).
+(``eval-random-start.json``). The scripted baselines (:mod:`navga3c.envs.baselines`) are evaluated the
+same way into ``<root>/baselines/<name>/`` and shown as reference rows.
 """
 
 from __future__ import annotations
@@ -16,6 +17,8 @@ from typing import Any
 
 import numpy as np
 
+from navga3c.envs.baselines import BASELINES
+from navga3c.envs.metrics import SUCCESS_CELLS
 from navga3c.experiments.claims import write_claims
 from navga3c.experiments.runs import (
     EVAL_FILE,
@@ -28,29 +31,36 @@ from navga3c.experiments.runs import (
 )
 from navga3c.ga3c.checkpoint import Checkpoints, load_checkpoint
 from navga3c.ga3c.config import TrainConfig
-from navga3c.ga3c.evaluate import evaluate
+from navga3c.ga3c.evaluate import evaluate, evaluate_baseline
 from navga3c.ga3c.server import GA3C
 from navga3c.model.presets import PAPER_NAMES, PRESETS
 
 FINAL_FRACTION = 0.1  # "final" = mean over the episodes of the last 10% of the budget
 EARLY_FRACTION = 1 / 3  # "early AUC" = mean over the first third (the paper: "faster at first")
-EVAL_FIELDS = ("mean_distance", "collision_rate", "d1_depth_accuracy", "d2_depth_accuracy", "position_accuracy",
+EVAL_FIELDS = ("mean_distance", "collision_rate", "mean_max_displacement_m", "mean_coverage_cells",
+               "collisions_per_km", "success_rate", "d1_depth_accuracy", "d2_depth_accuracy", "position_accuracy",
                "position_grid_distance")  # fmt: skip
-RANDOM_START_FIELDS = ("mean_distance", "collision_rate", "position_accuracy")
+RANDOM_START_FIELDS = ("mean_distance", "collision_rate", "success_rate", "position_accuracy")
+EVAL_SEEDS = {EVAL_FILE: 10_000, RANDOM_START_EVAL_FILE: 20_000}  # first episode seed of each evaluation
 TABLE_COLUMNS = {  # docs/runs.csv column → its title in the Markdown table
     "final_reward": "final R", "final_distance": "final m", "auc_reward": "AUC R", "auc_distance": "AUC m",
     "early_auc_reward": "early AUC R", "early_auc_distance": "early AUC m",
-    "eval_mean_distance": "eval m", "eval_collision_rate": "eval crash", "eval_d1_depth_accuracy": "D1 acc",
+    "eval_mean_distance": "eval m", "eval_collision_rate": "eval crash",
+    "eval_mean_max_displacement_m": "eval disp m", "eval_mean_coverage_cells": "eval cells",
+    "eval_collisions_per_km": "eval crash/km", "eval_success_rate": "eval success", "eval_d1_depth_accuracy": "D1 acc",
     "eval_d2_depth_accuracy": "D2 acc", "eval_position_accuracy": "P top-1", "eval_position_grid_distance": "P cells",
     "random_start_mean_distance": "elsewhere m", "random_start_collision_rate": "elsewhere crash",
+    "random_start_success_rate": "elsewhere success",
     "random_start_position_accuracy": "elsewhere P top-1",
 }  # fmt: skip
 RUN_FIELDS = ("preset", "seed", "frames", "episodes", "hours", *TABLE_COLUMNS)  # docs/runs.csv when no run is finished
 TABLE_LEGEND = (
     "R: reward, m: metres per episode; final: last 10% of the budget; AUC: mean over the budget, early: over its "
-    "first third. eval: new episodes from the start pose; crash: share ending in a wall; D1/D2 acc: depth cells "
-    "right; P top-1: position cell right; P cells: mean grid distance of the guess; elsewhere: episodes "
-    "from random start poses."
+    "first third. eval: new episodes from the start pose; crash: share ending in a wall; disp: largest distance "
+    "from the start; cells: grid cells visited; crash/km: collisions per km of path; success: the step limit "
+    f"without a collision and at least {SUCCESS_CELLS} cells; D1/D2 acc: depth cells right; P top-1: position "
+    "cell right; P cells: mean grid distance of the guess; elsewhere: episodes from random start poses. "
+    "Baselines: scripted policies evaluated the same way (navga3c eval --baseline)."
 )
 
 
@@ -91,6 +101,7 @@ def train_all(
                 if not read_trained(folder):  # trained here, or continued by ``navga3c train --resume``
                     write_trained(folder, load_checkpoint(Checkpoints(folder / "checkpoints", 1).latest()))
                 evaluate_run(folder, eval_episodes, seed)
+    evaluate_baselines(root, eval_episodes, TrainConfig(**overrides))
     return trained
 
 
@@ -108,7 +119,8 @@ def _clear_unfinished(folder: Path) -> None:
 def evaluate_run(folder: Path, episodes: int, seed: int) -> None:
     """Evaluate a finished run once from the training start pose (the paper's task) and once from random
     clear poses it never started from (how far the skill carries); skip what is already there."""
-    for random_start, name, first_seed in ((False, EVAL_FILE, 10_000), (True, RANDOM_START_EVAL_FILE, 20_000)):
+    for name, first_seed in EVAL_SEEDS.items():
+        random_start = name == RANDOM_START_EVAL_FILE
         if read_eval(folder, name) is None:
             began = time.monotonic()
             metrics = evaluate(folder, episodes, random_start=random_start, seed=first_seed + seed, out_name=name)
@@ -116,6 +128,31 @@ def evaluate_run(folder: Path, episodes: int, seed: int) -> None:
                 f"{folder.name}: {name} in {time.monotonic() - began:.0f} s: {metrics['mean_distance']:.1f} m, "
                 f"collisions {metrics['collision_rate']:.0%}"
             )
+
+
+def evaluate_baselines(root: Path, episodes: int, config: TrainConfig) -> None:
+    """Evaluate every scripted baseline as the runs of ``config`` are (same map, step limit, episodes, seeds
+    and start poses), once."""
+    for baseline in BASELINES:
+        folder = root / "baselines" / baseline
+        for name, first_seed in EVAL_SEEDS.items():
+            if read_eval(folder, name) is None:
+                random_start = name == RANDOM_START_EVAL_FILE
+                evaluate_baseline(
+                    baseline, folder, config.map, episodes, random_start, first_seed, config.max_steps,
+                    reward=config.reward, out_name=name,
+                )  # fmt: skip
+
+
+def baseline_row(folder: Path) -> dict[str, Any]:
+    """The evaluation columns of a baseline's folder (the training columns are NaN)."""
+    row: dict[str, Any] = {column: float("nan") for column in TABLE_COLUMNS}
+    for prefix, name, fields in (("eval", EVAL_FILE, EVAL_FIELDS), ("random_start", RANDOM_START_EVAL_FILE,
+                                                                    RANDOM_START_FIELDS)):  # fmt: skip
+        evaluation = read_eval(folder, name) or {}
+        for key in fields:
+            row[f"{prefix}_{key}"] = evaluation.get(key, float("nan"))
+    return row
 
 
 def _auc(episodes_frames: np.ndarray, values: np.ndarray, until: float) -> float:
@@ -185,8 +222,13 @@ def summarize(
         "| model | runs | " + " | ".join(TABLE_COLUMNS.values()) + " |",
         "|---|---|" + "---|" * len(TABLE_COLUMNS),
     ]
-    for preset in PRESETS:
-        mine = [r for r in rows if r["preset"] == preset]
+    groups = [(PAPER_NAMES[preset], [r for r in rows if r["preset"] == preset]) for preset in PRESETS]
+    groups += [
+        (f"baseline: {name}", [baseline_row(root / "baselines" / name)])
+        for name in BASELINES
+        if read_eval(root / "baselines" / name) is not None
+    ]
+    for title, mine in groups:
         if not mine:
             continue
         cells = []
@@ -194,7 +236,8 @@ def summarize(
             values = np.array([r[column] for r in mine], dtype=float)
             values = values[~np.isnan(values)]
             cells.append(_mean_and_spread(values) if len(values) else "–")
-        lines.append(f"| {PAPER_NAMES[preset]} | {len(mine)} | " + " | ".join(cells) + " |")
+        runs = len(mine) if title in PAPER_NAMES.values() else "–"
+        lines.append(f"| {title} | {runs} | " + " | ".join(cells) + " |")
     hours = sum(r["hours"] for r in rows)
     lines.append(f"\n{len(rows)} finished runs of {budget:,} frames; {hours:.1f} hours of training in all.")
     lines.append(f"\n{TABLE_LEGEND}")

@@ -4,9 +4,9 @@ rollouts to the trainers.
 Each robot is an independent environment; the agent steps them together (embedded: physics robot by
 robot, then all cameras in one render pass) and sends all their observations in one prediction request,
 so the cost of a round trip to the predictors and of a read-back from OpenGL is shared by the robots of a
-process (DESIGN §5) and the predictors see larger batches. The agent carries each robot's
+process and the predictors see larger batches. The agent carries each robot's
 LSTM state: it sends it with each request, stores it at the start of each rollout, and zeroes it when
-an episode ends. A rollout never spans two episodes: it is cut at the episode end (DESIGN §4), so the
+an episode ends. A rollout never spans two episodes: it is cut at the episode end, so the
 trainers pad the short ones and mask the padding.
 """
 

@@ -15,7 +15,7 @@ GA3C's TRAINING_MIN_BATCH_SIZE does: a trainer concatenates whole rollouts until
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Literal
+from typing import Any, Literal
 
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, field_validator
@@ -23,6 +23,41 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator
 from navga3c.envs.signals import RewardConfig
 from navga3c.model.optim import OptimizerName
 from navga3c.model.presets import PRESETS, AuxWeights, preset
+
+# Named groups of learning settings; a run's config.yaml records the values, not the name.
+SETTINGS: dict[str, dict[str, Any]] = {
+    "default": {},
+    # GA3C as the paper ran it: TensorFlow's RMSProp (ε inside the root, mean square from 1) on losses
+    # summed over the batch, lr 0.0005, batches of at least 50 frames.
+    "paper": {
+        "optimizer": "ga3c-rmsprop",
+        "loss_reduction": "sum",
+        "lr": 5e-4,
+        "rmsprop_alpha": 0.99,
+        "rmsprop_eps": 0.1,
+        "train_batch": 50,
+    },
+}
+
+
+def merged(*layers: dict[str, Any]) -> dict[str, Any]:
+    """Config fields of several layers, later ones winning; nested groups (``reward``) merge field by field."""
+    out: dict[str, Any] = {}
+    for layer in layers:
+        for key, value in layer.items():
+            if isinstance(value, dict) and isinstance(out.get(key), dict):
+                out[key] = merged(out[key], value)
+            else:
+                out[key] = value
+    return out
+
+
+def settings(name: str) -> dict[str, Any]:
+    """The config fields of the named settings (see ``SETTINGS``)."""
+    try:
+        return dict(SETTINGS[name])
+    except KeyError:
+        raise ValueError(f"unknown settings {name!r}: choose one of {', '.join(SETTINGS)}") from None
 
 
 class TrainConfig(BaseModel):

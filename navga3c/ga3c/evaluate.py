@@ -330,14 +330,16 @@ def evaluate(
     robots: int = EVAL_ROBOTS,
     map: str | None = None,
     max_steps: int | None = None,
+    reward: RewardConfig | None = None,
 ) -> dict[str, Any]:
     """Run ``episodes`` with a run's network and return (and, if ``write``, write to ``run_dir/eval.json``,
     ``eval-random.json`` for the random policy, or ``run_dir/out_name``, with its trajectories CSV) the metrics.
 
-    The run's map, step limit, start poses and reward are used unless ``map``, ``max_steps`` or
-    ``random_start`` say otherwise. Up to ``robots`` episodes are driven at once as a :class:`RobotFleet` with
-    one batched forward pass per step; episode ``i`` starts from ``reset(seed=seed + i)`` and samples its
-    actions from its own generator, so its result does not depend on how many are driven together.
+    The run's map, step limit, start poses and reward are used unless ``map``, ``max_steps``,
+    ``random_start`` or ``reward`` say otherwise. Up to ``robots`` episodes are driven at once as a
+    :class:`RobotFleet` with one batched forward pass per step; episode ``i`` starts from
+    ``reset(seed=seed + i)`` and samples its actions from its own generator, so its result does not depend
+    on how many are driven together.
     ``random_policy`` drives with uniformly random actions instead of the network (the baseline).
     ``frame_sink(step, picture)`` receives the Fig. 4 picture of every step of the first episode.
     """
@@ -361,7 +363,7 @@ def evaluate(
         image_size=config.image_size,
         max_steps=max_steps or config.max_steps,
         random_start=config.random_start if random_start is None else random_start,
-        reward=config.reward,
+        reward=reward or config.reward,
     )
     if isinstance(driver, NetworkDriver):
         per_episode = metrics.pop("per_episode")
@@ -381,9 +383,11 @@ def evaluate_baseline(
     max_steps: int = 2000,
     reward: RewardConfig | None = None,
     robots: int = EVAL_ROBOTS,
+    out_name: str = "eval.json",
 ) -> dict[str, Any]:
     """Drive ``episodes`` with the scripted baseline ``name`` (no run folder needed); the metrics in the form
-    of :func:`evaluate`'s, written to ``out/eval.json`` and ``out/eval-trajectories.csv`` when ``out`` is given."""
+    of :func:`evaluate`'s, written to ``out/eval.json`` (or ``out/out_name``) and the trajectories CSV beside
+    it when ``out`` is given."""
     metrics, results = _run(
         BaselineDriver(baseline(name)),
         episodes,
@@ -397,5 +401,5 @@ def evaluate_baseline(
         reward=reward or RewardConfig(),
     )
     if out is not None:
-        _write(out / "eval.json", metrics, results)
+        _write(out / out_name, metrics, results)
     return metrics

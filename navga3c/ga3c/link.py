@@ -1,4 +1,4 @@
-"""Agent ↔ server traffic: prediction requests and replies, rollouts and episode reports (DESIGN §1).
+"""Agent ↔ server traffic: prediction requests and replies, rollouts and episode reports (docs/architecture.md).
 
 Everything agents and server exchange passes through :class:`AgentLink` (agent side, picklable into an
 agent process) and :class:`ServerLink` (server side), so another transport (shared memory, agents on

@@ -1,6 +1,6 @@
 """The eight models of the paper's Table I: which auxiliary heads exist and their loss scales β.
 
-The paper prints D1P's second value under β_d2; a D1P model has no D2 head, so it is β_p (DESIGN §3).
+The paper prints D1P's second value under β_d2; a D1P model has no D2 head, so it is β_p.
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Talking to a ROS master safely: XML-RPC with timeouts, and one rospy node per process (DESIGN §6).
+"""Talking to a ROS master safely: XML-RPC with timeouts, and one rospy node per process (docs/ros.md).
 
 ``rospy.init_node`` blocks forever when no master answers, and its master URI is fixed for the life of
 the process, so :func:`init_process_node` first checks the master with a timeout and refuses a second

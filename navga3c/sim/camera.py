@@ -42,7 +42,7 @@ class DepthCamera:
 
     With ``tiles`` > 1 it renders up to that many states of the same model (several robots in one map,
     each with its own ``MjData``) side by side into one offscreen buffer and reads them back in one call
-    (:meth:`render_many`): one GL context, one read-back and one synchronisation for all of them (DESIGN §5).
+    (:meth:`render_many`): one GL context, one read-back and one synchronisation for all of them.
     """
 
     def __init__(

@@ -1,0 +1,110 @@
+"""The task measures navigation: what scripted baselines earn, the metrics, and their recomputation from the
+trajectories an evaluation writes."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from navga3c.envs.metrics import EpisodeTrack, is_success, summarize, track_of
+from navga3c.envs.nav_env import CorridorEnv
+from navga3c.envs.signals import NoveltyMemory, RewardConfig
+from navga3c.ga3c.evaluate import evaluate_baseline, read_trajectories, trajectories_path
+
+STEPS = 600  # 12 m of driving: enough for the wall-follower to pass corners, short enough for a test
+
+
+@pytest.fixture(scope="module")
+def baselines(tmp_path_factory: pytest.TempPathFactory) -> dict[tuple[str, str], dict]:
+    """Every baseline's metrics under both rewards, from the default start pose (the first, written out)."""
+    root = tmp_path_factory.mktemp("baselines")
+    return {
+        (name, kind): evaluate_baseline(
+            name, root / f"{name}-{kind}", episodes=2, max_steps=STEPS, reward=RewardConfig(kind=kind)
+        )
+        for name in ("random", "spin", "straight", "wall-follower")
+        for kind in ("novelty", "path")
+    }
+
+
+def test_circling_pays_under_the_path_reward_but_not_under_novelty(baselines):
+    spin, follower = baselines["spin", "novelty"], baselines["wall-follower", "novelty"]
+    assert spin["collision_rate"] == 0 and follower["collision_rate"] == 0, "both drive the whole episode"
+    assert spin["mean_reward"] <= 0.1 * follower["mean_reward"]
+    old_spin, old_follower = baselines["spin", "path"], baselines["wall-follower", "path"]
+    assert old_spin["mean_reward"] > 0.9 * old_follower["mean_reward"], "the path reward cannot tell them apart"
+    assert spin["mean_path_m"] == pytest.approx(follower["mean_path_m"], rel=0.02), "the same path length"
+    assert spin["mean_max_displacement_m"] < 0.5 < 5 < follower["mean_max_displacement_m"]
+    assert spin["mean_coverage_cells"] <= 4 < 15 <= follower["mean_coverage_cells"]
+
+
+def test_random_and_straight_crash_and_reach_little(baselines):
+    for name in ("random", "straight"):
+        metrics = baselines[name, "novelty"]
+        assert metrics["collision_rate"] == 1 and metrics["success_rate"] == 0
+        assert metrics["collisions_per_km"] > 100
+    assert baselines["random", "novelty"]["mean_reward"] < 0.5 * baselines["wall-follower", "novelty"]["mean_reward"]
+
+
+def test_metrics_recomputed_from_the_trajectories_equal_the_written_ones(tmp_path: Path):
+    out = tmp_path / "follower"
+    written = evaluate_baseline("wall-follower", out, episodes=3, random_start=True, max_steps=300, robots=2)
+    on_disk = json.loads((out / "eval.json").read_text())
+    assert on_disk["per_episode"] == written["per_episode"] and on_disk["mean_reward"] == written["mean_reward"]
+    poses = read_trajectories(trajectories_path(out / "eval.json"))
+    assert len(poses) == 3
+    recomputed = []
+    for episode, trajectory in zip(on_disk["per_episode"], poses, strict=True):
+        assert len(trajectory) == episode["steps"] + 1, "one pose per step and the start"
+        xy = [(x, y) for x, y, _ in trajectory]
+        track = track_of(xy, episode["collided"], on_disk["map_width_m"], on_disk["map_height_m"])
+        assert track.metrics() == {k: episode[k] for k in track.metrics()}
+        recomputed.append(track.metrics())
+    again = summarize(recomputed, on_disk["max_steps"])
+    assert again == {k: on_disk[k] for k in again}
+
+
+def test_episode_track_measures_displacement_coverage_and_success():
+    track = EpisodeTrack(10.0, 10.0, 1.0, 1.0)
+    for x in np.linspace(1.1, 5.0, 40):
+        track.advance(float(x), 1.0)
+    track.advance(1.0, 1.0)  # straight back to the start: the path grows, the largest displacement does not
+    assert track.path_m == pytest.approx(8.0) and track.max_displacement_m == pytest.approx(4.0)
+    assert track.coverage_cells == 8, "x from 1 to 5 m crosses columns 1..8 of 0.625 m"
+    episode = track.metrics()
+    assert not is_success(episode, max_steps=41) and is_success(episode, max_steps=41, min_cells=8)
+    assert not is_success({**episode, "collided": True}, max_steps=41, min_cells=8)
+    assert not is_success(episode, max_steps=100, min_cells=8), "ended before the step limit"
+    summary = summarize([episode, {**episode, "collided": True}], max_steps=41, min_cells=8)
+    assert summary["collisions_per_km"] == pytest.approx(1 / 0.016) and summary["success_rate"] == 0.5
+
+
+def test_novelty_memory_pays_each_cell_once_or_again_after_its_memory():
+    once = NoveltyMemory(cell=0.5, memory=0)
+    once.reset(0.1, 0.1)
+    assert [once.visit(x, 0.1) for x in (0.2, 0.6, 0.7, 0.2, 0.6)] == [False, True, False, False, False]
+    forgetting = NoveltyMemory(cell=0.5, memory=2)
+    forgetting.reset(0.1, 0.1)
+    assert [forgetting.visit(x, 0.1) for x in (0.6, 0.6, 0.6, 0.1, 0.6)] == [True, False, False, True, False]
+
+
+def test_novelty_reward_in_the_environment(room_map: Path):
+    env = CorridorEnv(room_map, image_size=16, max_steps=200)
+    env.reset(seed=0, options={"pose": (6.1, 6.1, 0.0)})
+    rewards = [env.step(10)[1] for _ in range(60)]  # 1.2 m east from x = 6.1: enters the cells at 6.4, 6.8, 7.2
+    assert sum(r == RewardConfig().novelty_reward for r in rewards) == 3 and rewards.count(0.0) == 57
+    env.close()
+
+
+def test_unknown_baseline_or_map_names_what_is_allowed(tmp_path: Path):
+    def run(*args: str) -> subprocess.CompletedProcess:
+        return subprocess.run([sys.executable, "-m", "navga3c", "eval", *args], capture_output=True, text=True)
+
+    bad = run("--baseline", "circle", "--out", str(tmp_path))
+    assert bad.returncode != 0 and "random, spin, straight, wall-follower" in bad.stderr
+    bad = run("--baseline", "spin", "--map", "atlantis", "--out", str(tmp_path))
+    assert bad.returncode != 0 and "corridor, maze, office" in bad.stderr
+    assert run().returncode == 2 and "--baseline" in run().stderr
