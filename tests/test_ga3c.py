@@ -2,6 +2,7 @@
 
 import contextlib
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -98,7 +99,7 @@ def test_a_killed_agent_is_replaced_and_training_goes_on(tmp_path: Path):
 def test_sigterm_stops_within_seconds_with_a_final_checkpoint_and_no_orphans(tmp_path: Path):
     run = tmp_path / "run"
     command = [sys.executable, "-m", "navga3c", "train", "--model", "d2", "--frames", "100000000",
-               "--image-size", "32", "--agents", "2", "--run-dir", str(run)]  # fmt: skip
+               "--image-size", "32", "--agents", "2", "--run-dir", str(run), "--set", "log_every=1"]  # fmt: skip
     process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
         assert wait_for(lambda: (run / "episodes.csv").is_file() and len(descendants(process.pid)) >= 2, 60)
@@ -113,6 +114,9 @@ def test_sigterm_stops_within_seconds_with_a_final_checkpoint_and_no_orphans(tmp
             process.kill()
     assert process.returncode == 0, output
     assert "stopped by SIGTERM" in output
+    progress = [line for line in output.splitlines() if line.startswith("frames ")]
+    assert progress and re.search(r"\| \d+% ETA (\d\d:\d\d:\d\d|\?) \| \d+ fps", progress[-1]), progress[-1:]
+    assert "cells" in progress[-1] and "disp" in progress[-1], "the navigation metrics are on the progress line"
     assert load_checkpoint(Checkpoints(run / "checkpoints", 3).latest())["frames"] > 0
     assert wait_for(lambda: not alive(family), 5), "no process outlives the run"
 
@@ -150,6 +154,33 @@ def test_missing_or_corrupt_checkpoint_gives_a_clear_error(tmp_path: Path):
     Checkpoints(other, 3).save({"model": {"w": torch.ones(2)}}, 5)
     with pytest.raises(CheckpointError, match="its weights do not fit this network"):
         GA3C(TrainConfig(**SMALL), tmp_path / "other", resume=True)
+
+
+def test_resume_skips_a_damaged_newest_checkpoint_and_says_so(tmp_path: Path):
+    run = tmp_path / "run"
+    first = GA3C(TrainConfig(**SMALL), run)
+    first.save_checkpoint()
+    first.stats.frames = 500
+    newest = first.save_checkpoint()
+    first.link.close()
+    newest.write_bytes(newest.read_bytes()[:100])  # cut short, as by a full disk
+    resumed = GA3C(TrainConfig(**SMALL), run, resume=True)
+    assert resumed.stats.frames == 0, "the older checkpoint"
+    assert len(resumed.skipped_checkpoints) == 1 and newest.name in resumed.skipped_checkpoints[0]
+    resumed.link.close()
+
+
+def test_a_bad_map_is_one_clear_error_before_anything_starts(tmp_path: Path):
+    bad = tmp_path / "bad.yaml"
+    grid = "grid: |\n  WWWW\n  W>QW\n  WWWW\n"
+    bad.write_text("name: bad\ncell_size: 0.4\nwall_height: 1\nlegend:\n  W: [1, 1, 1]\n" + grid)
+    command = [sys.executable, "-m", "navga3c", "train", "--map", str(bad), "--run-dir", str(tmp_path / "run")]
+    before = own_descendants()
+    result = subprocess.run(command, capture_output=True, text=True, timeout=60)
+    assert result.returncode != 0 and own_descendants() <= before
+    output = (result.stdout + result.stderr).strip().splitlines()
+    assert len(output) <= 5 and f"{bad}: line 8: column 2: character 'Q' is not in the legend" in output[-1]
+    assert not (tmp_path / "run").exists(), "nothing written"
 
 
 def test_checkpoints_are_atomic_and_the_last_k_are_kept(tmp_path: Path):

@@ -50,6 +50,18 @@ class Checkpoints:
             raise CheckpointError(f"no checkpoint in {self.folder}")
         return paths[-1]
 
+    def load_newest(self, device: torch.device | str = "cpu") -> tuple[Path, dict[str, Any], list[str]]:
+        """The newest checkpoint that loads: its path, its payload, and why each newer one was skipped."""
+        skipped: list[str] = []
+        for path in reversed(self.paths()):
+            try:
+                return path, load_checkpoint(path, device), skipped
+            except CheckpointError as err:
+                skipped.append(str(err))
+        if not skipped:
+            raise CheckpointError(f"no checkpoint in {self.folder}")
+        raise CheckpointError("no checkpoint loads: " + "; ".join(skipped))
+
 
 def load_checkpoint(path: Path, device: torch.device | str = "cpu") -> dict[str, Any]:
     """Read a checkpoint (tensors and plain values only) with a clear error if it is missing or damaged."""
@@ -64,9 +76,14 @@ def load_checkpoint(path: Path, device: torch.device | str = "cpu") -> dict[str,
 def load_into(net: torch.nn.Module, path: Path, device: torch.device | str = "cpu") -> dict[str, Any]:
     """Load a checkpoint and its weights into ``net``; a checkpoint of another network is a clear error."""
     payload = load_checkpoint(path, device)
+    load_weights(net, payload, path)
+    return payload
+
+
+def load_weights(net: torch.nn.Module, payload: dict[str, Any], path: Path) -> None:
+    """Put a loaded checkpoint's weights into ``net``; weights of another network are a clear error."""
     try:
         net.load_state_dict(payload["model"])
     except (KeyError, RuntimeError) as err:
         first = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
         raise CheckpointError(f"{path}: its weights do not fit this network ({first})") from err
-    return payload

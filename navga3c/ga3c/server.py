@@ -23,11 +23,12 @@ from typing import Any
 import torch
 
 from navga3c.ga3c.agent import run_agent
-from navga3c.ga3c.checkpoint import Checkpoints, load_into
+from navga3c.ga3c.checkpoint import Checkpoints, load_weights
 from navga3c.ga3c.config import TrainConfig
 from navga3c.ga3c.link import ServerLink
 from navga3c.ga3c.stats import RunLog, Stats
 from navga3c.ga3c.workers import Predictor, SharedModel, Trainer, Worker
+from navga3c.sim.maps import load_map
 
 LOOP_SECONDS = 0.25
 JOIN_SECONDS = 5.0
@@ -87,14 +88,17 @@ class GA3C:
     def __init__(self, config: TrainConfig, run_dir: Path, resume: bool = False) -> None:
         self.config, self.run_dir = config, run_dir
         self.device = resolve_device(config.device)
+        load_map(config.map)  # a bad map is one clear error here, before any agent starts
         torch.set_num_threads(config.torch_threads)
         torch.manual_seed(config.seed)
         self.shared = SharedModel(config, self.device)
         self.checkpoints = Checkpoints(run_dir / "checkpoints", config.keep_checkpoints)
         self._next_key = 0
         counters: dict[str, Any] = {}
+        self.skipped_checkpoints: list[str] = []  # damaged newer checkpoints passed over on resume
         if resume:
-            payload = load_into(self.shared.net, self.checkpoints.latest(), self.device)
+            path, payload, self.skipped_checkpoints = self.checkpoints.load_newest(self.device)
+            load_weights(self.shared.net, payload, path)
             self.shared.optimizer.load_state_dict(payload["optimizer"])
             self.shared.version = payload["updates"]
             torch.set_rng_state(payload["torch_rng"])
@@ -235,7 +239,9 @@ class GA3C:
         config = self.config
         self.run_dir.mkdir(parents=True, exist_ok=True)
         config.save(self.run_dir / "config.yaml")
-        log = RunLog(self.run_dir, config.frames, self.stats)
+        log = RunLog(self.run_dir, config.frames, self.stats, config.time_limit)
+        for reason in self.skipped_checkpoints:
+            log.console.print(f"[yellow]resume: skipped a checkpoint that does not load: {reason}[/yellow]")
         in_main_thread = threading.current_thread() is threading.main_thread()
         previous = (
             {s: signal.signal(s, self._handle_signal) for s in (signal.SIGINT, signal.SIGTERM)}

@@ -14,7 +14,15 @@ from pathlib import Path
 from typing import Any
 
 from rich.console import Console
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+from rich.progress import (
+    BarColumn,
+    MofNCompleteColumn,
+    Progress,
+    TaskProgressColumn,
+    TextColumn,
+    TimeElapsedColumn,
+    TimeRemainingColumn,
+)
 from torch.utils.tensorboard import SummaryWriter
 
 from navga3c.envs.metrics import EPISODE_METRICS
@@ -91,8 +99,9 @@ class Stats:
 class RunLog:
     """Progress line, TensorBoard and ``episodes.csv`` of one run folder."""
 
-    def __init__(self, run_dir: Path, total_frames: int, stats: Stats) -> None:
-        self.stats = stats
+    def __init__(self, run_dir: Path, total_frames: int, stats: Stats, time_limit: float | None = None) -> None:
+        self.stats, self.total_frames, self.time_limit = stats, total_frames, time_limit
+        self._started, self._start_frames = time.monotonic(), stats.frames
         self.writer = SummaryWriter(str(run_dir / "tensorboard"))
         path = run_dir / "episodes.csv"
         new = not path.exists()
@@ -105,7 +114,10 @@ class RunLog:
             TextColumn("[bold]frames"),
             BarColumn(bar_width=24),
             MofNCompleteColumn(),
+            TaskProgressColumn(),
             TimeElapsedColumn(),
+            TextColumn("ETA"),
+            TimeRemainingColumn(),
             TextColumn("{task.fields[line]}"),
             console=self.console,
             refresh_per_second=2,
@@ -122,8 +134,23 @@ class RunLog:
         row += [report.coverage_cells, int(report.collided), report.steps]
         self._csv.writerow(row)
 
+    def budget(self) -> tuple[float, float]:
+        """The share of the budget done and the seconds still to go, by the frame budget at this sitting's mean
+        rate or by the time limit, whichever ends sooner."""
+        elapsed = time.monotonic() - self._started
+        done = self.stats.frames - self._start_frames
+        share = self.stats.frames / self.total_frames
+        left = (self.total_frames - self.stats.frames) * elapsed / done if done > 0 else float("inf")
+        if self.time_limit is not None:
+            share = max(share, elapsed / self.time_limit)
+            left = min(left, self.time_limit - elapsed)
+        return min(share, 1.0), max(left, 0.0)
+
     def line(self, rates: dict[str, float], summary: dict[str, float]) -> str:
-        parts = [f"{rates['fps']:.0f} fps", f"{rates['pps']:.0f} pred/s", f"{rates['tps']:.1f} train/s"]
+        share, left = self.budget()
+        eta = "?" if left == float("inf") else time.strftime("%H:%M:%S", time.gmtime(left))
+        parts = [f"{share:.0%} ETA {eta}", f"{rates['fps']:.0f} fps", f"{rates['pps']:.0f} pred/s"]
+        parts.append(f"{rates['tps']:.1f} train/s")
         for key, label in (
             ("policy_lag", "lag"),
             ("episode_reward", "reward"),
