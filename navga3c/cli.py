@@ -8,6 +8,7 @@ from typing import Annotated, Any
 import typer
 
 import navga3c  # noqa: F401  (rendering defaults and Gymnasium ids)
+from navga3c.ros import DEFAULT_BASE_PORT
 
 app = typer.Typer(help="Mobile robot navigation with GA3C and supervised auxiliary tasks.", no_args_is_help=True)
 bench_app = typer.Typer(help="Benchmarks: print a table and write JSON with --json.", no_args_is_help=True)
@@ -333,9 +334,22 @@ def plot(
         typer.echo(f"wrote {path}")
 
 
+@bench_app.command("ros")
+def bench_ros(
+    image_size: Annotated[int, typer.Option(help="camera image side in pixels")] = 84,
+    processes: Annotated[int, typer.Option(help="environment processes (ROS: one master each)")] = 3,
+    seconds: Annotated[float, typer.Option(help="duration of each run")] = 10.0,
+    base_port: Annotated[int, typer.Option(help="first port tried for the masters")] = DEFAULT_BASE_PORT,
+    json_path: JsonOption = None,
+) -> None:
+    """Steps/s over ROS (one master per env) against the embedded env, same processes, in one run."""
+    from navga3c.bench.ros_bench import main
+
+    main(json_path, image_size=image_size, processes=processes, seconds=seconds, base_port=base_port)
+
+
 # ROS 1 commands: defined in navga3c/ros/cli.py, which imports ROS only when a command runs.
-from navga3c.ros.cli import bench_ros, ros_drive, ros_sim  # noqa: E402
+from navga3c.ros.cli import ros_drive, ros_sim  # noqa: E402
 
 app.command("ros-sim")(ros_sim)
 app.command("ros-drive")(ros_drive)
-bench_app.command("ros")(bench_ros)

@@ -14,11 +14,12 @@ import torch
 
 from navga3c.bench.train_bench import synthetic_rollout
 from navga3c.envs.nav_env import CorridorEnv, RobotFleet, SeparateRobots
-from navga3c.ga3c.agent import _loop
+from navga3c.ga3c.agent import Agent
 from navga3c.ga3c.config import TrainConfig
 from navga3c.ga3c.link import AgentLink, EpisodeReport, ServerLink
 from navga3c.ga3c.stats import Stats
 from navga3c.ga3c.workers import Predictor, SharedModel
+from navga3c.model.aux_tasks import tasks_of
 from navga3c.model.network import LSTMState
 
 WALL_AHEAD = """name: wall-ahead
@@ -57,7 +58,7 @@ def collect(fleet: RobotFleet | SeparateRobots, unroll: int, rollouts: int):
 
     consumer = threading.Thread(target=consume)
     consumer.start()
-    _loop(fleet, np.random.default_rng(0), 0, unroll, agent_link, stop, 0)
+    Agent(fleet, 0, 0, unroll, tasks_of(config.aux), agent_link, stop).run()
     consumer.join(timeout=10)
     predictor.stop_event.set()
     predictor.join(timeout=10)

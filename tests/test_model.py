@@ -3,10 +3,11 @@ import pytest
 import torch
 
 from navga3c.ga3c.config import TrainConfig
+from navga3c.model.aux_tasks import AUX_TASKS
 from navga3c.model.losses import LossConfig, Targets, navga3c_loss, nstep_returns
 from navga3c.model.network import NavGA3CNet
 from navga3c.model.optim import GA3CRMSprop, make_optimizer
-from navga3c.model.presets import PRESETS, AuxWeights
+from navga3c.model.presets import PRESETS
 
 T, B, SIZE = 3, 2, 40
 UPDATES, LR = 150, 5e-4
@@ -28,8 +29,11 @@ def targets(steps: int = T, batch: int = B, seed: int = 0) -> Targets:
         rewards=torch.rand(steps, batch, generator=g),
         bootstrap=torch.rand(batch, generator=g),
         mask=torch.ones(steps, batch),
-        depth=torch.randint(0, 8, (steps, batch, 64), generator=g),
-        position=torch.randint(0, 256, (steps, batch), generator=g),
+        labels={
+            "d1": (depth := torch.randint(0, 8, (steps, batch, 64), generator=g)),
+            "d2": depth,
+            "p": torch.randint(0, 256, (steps, batch, 1), generator=g),
+        },
     )
 
 
@@ -39,22 +43,20 @@ def test_output_shapes_for_every_preset(name: str):
     net = NavGA3CNet(SIZE, SIZE, aux=aux)
     out, state = net(*inputs(), net.initial_state(B))
     assert out.logits.shape == (T, B, 21) and out.value.shape == (T, B)
-    assert (out.d1 is not None) == (aux.d1 > 0) and (net.d1 is not None) == (aux.d1 > 0)
-    assert (out.d2 is not None) == (aux.d2 > 0) and (out.p is not None) == (aux.p > 0)
-    for head in (out.d1, out.d2):
-        assert head is None or head.shape == (T, B, 64, 8)
-    assert out.p is None or out.p.shape == (T, B, 256)
+    assert set(out.aux) == set(aux) and all(hasattr(net, name) == (name in aux) for name in AUX_TASKS)
+    shapes = {"d1": (T, B, 64, 8), "d2": (T, B, 64, 8), "p": (T, B, 1, 256)}
+    assert {name: tuple(logits.shape) for name, logits in out.aux.items()} == {name: shapes[name] for name in aux}
     assert [s.shape for s in state] == [(B, 64), (B, 64), (B, 256), (B, 256)]
     quiet, _ = net(*inputs(), net.initial_state(B), with_aux=False)
-    assert quiet.d1 is None and quiet.d2 is None and quiet.p is None
+    assert quiet.aux == {}
     torch.testing.assert_close(quiet.logits, out.logits)
 
 
 def test_table_one_betas():
-    assert PRESETS["d1d2"] == AuxWeights(d1=10, d2=5)
-    assert PRESETS["d1p"] == AuxWeights(d1=10, p=5)
-    assert PRESETS["d2p"] == AuxWeights(d2=1, p=1)
-    assert PRESETS["d1d2p"] == AuxWeights(d1=10, d2=3.33, p=3.33)
+    assert PRESETS["d1d2"] == {"d1": 10, "d2": 5}
+    assert PRESETS["d1p"] == {"d1": 10, "p": 5}
+    assert PRESETS["d2p"] == {"d2": 1, "p": 1}
+    assert PRESETS["d1d2p"] == {"d1": 10, "d2": 3.33, "p": 3.33}
 
 
 def _grads(net: NavGA3CNet, loss: torch.Tensor) -> dict[str, bool]:
@@ -78,26 +80,21 @@ def test_gradients_reach_exactly_the_enabled_heads():
     t = targets()
     # D1 sits on the encoder: its loss trains the encoder and the D1 head only.
     out, _ = net(*inputs(), net.initial_state(B))
-    assert _prefixes(_grads(net, ce(out.d1.flatten(0, 2), t.depth.flatten()))) == {"conv", "fc", "d1"}
+    assert _prefixes(_grads(net, ce(out.aux["d1"].flatten(0, 2), t.labels["d1"].flatten()))) == {"conv", "fc", "d1"}
     # D2 and P sit on LSTM2: they also train both LSTMs, never the policy, value or the other heads.
     out, _ = net(*inputs(), net.initial_state(B))
-    assert _prefixes(_grads(net, ce(out.d2.flatten(0, 2), t.depth.flatten()))) == {"conv", "fc", "lstm1", "lstm2", "d2"}
-    out, _ = net(*inputs(), net.initial_state(B))
-    assert _prefixes(_grads(net, ce(out.p.flatten(0, 1), t.position.flatten()))) == {
-        "conv",
-        "fc",
-        "lstm1",
-        "lstm2",
-        "p",
-    }
+    for name in ("d2", "p"):
+        out, _ = net(*inputs(), net.initial_state(B))
+        loss = ce(out.aux[name].flatten(0, 2), t.labels[name].flatten())
+        assert _prefixes(_grads(net, loss)) == {"conv", "fc", "lstm1", "lstm2", name}
     # The A3C part alone trains everything but the auxiliary heads.
     out, _ = net(*inputs(), net.initial_state(B))
-    a3c, _ = navga3c_loss(out._replace(d1=None, d2=None, p=None), t, AuxWeights(), config)
+    a3c, _ = navga3c_loss(out._replace(aux={}), t, {}, config)
     assert _prefixes(_grads(net, a3c)) == {"conv", "fc", "lstm1", "lstm2", "policy", "value"}
     # Without heads (preset none) the whole loss touches no auxiliary parameter, as there is none.
     bare = NavGA3CNet(SIZE, SIZE, aux=PRESETS["none"])
     out, _ = bare(*inputs(), bare.initial_state(B))
-    loss, _ = navga3c_loss(out, t, AuxWeights(), config)
+    loss, _ = navga3c_loss(out, t, {}, config)
     assert _prefixes(_grads(bare, loss)) == {"conv", "fc", "lstm1", "lstm2", "policy", "value"}
 
 
@@ -110,7 +107,7 @@ def test_unrolling_at_once_equals_stepping_with_the_carried_state():
     for t in range(4):
         step, state = net(*(v[t : t + 1] for v in x), state)
         torch.testing.assert_close(step.logits[0], whole.logits[t])
-        torch.testing.assert_close(step.p[0], whole.p[t])
+        torch.testing.assert_close(step.aux["p"][0], whole.aux["p"][t])
     for a, b in zip(state, final, strict=True):
         torch.testing.assert_close(a, b)
 
@@ -146,8 +143,8 @@ def test_padding_does_not_change_the_loss_or_its_gradients():
         v[1:, 1] = v[1:, 1].flip(0) + (7 if v.dtype == torch.uint8 else 3.0)
     t.rewards[1:, 1] = 100.0
     t.actions[1:, 1] = 20 - t.actions[1:, 1]
-    t.depth[1:, 1] = 7 - t.depth[1:, 1]
-    t.position[1:, 1] = 255 - t.position[1:, 1]
+    t.labels["d1"][1:, 1] = 7 - t.labels["d1"][1:, 1]  # d2's labels too: the same tensor
+    t.labels["p"][1:, 1] = 255 - t.labels["p"][1:, 1]
     loss, grads = loss_and_grads(noisy_x, t)
     assert loss == pytest.approx(base_loss, rel=1e-6)
     for a, b in zip(grads, base_grads, strict=True):
@@ -179,8 +176,8 @@ def test_policy_gradient_learns_a_contextual_bandit(optimizer: str):
         out, _ = net(*x, net.initial_state(batch))
         actions = torch.distributions.Categorical(logits=out.logits[0]).sample()
         rewards = torch.tensor([float(a == correct[c]) for a, c in zip(actions.tolist(), colour, strict=True)])
-        t = Targets(actions[None], rewards[None], torch.zeros(batch), torch.ones(1, batch),
-                    torch.zeros(1, batch, 64, dtype=torch.long), torch.zeros(1, batch, dtype=torch.long))  # fmt: skip
+        labels = {"d2": torch.zeros(1, batch, 64, dtype=torch.long), "p": torch.zeros(1, batch, 1, dtype=torch.long)}
+        t = Targets(actions[None], rewards[None], torch.zeros(batch), torch.ones(1, batch), labels)
         loss, _ = navga3c_loss(out, t, PRESETS["d2p"], LossConfig.of(config))
         optimizer.zero_grad()
         loss.backward()
@@ -219,9 +216,10 @@ def test_summed_losses_are_the_mean_times_the_real_steps():
     x = (torch.randint(0, 255, (steps, batch, SIZE, SIZE, 3), dtype=torch.uint8), torch.zeros(steps, batch, 1),
          torch.zeros(steps, batch, 2), torch.zeros(steps, batch, 21))  # fmt: skip
     mask = torch.tensor([[1.0, 1.0], [1.0, 1.0], [1.0, 0.0]])
-    labels = torch.zeros(steps, batch, 64, dtype=torch.long), torch.zeros(steps, batch, dtype=torch.long)
+    zeros = torch.zeros(steps, batch, 64, dtype=torch.long)
+    labels = {"d2": zeros, "p": zeros[..., :1]}
     actions, rewards = torch.zeros(steps, batch, dtype=torch.long), torch.ones(steps, batch)
-    t = Targets(actions, rewards, torch.zeros(batch), mask, *labels)
+    t = Targets(actions, rewards, torch.zeros(batch), mask, labels)
     out, _ = net(*x, net.initial_state(batch))
     _, mean = navga3c_loss(out, t, PRESETS["d2p"], LossConfig(reduction="mean"))
     _, summed = navga3c_loss(out, t, PRESETS["d2p"], LossConfig(reduction="sum"))

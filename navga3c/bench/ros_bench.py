@@ -18,6 +18,7 @@ import numpy as np
 
 from navga3c.bench.env_bench import ParallelRun, make_registered_env, parallel_step_times
 from navga3c.envs import DEFAULT_ENV_ID
+from navga3c.ros import DEFAULT_BASE_PORT, robot_base_port
 
 BAR = 0.5
 
@@ -43,7 +44,7 @@ def _row(backend: str, processes: int, run: ParallelRun) -> dict[str, Any]:
 
 
 def bench_ros(
-    image_size: int = 84, processes: int = 3, seconds: float = 10.0, base_port: int = 11411
+    image_size: int = 84, processes: int = 3, seconds: float = 10.0, base_port: int = DEFAULT_BASE_PORT
 ) -> tuple[list[dict[str, Any]], dict[str, Any]]:
     """Rows for the embedded env and the env over ROS, and the ratio of their steps/s.
 
@@ -53,7 +54,7 @@ def bench_ros(
     """
     load = os.getloadavg()[0]
     embedded = parallel_step_times([partial(make_registered_env, DEFAULT_ENV_ID, image_size)] * processes, seconds)
-    over_ros = [partial(make_ros_env, image_size, base_port + 10 * i) for i in range(processes)]
+    over_ros = [partial(make_ros_env, image_size, robot_base_port(i, base_port)) for i in range(processes)]
     ros = parallel_step_times(over_ros, seconds)
     ratio = ros.steps_per_s / embedded.steps_per_s
     summary = {

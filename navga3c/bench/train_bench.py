@@ -27,6 +27,7 @@ from navga3c.ga3c.server import GA3C
 from navga3c.ga3c.stats import Stats
 from navga3c.ga3c.workers import SharedModel, Trainer, collate
 from navga3c.model import LSTM1_SIZE, LSTM2_SIZE
+from navga3c.model.aux_tasks import AUX_TASKS
 from navga3c.model.network import NavGA3CNet
 
 CLOCK_TICKS = os.sysconf("SC_CLK_TCK")
@@ -59,8 +60,7 @@ def synthetic_rollout(size: int, t: int, rng: np.random.Generator) -> Rollout:
         prev_action=np.eye(21, dtype=np.float32)[rng.integers(0, 21, t)],
         actions=rng.integers(0, 21, t),
         rewards=rng.random(t).astype(np.float32),
-        depth=rng.integers(0, 8, (t, 64)),
-        position=rng.integers(0, 256, t),
+        labels={task.name: rng.integers(0, task.classes, (t, task.cells)) for task in AUX_TASKS.values()},
         versions=np.zeros(t, np.int64),
         initial_state=tuple(np.zeros(n, np.float32) for n in (LSTM1_SIZE, LSTM1_SIZE, LSTM2_SIZE, LSTM2_SIZE)),
         bootstrap=0.0,

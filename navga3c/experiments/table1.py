@@ -33,27 +33,37 @@ from navga3c.ga3c.checkpoint import Checkpoints, load_checkpoint
 from navga3c.ga3c.config import TrainConfig
 from navga3c.ga3c.evaluate import evaluate, evaluate_baseline
 from navga3c.ga3c.server import GA3C
+from navga3c.model.aux_tasks import AUX_TASKS
 from navga3c.model.presets import PAPER_NAMES, PRESETS
 
 FINAL_FRACTION = 0.1  # "final" = mean over the episodes of the last 10% of the budget
 EARLY_FRACTION = 1 / 3  # "early AUC" = mean over the first third (the paper: "faster at first")
-EVAL_FIELDS = ("mean_distance", "collision_rate", "mean_max_displacement_m", "mean_coverage_cells",
-               "collisions_per_km", "success_rate", "d1_depth_accuracy", "d2_depth_accuracy", "position_accuracy",
-               "position_grid_distance")  # fmt: skip
 RANDOM_START_FIELDS = ("mean_distance", "collision_rate", "success_rate", "position_accuracy")
 EVAL_SEEDS = {EVAL_FILE: 10_000, RANDOM_START_EVAL_FILE: 20_000}  # first episode seed of each evaluation
-TABLE_COLUMNS = {  # docs/runs.csv column → its title in the Markdown table
-    "final_reward": "final R", "final_distance": "final m", "auc_reward": "AUC R", "auc_distance": "AUC m",
-    "early_auc_reward": "early AUC R", "early_auc_distance": "early AUC m",
-    "eval_mean_distance": "eval m", "eval_collision_rate": "eval crash",
-    "eval_mean_max_displacement_m": "eval disp m", "eval_mean_coverage_cells": "eval cells",
-    "eval_collisions_per_km": "eval crash/km", "eval_success_rate": "eval success", "eval_d1_depth_accuracy": "D1 acc",
-    "eval_d2_depth_accuracy": "D2 acc", "eval_position_accuracy": "P top-1", "eval_position_grid_distance": "P cells",
-    "random_start_mean_distance": "elsewhere m", "random_start_collision_rate": "elsewhere crash",
-    "random_start_success_rate": "elsewhere success",
-    "random_start_position_accuracy": "elsewhere P top-1",
-}  # fmt: skip
-RUN_FIELDS = ("preset", "seed", "frames", "episodes", "hours", *TABLE_COLUMNS)  # docs/runs.csv when no run is finished
+NAVIGATION_FIELDS = ("mean_distance", "collision_rate", "mean_max_displacement_m", "mean_coverage_cells",
+                     "collisions_per_km", "success_rate")  # fmt: skip
+
+
+def eval_fields() -> tuple[str, ...]:
+    """The ``eval.json`` keys of a run's row: navigation, then each auxiliary task's accuracy."""
+    return (*NAVIGATION_FIELDS, *(task.metric for task in AUX_TASKS.values()), "position_grid_distance")
+
+
+def table_columns() -> dict[str, str]:
+    """docs/runs.csv column → its title in the Markdown table (one accuracy column per auxiliary task)."""
+    return {
+        "final_reward": "final R", "final_distance": "final m", "auc_reward": "AUC R", "auc_distance": "AUC m",
+        "early_auc_reward": "early AUC R", "early_auc_distance": "early AUC m",
+        "eval_mean_distance": "eval m", "eval_collision_rate": "eval crash",
+        "eval_mean_max_displacement_m": "eval disp m", "eval_mean_coverage_cells": "eval cells",
+        "eval_collisions_per_km": "eval crash/km", "eval_success_rate": "eval success",
+        **{f"eval_{task.metric}": task.column for task in AUX_TASKS.values()},
+        "eval_position_grid_distance": "P cells",
+        "random_start_mean_distance": "elsewhere m", "random_start_collision_rate": "elsewhere crash",
+        "random_start_success_rate": "elsewhere success", "random_start_position_accuracy": "elsewhere P top-1",
+    }  # fmt: skip
+
+
 TABLE_LEGEND = (
     "R: reward, m: metres per episode; final: last 10% of the budget; AUC: mean over the budget, early: over its "
     "first third. eval: new episodes from the start pose; crash: share ending in a wall; disp: largest distance "
@@ -146,8 +156,8 @@ def evaluate_baselines(root: Path, episodes: int, config: TrainConfig) -> None:
 
 def baseline_row(folder: Path) -> dict[str, Any]:
     """The evaluation columns of a baseline's folder (the training columns are NaN)."""
-    row: dict[str, Any] = {column: float("nan") for column in TABLE_COLUMNS}
-    for prefix, name, fields in (("eval", EVAL_FILE, EVAL_FIELDS), ("random_start", RANDOM_START_EVAL_FILE,
+    row: dict[str, Any] = {column: float("nan") for column in table_columns()}
+    for prefix, name, fields in (("eval", EVAL_FILE, eval_fields()), ("random_start", RANDOM_START_EVAL_FILE,
                                                                     RANDOM_START_FIELDS)):  # fmt: skip
         evaluation = read_eval(folder, name) or {}
         for key in fields:
@@ -177,7 +187,7 @@ def run_row(folder: Path, preset: str, seed: int, budget: int) -> dict[str, Any]
     row["early_auc_distance"] = _auc(episodes.frames, episodes.distance, EARLY_FRACTION * budget)
     row["hours"] = read_trained(folder).get("seconds", float("nan")) / 3600
     evaluation = read_eval(folder) or {}
-    for key in EVAL_FIELDS:
+    for key in eval_fields():
         row[f"eval_{key}"] = evaluation.get(key, float("nan"))
     elsewhere = read_eval(folder, RANDOM_START_EVAL_FILE) or {}
     for key in RANDOM_START_FIELDS:
@@ -213,14 +223,16 @@ def summarize(
         for seed in range(seeds)
         if trained_frames(run_folder(root, preset, seed)) >= budget
     ]
+    columns = table_columns()
     csv_path.parent.mkdir(parents=True, exist_ok=True)
     with csv_path.open("w", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=list(rows[0]) if rows else list(RUN_FIELDS))
+        fields = ("preset", "seed", "frames", "episodes", "hours", *columns)  # when no run is finished
+        writer = csv.DictWriter(f, fieldnames=list(rows[0]) if rows else list(fields))
         writer.writeheader()
         writer.writerows(rows)
     lines = [
-        "| model | runs | " + " | ".join(TABLE_COLUMNS.values()) + " |",
-        "|---|---|" + "---|" * len(TABLE_COLUMNS),
+        "| model | runs | " + " | ".join(columns.values()) + " |",
+        "|---|---|" + "---|" * len(columns),
     ]
     groups = [(PAPER_NAMES[preset], [r for r in rows if r["preset"] == preset]) for preset in PRESETS]
     groups += [
@@ -232,7 +244,7 @@ def summarize(
         if not mine:
             continue
         cells = []
-        for column in TABLE_COLUMNS:
+        for column in columns:
             values = np.array([r[column] for r in mine], dtype=float)
             values = values[~np.isnan(values)]
             cells.append(_mean_and_spread(values) if len(values) else "–")

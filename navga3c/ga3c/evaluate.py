@@ -117,16 +117,17 @@ class BaselineDriver:
 
 
 class NetworkDriver:
-    """A trained network for every robot, one batched forward pass per step; measures how well its heads
-    guess (``d1``/``d2``: share of depth cells right, ``p``: position right, ``grid``: cells off) and draws
-    the Fig. 4 picture of every step of episode 0 for ``frame_sink``."""
+    """A trained network for every robot, one batched forward pass per step. Measures how well each auxiliary
+    head guesses (the share of its cells right, under its task's ``metric``; for P also how many grid cells
+    off, ``position_grid_distance``) and draws the Fig. 4 picture of every step of episode 0 for ``frame_sink``."""
 
     def __init__(
         self, net: NavGA3CNet, robots: int, greedy: bool, caption: str, frame_sink: FrameSink | None, device: str
     ) -> None:
         self.net, self.greedy, self.caption, self.frame_sink, self.device = net, greedy, caption, frame_sink, device
         self.state: LSTMState = net.initial_state(robots, device)
-        self.hits: dict[str, list[float]] = {"d1": [], "d2": [], "p": [], "grid": []}
+        self.hits: dict[str, list[float]] = {task.metric: [] for task in net.aux_tasks}
+        self.grid_distances: list[float] = []
 
     def start(self, robot: int) -> None:
         for part in self.state:
@@ -138,29 +139,24 @@ class NetworkDriver:
         with torch.no_grad():  # not inference_mode: a robot's state rows are zeroed in place
             out, self.state = self.net(*batch_tensors(observations, self.device), self.state)
         probs = torch.softmax(out.logits[0], -1).double().cpu().numpy()
-        depth_guesses = {
-            head: logits[0].argmax(-1).cpu().numpy()
-            for head, logits in (("d1", out.d1), ("d2", out.d2))
-            if logits is not None
-        }
-        position_probs = None if out.p is None else torch.softmax(out.p[0], -1).cpu().numpy()
+        guesses = {name: logits[0].argmax(-1).cpu().numpy() for name, logits in out.aux.items()}  # (B, cells)
+        position_probs = torch.softmax(out.aux["p"][0, :, 0], -1).cpu().numpy() if "p" in out.aux else None
         actions = []
         for robot, episode in enumerate(running):
             if episode is None:
                 actions.append(0)
                 continue
             info = infos[robot]
-            for head, guesses in depth_guesses.items():
-                self.hits[head].append(
-                    float(np.mean(guesses[robot].reshape(info["depth_label"].shape) == info["depth_label"]))
-                )
-            guess = None if position_probs is None else int(position_probs[robot].argmax())
+            for task in self.net.aux_tasks:
+                self.hits[task.metric].append(float(np.mean(guesses[task.name][robot] == task.label(info))))
+            guess = None if position_probs is None else int(guesses["p"][robot, 0])
             if guess is not None:
-                self.hits["p"].append(float(guess == info["position_label"]))
-                self.hits["grid"].append(_grid_distance(guess, info["position_label"]))
+                self.grid_distances.append(_grid_distance(guess, info["position_label"]))
             if self.frame_sink is not None and episode.index == 0:
-                shown = depth_guesses.get("d2", depth_guesses.get("d1"))  # the picture shows D2 where there is one
-                self._draw(envs[robot], observations[robot], info, guess, shown, position_probs, robot)
+                shown = guesses.get("d2", guesses.get("d1"))  # the picture shows D2 where there is one
+                depth = None if shown is None else shown[robot]
+                probabilities = None if position_probs is None else position_probs[robot]
+                self._draw(envs[robot], observations[robot], info, guess, depth, probabilities)
             if self.greedy:
                 actions.append(int(probs[robot].argmax()))
             else:
@@ -175,7 +171,6 @@ class NetworkDriver:
         guess: int | None,
         depth: np.ndarray | None,
         position_probs: np.ndarray | None,
-        robot: int,
     ) -> None:
         assert self.frame_sink is not None
         true_depth = info["depth_label"]
@@ -184,17 +179,16 @@ class NetworkDriver:
             obs["rgb"],
             env.render(guess),
             true_depth,
-            None if depth is None else depth[robot].reshape(true_depth.shape),
-            None if position_probs is None else position_probs[robot],
+            None if depth is None else depth.reshape(true_depth.shape),
+            position_probs,
             caption,
         )
         self.frame_sink(env.steps, picture)
 
     def metrics(self) -> dict[str, float]:
-        names = {"d1": "d1_depth_accuracy", "d2": "d2_depth_accuracy", "p": "position_accuracy"}
-        out = {name: float(np.mean(self.hits[head])) for head, name in names.items() if self.hits[head]}
-        if self.hits["grid"]:
-            out["position_grid_distance"] = float(np.mean(self.hits["grid"]))
+        out = {metric: float(np.mean(hits)) for metric, hits in self.hits.items() if hits}
+        if self.grid_distances:
+            out["position_grid_distance"] = float(np.mean(self.grid_distances))
         return out
 
 

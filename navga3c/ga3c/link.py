@@ -1,9 +1,11 @@
 """Agent ↔ server traffic: prediction requests and replies, rollouts and episode reports (docs/architecture.md).
 
-Everything agents and server exchange passes through :class:`AgentLink` (agent side, picklable into an
-agent process) and :class:`ServerLink` (server side), so another transport (shared memory, agents on
-other machines) replaces this module without touching agents, predictors, trainers or the model.
-Every wait has a timeout, so no side can hang on a peer that died or a run that is stopping.
+Everything agents and server exchange passes through the two ends of a transport: :class:`AgentTransport`
+(the agent's, picklable into an agent process) and :class:`ServerTransport` (the predictors', trainers'
+and run loop's). This module's :class:`ServerLink` and :class:`AgentLink` are the transport between local
+processes (pipes and queues); another transport (agents on other machines) implements the same two
+Protocols without touching agents, predictors, trainers or the model. Every wait has a timeout, so no
+side can hang on a peer that died or a run that is stopping.
 """
 
 from __future__ import annotations
@@ -14,7 +16,7 @@ import threading
 from dataclasses import dataclass
 from multiprocessing.connection import Connection, wait
 from multiprocessing.context import SpawnContext
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -45,8 +47,7 @@ class Rollout:
     prev_action: np.ndarray  # (T, actions) one-hot
     actions: np.ndarray  # (T,) int64
     rewards: np.ndarray  # (T,)
-    depth: np.ndarray  # (T, 64) int64, the depth label of each step's observation
-    position: np.ndarray  # (T,) int64
+    labels: dict[str, np.ndarray]  # auxiliary task name → (T, cells) int64, the labels of each step's observation
     versions: np.ndarray  # (T,) weights version of each step's prediction
     initial_state: State  # LSTM state before the first step
     bootstrap: float  # V of the state after the last step; 0 if the episode ended there
@@ -67,6 +68,42 @@ class EpisodeReport:
     max_displacement_m: float
     coverage_cells: int
     collided: bool
+
+
+class AgentTransport(Protocol):
+    """An agent's end of the traffic (``stop``: anything with ``is_set()``)."""
+
+    def predict(self, obs: Observation, state: State, stop: Any) -> Prediction | None:
+        """The policy, value and next state for the robots' stacked ``obs``; None once ``stop`` is set."""
+
+    def send_rollout(self, rollout: Rollout, stop: Any) -> bool:
+        """Hand in a rollout (waiting while the trainers are too far behind); False once ``stop`` is set."""
+
+    def report_episode(self, report: EpisodeReport) -> None: ...
+
+    def close(self) -> None:
+        """Let the agent exit: what is still queued goes soon or not at all."""
+
+
+class ServerTransport(Protocol):
+    """The server's end: one :class:`AgentTransport` per agent, and the requests, rollouts and episode
+    reports of all of them."""
+
+    def connect(self, key: int) -> AgentTransport:
+        """The end for a new agent; ``key`` is unique over the run (a replacement gets a new key)."""
+
+    def disconnect(self, key: int) -> None:
+        """Forget an agent: what it sends from now on is dropped."""
+
+    def requests(self, max_batch: int, timeout: float) -> list[tuple[int, Observation, State]]: ...
+
+    def reply(self, key: int, prediction: Prediction) -> None: ...
+
+    def rollout(self, timeout: float) -> Rollout | None: ...
+
+    def episodes(self) -> list[EpisodeReport]: ...
+
+    def close(self) -> None: ...
 
 
 class AgentLink:

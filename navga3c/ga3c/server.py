@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import copy
 import multiprocessing as mp
-import os
 import random
 import signal
 import threading
@@ -22,12 +21,14 @@ from typing import Any
 
 import torch
 
-from navga3c.ga3c.agent import run_agent
+from navga3c.ga3c.agent import AgentSpec
 from navga3c.ga3c.checkpoint import Checkpoints, load_weights
 from navga3c.ga3c.config import TrainConfig
-from navga3c.ga3c.link import ServerLink
+from navga3c.ga3c.launch import AgentHandle, AgentLauncher, ProcessLauncher
+from navga3c.ga3c.link import ServerLink, ServerTransport
 from navga3c.ga3c.stats import RunLog, Stats
 from navga3c.ga3c.workers import Predictor, SharedModel, Trainer, Worker
+from navga3c.model.aux_tasks import tasks_of
 from navga3c.sim.maps import load_map
 
 LOOP_SECONDS = 0.25
@@ -45,13 +46,6 @@ def resolve_device(name: str) -> torch.device:
     if device.type == "cuda" and not torch.cuda.is_available():
         raise ValueError(f"--device {name}: CUDA is not available on this machine; use --device cpu")
     return device
-
-
-@dataclass
-class AgentHandle:
-    key: int
-    process: Any
-    stop: Any
 
 
 @dataclass
@@ -83,9 +77,20 @@ class CountAdjuster:
 
 
 class GA3C:
-    """One training run in ``run_dir``; ``resume`` continues from its latest checkpoint."""
+    """One training run in ``run_dir``; ``resume`` continues from its latest checkpoint that loads.
 
-    def __init__(self, config: TrainConfig, run_dir: Path, resume: bool = False) -> None:
+    ``transport`` carries the agent ↔ server traffic and ``launcher`` starts the agents: by default pipes
+    and local processes (:class:`~navga3c.ga3c.link.ServerLink`, :class:`~navga3c.ga3c.launch.ProcessLauncher`).
+    """
+
+    def __init__(
+        self,
+        config: TrainConfig,
+        run_dir: Path,
+        resume: bool = False,
+        transport: ServerTransport | None = None,
+        launcher: AgentLauncher | None = None,
+    ) -> None:
         self.config, self.run_dir = config, run_dir
         self.device = resolve_device(config.device)
         load_map(config.map)  # a bad map is one clear error here, before any agent starts
@@ -105,9 +110,11 @@ class GA3C:
             self._next_key = payload["next_agent_key"]
             counters = {k: payload[k] for k in ("frames", "updates", "episodes", "seconds")}
         self.stats = Stats(**counters)
-        self._ctx = mp.get_context("spawn")
+        ctx = mp.get_context("spawn")
         # One waiting rollout per robot: when the trainers fall behind, agents wait instead of the policy lag growing.
-        self.link = ServerLink(self._ctx, rollout_capacity=config.robots_per_agent)
+        self.link = transport or ServerLink(ctx, rollout_capacity=config.robots_per_agent)
+        self.launcher = launcher or ProcessLauncher(ctx)
+        self.tasks = tasks_of(config.aux)
         self.agents: list[AgentHandle] = []
         self.predictors: list[Worker] = []
         self.trainers: list[Worker] = []
@@ -124,28 +131,15 @@ class GA3C:
     def _start_agent(self) -> AgentHandle:
         key = self._next_key
         self._next_key += 1
-        link = self.link.connect(key)
-        stop = self._ctx.Event()
         seed = self.config.seed * 100_003 + key * self.config.robots_per_agent  # robot i: seed + i
-        process = self._ctx.Process(
-            target=run_agent,
-            args=(key, seed, self.config, link, stop, os.getpid()),
-            name=f"navga3c-agent-{key}",
-            daemon=True,
-        )
-        process.start()
-        link.handed_over()
-        return AgentHandle(key, process, stop)
+        return self.launcher.start(AgentSpec(key, seed, self.config, self.tasks), self.link.connect(key))
 
     def _stop_agents(self, handles: list[AgentHandle]) -> None:
         for handle in handles:
-            handle.stop.set()
+            handle.request_stop()
         deadline = time.monotonic() + JOIN_SECONDS
         for handle in handles:
-            handle.process.join(timeout=max(0.0, deadline - time.monotonic()))
-            if handle.process.is_alive():
-                handle.process.kill()  # our own child, which did not stop in time
-                handle.process.join(timeout=JOIN_SECONDS)
+            handle.join(timeout=max(0.1, deadline - time.monotonic()))
             self.link.disconnect(handle.key)
 
     def _stop_threads(self, threads: list[Worker]) -> None:
@@ -188,14 +182,11 @@ class GA3C:
     def _replace_dead_agents(self, log: RunLog) -> None:
         with self._workers_lock:
             for i, handle in enumerate(self.agents):
-                if not handle.process.is_alive() and not handle.stop.is_set():
+                if not handle.alive() and not handle.stopping():
                     self._replace_agent(i, handle, log)
 
     def _replace_agent(self, i: int, handle: AgentHandle, log: RunLog) -> None:
-        log.console.print(
-            f"[red]agent {handle.key} (pid {handle.process.pid}) died with exit code {handle.process.exitcode};"
-            " starting a replacement[/red]"
-        )
+        log.console.print(f"[red]{handle.describe()}; starting a replacement[/red]")
         self.link.disconnect(handle.key)
         now = time.monotonic()
         self._restart_times = [t for t in self._restart_times if now - t < RESTART_WINDOW] + [now]

@@ -27,6 +27,7 @@ from torch.utils.tensorboard import SummaryWriter
 
 from navga3c.envs.metrics import EPISODE_METRICS
 from navga3c.ga3c.link import EpisodeReport
+from navga3c.model.aux_tasks import AUX_TASKS
 
 EPISODE_WINDOW = 20
 EPISODE_FIELDS = ("episode", "frames", "seconds", "agent", "reward", *EPISODE_METRICS)
@@ -161,9 +162,7 @@ class RunLog:
             ("policy_loss", "π"),
             ("value_loss", "V"),
             ("entropy", "H"),
-            ("d1_loss", "D1"),
-            ("d2_loss", "D2"),
-            ("p_loss", "P"),
+            *((f"{task.name}_loss", task.title) for task in AUX_TASKS.values()),
         ):
             if key in summary:
                 parts.append(f"{label} {summary[key]:.2f}")

@@ -120,6 +120,14 @@ class Batch:
     frames: int
 
 
+def _padded_labels(rollouts: list[Rollout], name: str, steps: int) -> np.ndarray:
+    first = rollouts[0].labels[name]
+    out = np.zeros((steps, len(rollouts), *first.shape[1:]), dtype=first.dtype)
+    for b, rollout in enumerate(rollouts):
+        out[: len(rollout), b] = rollout.labels[name]
+    return out
+
+
 def collate(rollouts: list[Rollout], device: torch.device) -> Batch:
     """Pad rollouts to the longest and stack them time-major; padding is zeros and masked out."""
     steps, count = max(len(r) for r in rollouts), len(rollouts)
@@ -142,8 +150,7 @@ def collate(rollouts: list[Rollout], device: torch.device) -> Batch:
         rewards=tensor(padded("rewards")),
         bootstrap=tensor(np.array([r.bootstrap for r in rollouts], dtype=np.float32)),
         mask=tensor(mask),
-        depth=tensor(padded("depth")),
-        position=tensor(padded("position")),
+        labels={name: tensor(_padded_labels(rollouts, name, steps)) for name in rollouts[0].labels},
     )
     return Batch(
         rgb=tensor(padded("rgb")),

@@ -1,8 +1,8 @@
 """A3C losses with GA3C's log(π + ε) and the supervised auxiliary cross-entropies scaled by β (paper §II-A).
 
 All tensors are time-major (T, B); ``mask`` is 1 on real steps and 0 on the padding of short rollouts.
-Every term is a mean over real steps (``reduction="mean"``) or, as GA3C has it, a sum (``"sum"``); depth
-losses are means over the 64 cells either way.
+Every term is a mean over real steps (``reduction="mean"``) or, as GA3C has it, a sum (``"sum"``); an
+auxiliary loss is the mean over its cells (64 for depth) either way, scaled by its task's β.
 """
 
 from __future__ import annotations
@@ -39,8 +39,7 @@ class Targets:
     rewards: torch.Tensor  # (T, B)
     bootstrap: torch.Tensor  # (B,) V of the state after each rollout's last step (0 if terminal)
     mask: torch.Tensor  # (T, B)
-    depth: torch.Tensor  # (T, B, 64) int64
-    position: torch.Tensor  # (T, B) int64
+    labels: dict[str, torch.Tensor]  # auxiliary task name → (T, B, cells) int64
 
 
 def nstep_returns(rewards: torch.Tensor, bootstrap: torch.Tensor, mask: torch.Tensor, gamma: float) -> torch.Tensor:
@@ -66,6 +65,14 @@ def _cross_entropy(logits: torch.Tensor, labels: torch.Tensor) -> torch.Tensor:
     return F.cross_entropy(logits.flatten(0, -2), labels.flatten(), reduction="none").view(labels.shape)
 
 
+def aux_loss(logits: torch.Tensor, labels: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """Cross-entropy and accuracy of (T, B, cells, classes) logits against (T, B, cells) labels, each the mean
+    over the cells, (T, B)."""
+    loss = _cross_entropy(logits, labels).mean(-1)
+    correct = (logits.argmax(-1) == labels).float().mean(-1)
+    return loss, correct
+
+
 def navga3c_loss(
     out: NetOutput, targets: Targets, aux: AuxWeights, config: LossConfig
 ) -> tuple[torch.Tensor, dict[str, float]]:
@@ -82,19 +89,10 @@ def navga3c_loss(
     value_loss = _reduce(advantage.pow(2), mask, reduction)
     total = policy_loss - config.entropy_beta * entropy + config.value_weight * value_loss
     parts = {"policy_loss": policy_loss.item(), "value_loss": value_loss.item(), "entropy": entropy.item()}
-    for name, logits, labels, beta in (
-        ("d1", out.d1, targets.depth, aux.d1),
-        ("d2", out.d2, targets.depth, aux.d2),
-        ("p", out.p, targets.position, aux.p),
-    ):
-        if logits is None:
-            continue
-        loss = _cross_entropy(logits, labels)
-        correct = (logits.argmax(-1) == labels).float()
-        if loss.dim() == 3:  # depth: mean over the 64 cells
-            loss, correct = loss.mean(-1), correct.mean(-1)
+    for name, logits in out.aux.items():
+        loss, correct = aux_loss(logits, targets.labels[name])
         loss = _reduce(loss, mask, reduction)
-        total = total + beta * loss
+        total = total + aux[name] * loss
         parts[f"{name}_loss"] = loss.item()
         parts[f"{name}_accuracy"] = _masked_mean(correct, mask).item()
     parts["total_loss"] = total.item()

@@ -6,7 +6,9 @@
                                                                                         ├─ D2 (fc 128 → 64 × 8)
                                                                                         └─ P  (fc 128 → 256)
 
-Inputs are time-major: (T, B, ...). The auxiliary heads exist only when their β is non-zero.
+Inputs are time-major: (T, B, ...). The auxiliary heads are made from their task specs
+(:mod:`navga3c.model.aux_tasks`) and exist only when their β is non-zero; each is an attribute named after
+its task (``net.d1``), so checkpoints name their weights ``d1.0.weight`` and so on.
 """
 
 from __future__ import annotations
@@ -16,12 +18,10 @@ from typing import NamedTuple
 import torch
 from torch import nn
 
-from navga3c.envs.signals import DEPTH_CLASSES, DEPTH_COLS, DEPTH_ROWS, POSITION_GRID
 from navga3c.model import LSTM1_SIZE, LSTM2_SIZE
+from navga3c.model.aux_tasks import AuxTask, tasks_of
 from navga3c.model.presets import AuxWeights
 
-DEPTH_CELLS = DEPTH_ROWS * DEPTH_COLS
-POSITIONS = POSITION_GRID * POSITION_GRID
 ENCODER_SIZE, AUX_HIDDEN = 256, 128
 
 
@@ -35,13 +35,11 @@ class LSTMState(NamedTuple):
 
 
 class NetOutput(NamedTuple):
-    """Per-step outputs, each (T, B, ...); auxiliary logits are None when the head is absent."""
+    """Per-step outputs, each (T, B, ...)."""
 
     logits: torch.Tensor  # (T, B, actions)
     value: torch.Tensor  # (T, B)
-    d1: torch.Tensor | None  # (T, B, 64, 8)
-    d2: torch.Tensor | None  # (T, B, 64, 8)
-    p: torch.Tensor | None  # (T, B, 256)
+    aux: dict[str, torch.Tensor]  # task name → (T, B, cells, classes), for each head (none with with_aux=False)
 
 
 def _aux_head(inputs: int, outputs: int) -> nn.Sequential:
@@ -58,7 +56,6 @@ class NavGA3CNet(nn.Module):
         aux: AuxWeights | None = None,
     ) -> None:
         super().__init__()
-        aux = aux or AuxWeights()
         self.num_actions = num_actions
         self.conv = nn.Sequential(
             nn.Conv2d(3, 16, kernel_size=8, stride=4), nn.ReLU(), nn.Conv2d(16, 32, kernel_size=4, stride=2), nn.ReLU()
@@ -72,9 +69,10 @@ class NavGA3CNet(nn.Module):
         self.lstm2 = nn.LSTM(ENCODER_SIZE + LSTM1_SIZE + velocity_size + num_actions, LSTM2_SIZE)
         self.policy = nn.Linear(LSTM2_SIZE, num_actions)
         self.value = nn.Linear(LSTM2_SIZE, 1)
-        self.d1 = _aux_head(ENCODER_SIZE, DEPTH_CELLS * DEPTH_CLASSES) if aux.d1 else None
-        self.d2 = _aux_head(LSTM2_SIZE, DEPTH_CELLS * DEPTH_CLASSES) if aux.d2 else None
-        self.p = _aux_head(LSTM2_SIZE, POSITIONS) if aux.p else None
+        self.aux_tasks: list[AuxTask] = tasks_of(aux or {})
+        sizes = {"encoder": ENCODER_SIZE, "lstm": LSTM2_SIZE}
+        for task in self.aux_tasks:
+            self.add_module(task.name, _aux_head(sizes[task.source], task.cells * task.classes))
 
     def initial_state(self, batch: int, device: torch.device | str | None = None) -> LSTMState:
         def zeros(size: int) -> torch.Tensor:
@@ -105,9 +103,11 @@ class NavGA3CNet(nn.Module):
         h1, c1, h2, c2 = (s.unsqueeze(0) for s in state)
         low, (h1, c1) = self.lstm1(torch.cat([features, prev_reward], dim=2), (h1, c1))
         top, (h2, c2) = self.lstm2(torch.cat([features, low, velocity, prev_action], dim=2), (h2, c2))
-        shape = (steps, batch, DEPTH_CELLS, DEPTH_CLASSES)
-        d1 = self.d1(features).view(shape) if with_aux and self.d1 is not None else None
-        d2 = self.d2(top).view(shape) if with_aux and self.d2 is not None else None
-        p = self.p(top) if with_aux and self.p is not None else None
-        output = NetOutput(self.policy(top), self.value(top).squeeze(-1), d1, d2, p)
+        aux = {}
+        if with_aux:
+            inputs = {"encoder": features, "lstm": top}
+            for task in self.aux_tasks:
+                head = getattr(self, task.name)
+                aux[task.name] = head(inputs[task.source]).view(steps, batch, task.cells, task.classes)
+        output = NetOutput(self.policy(top), self.value(top).squeeze(-1), aux)
         return output, LSTMState(h1[0], c1[0], h2[0], c2[0])

@@ -1,31 +1,24 @@
-"""The eight models of the paper's Table I: which auxiliary heads exist and their loss scales β.
+"""The eight models of the paper's Table I: the loss scale β of each supervised auxiliary task they train
+(:mod:`navga3c.model.aux_tasks`); a task without a β has no head.
 
 The paper prints D1P's second value under β_d2; a D1P model has no D2 head, so it is β_p.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Mapping
 
-
-@dataclass(frozen=True)
-class AuxWeights:
-    """β of each supervised auxiliary task; 0 means the head is not built."""
-
-    d1: float = 0.0
-    d2: float = 0.0
-    p: float = 0.0
-
+AuxWeights = Mapping[str, float]  # auxiliary task name → β
 
 PRESETS: dict[str, AuxWeights] = {
-    "none": AuxWeights(),
-    "d1": AuxWeights(d1=1.0),
-    "d2": AuxWeights(d2=1.0),
-    "p": AuxWeights(p=1.0),
-    "d1d2": AuxWeights(d1=10.0, d2=5.0),
-    "d1p": AuxWeights(d1=10.0, p=5.0),
-    "d2p": AuxWeights(d2=1.0, p=1.0),
-    "d1d2p": AuxWeights(d1=10.0, d2=3.33, p=3.33),
+    "none": {},
+    "d1": {"d1": 1.0},
+    "d2": {"d2": 1.0},
+    "p": {"p": 1.0},
+    "d1d2": {"d1": 10.0, "d2": 5.0},
+    "d1p": {"d1": 10.0, "p": 5.0},
+    "d2p": {"d2": 1.0, "p": 1.0},
+    "d1d2p": {"d1": 10.0, "d2": 3.33, "p": 3.33},
 }
 
 PAPER_NAMES = {

@@ -14,6 +14,16 @@ from __future__ import annotations
 
 import importlib.util
 
+# The port plan of ROS multimaster: robot n of a run gets its master on the first free port from
+# DEFAULT_BASE_PORT + PORTS_PER_ROBOT · n (not ROS's 11311, which a user's roscore may hold).
+DEFAULT_BASE_PORT = 11411
+PORTS_PER_ROBOT = 10
+
+
+def robot_base_port(robot: int, base_port: int = DEFAULT_BASE_PORT) -> int:
+    """The first port tried for the master of robot number ``robot`` of a run."""
+    return base_port + PORTS_PER_ROBOT * robot
+
 
 class RosError(RuntimeError):
     """A ROS master, simulator node or topic that does not answer as it should; the message says which."""

@@ -1,4 +1,4 @@
-"""``navga3c ros-sim``, ``navga3c ros-drive`` and ``navga3c bench ros`` (registered in :mod:`navga3c.cli`).
+"""``navga3c ros-sim`` and ``navga3c ros-drive`` (registered in :mod:`navga3c.cli`).
 
 Nothing here imports rospy at import time, so ``navga3c --help`` works without ROS.
 """
@@ -77,16 +77,3 @@ def ros_drive(
         f"drove {result.steps} steps, {result.distance:.2f} m, reward {sum(result.rewards):.2f}"
         + (", stopped at a wall" if result.collided else "")
     )
-
-
-def bench_ros(
-    image_size: Annotated[int, typer.Option(help="camera image side in pixels")] = 84,
-    processes: Annotated[int, typer.Option(help="environment processes (ROS: one master each)")] = 3,
-    seconds: Annotated[float, typer.Option(help="duration of each run")] = 10.0,
-    base_port: Annotated[int, typer.Option(help="first port tried for the masters")] = 11411,
-    json_path: JsonOption = None,
-) -> None:
-    """Steps/s over ROS (one master per env) against the embedded env, same processes, in one run."""
-    from navga3c.bench.ros_bench import main
-
-    main(json_path, image_size=image_size, processes=processes, seconds=seconds, base_port=base_port)

@@ -30,9 +30,9 @@ from typing import Any
 
 import gymnasium as gym
 
-from navga3c.envs.nav_env import make_sim_config
+from navga3c.envs.nav_env import SeparateRobots, make_sim_config
 from navga3c.lifetime import die_with_parent
-from navga3c.ros import RosError
+from navga3c.ros import DEFAULT_BASE_PORT, RosError, robot_base_port
 from navga3c.ros.env import RosNavEnv
 from navga3c.ros.interface import Topics
 from navga3c.ros.master import MasterClient, master_uri, ros_environ
@@ -40,7 +40,6 @@ from navga3c.ros.sim_node import READY_PARAM, SimNodeSpec
 from navga3c.sim.maps import load_map
 from navga3c.sim.scene import SimConfig
 
-DEFAULT_BASE_PORT = 11411  # not ROS's 11311, to leave a user's roscore alone
 MAX_PORT_TRIES = 50
 STOP_TIMEOUT = 5.0
 
@@ -318,3 +317,10 @@ class ManagedRosEnv(gym.Wrapper):
             self.env.close()
         finally:
             self.ros.close()
+
+
+def ros_fleet(robots: int, first: int, map: str, **env_options: Any) -> SeparateRobots:
+    """The ``ros`` simulator backend (:mod:`navga3c.envs.fleets`): robots ``first`` … each a simulator behind
+    its own ROS master (the paper's ROS multimaster), each restarted on a fresh master if it dies."""
+    ports = [robot_base_port(first + i) for i in range(robots)]
+    return SeparateRobots([ManagedRosEnv(map, base_port=port, **env_options) for port in ports])

@@ -1,0 +1,84 @@
+"""Where agents run: a launcher starts an agent (:func:`navga3c.ga3c.agent.run_agent` with its
+:class:`~navga3c.ga3c.agent.AgentSpec` and its end of the transport) and gives the server a handle to
+watch and stop it. :class:`ProcessLauncher` runs each agent as a local process (spawned, so it has its
+own OpenGL context and no copy of the server's threads); a launcher for other machines implements the
+same two Protocols.
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import os
+from multiprocessing.context import SpawnContext
+from typing import Any, Protocol
+
+from navga3c.ga3c.agent import AgentSpec, run_agent
+from navga3c.ga3c.link import AgentTransport
+
+
+class AgentHandle(Protocol):
+    key: int
+
+    def alive(self) -> bool: ...
+
+    def stopping(self) -> bool:
+        """Whether it was asked to stop."""
+
+    def request_stop(self) -> None: ...
+
+    def join(self, timeout: float) -> bool:
+        """Wait up to ``timeout`` for it to end; True if it has, else it is killed (it is ours)."""
+
+    def describe(self) -> str:
+        """Who it is and how it ended, for the log."""
+
+
+class AgentLauncher(Protocol):
+    def start(self, spec: AgentSpec, link: AgentTransport) -> AgentHandle: ...
+
+
+class ProcessHandle:
+    def __init__(self, key: int, process: Any, stop: Any) -> None:
+        self.key, self.process, self._stop = key, process, stop
+
+    @property
+    def pid(self) -> int | None:
+        return self.process.pid
+
+    def alive(self) -> bool:
+        return self.process.is_alive()
+
+    def stopping(self) -> bool:
+        return self._stop.is_set()
+
+    def request_stop(self) -> None:
+        self._stop.set()
+
+    def join(self, timeout: float) -> bool:
+        self.process.join(timeout=timeout)
+        if self.process.is_alive():
+            self.process.kill()  # our own child, which did not stop in time
+            self.process.join(timeout=timeout)
+            return False
+        return True
+
+    def describe(self) -> str:
+        return f"agent {self.key} (pid {self.process.pid}) exited with code {self.process.exitcode}"
+
+
+class ProcessLauncher:
+    """Each agent a spawned local process that dies with the server (``PR_SET_PDEATHSIG``)."""
+
+    def __init__(self, ctx: SpawnContext | None = None) -> None:
+        self.ctx = ctx or mp.get_context("spawn")
+
+    def start(self, spec: AgentSpec, link: AgentTransport) -> ProcessHandle:
+        stop = self.ctx.Event()
+        process = self.ctx.Process(
+            target=run_agent, args=(spec, link, stop, os.getpid()), name=f"navga3c-agent-{spec.key}", daemon=True
+        )
+        process.start()
+        handed_over = getattr(link, "handed_over", None)
+        if handed_over is not None:  # a pipe's sending end now lives in the agent process only
+            handed_over()
+        return ProcessHandle(spec.key, process, stop)

@@ -1,0 +1,56 @@
+"""A new auxiliary task is one spec: registered in one place, it gets a head, a loss, rollout labels, an
+evaluation metric, a logged loss and a Table I column, through a real training run."""
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+from navga3c.experiments.table1 import table_columns
+from navga3c.ga3c.config import TrainConfig
+from navga3c.ga3c.evaluate import evaluate
+from navga3c.ga3c.server import GA3C
+from navga3c.ga3c.stats import RunLog
+from navga3c.model import presets
+from navga3c.model.aux_tasks import AUX_TASKS, AuxTask, register_aux_task
+
+HEADINGS = 8
+
+
+def heading_label(info: dict) -> np.ndarray:
+    """The robot's heading in eighths of a turn: a toy task the encoder can learn from the wall colours."""
+    yaw = float(info["pose"][2]) % (2 * math.pi)
+    return np.array([int(yaw / (2 * math.pi) * HEADINGS) % HEADINGS], dtype=np.int64)
+
+
+HEADING = AuxTask("heading", "HD", heading_label, 1, HEADINGS, "encoder", "heading_accuracy", "heading acc")
+
+
+@pytest.fixture
+def heading_task(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setitem(AUX_TASKS, "heading", HEADING)
+    monkeypatch.setitem(presets.PRESETS, "heading", {"heading": 2.0})
+
+
+def test_a_task_registered_in_one_place_is_trained_evaluated_and_logged(heading_task: None, tmp_path: Path):
+    with pytest.raises(ValueError, match="already registered"):
+        register_aux_task(AuxTask("heading", "X", heading_label, 2, 3, "lstm", "x", "x"))
+    run = tmp_path / "run"
+    config = TrainConfig(model="heading", frames=800, image_size=32, agents=1, robots_per_agent=4, unroll=10,
+                         max_steps=60, log_every=0.5, random_start=True)  # fmt: skip
+    ga3c = GA3C(config, run)
+    initial = {k: v.clone() for k, v in ga3c.shared.net.heading.state_dict().items()}
+    assert "frame budget" in ga3c.run()
+    trained = ga3c.shared.net.heading.state_dict()
+    assert any(not torch.equal(initial[k], trained[k]) for k in initial), "the head was trained"
+    assert {"heading_loss", "heading_accuracy"} <= set(ga3c.stats.losses)
+    line = RunLog(tmp_path / "log", 1, ga3c.stats).line({"fps": 0, "pps": 0, "tps": 0}, ga3c.stats.summary())
+    assert "| HD " in line, "on the progress line"
+    tags = EventAccumulator(str(run / "tensorboard")).Reload().Tags()["scalars"]
+    assert "heading_loss" in tags, "in TensorBoard"
+    metrics = evaluate(run, episodes=2, write=False)
+    assert 0 <= metrics["heading_accuracy"] <= 1
+    assert table_columns()["eval_heading_accuracy"] == "heading acc"

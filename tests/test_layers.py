@@ -1,0 +1,43 @@
+"""The package's layers, from its import graph (every import, at module level or inside a function)."""
+
+import ast
+from pathlib import Path
+
+import navga3c
+
+PACKAGE = Path(navga3c.__file__).parent
+FORBIDDEN = {  # layer → layers it must not import
+    "ga3c": {"ros", "bench", "experiments"},
+    "ros": {"bench", "experiments"},
+    "envs": {"ga3c", "ros", "bench", "experiments", "model"},
+    "sim": {"envs", "ga3c", "ros", "bench", "experiments", "model"},
+    "model": {"ga3c", "ros", "bench", "experiments"},
+}
+
+
+def imported_layers(path: Path) -> set[str]:
+    layers = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        names = [a.name for a in node.names] if isinstance(node, ast.Import) else []
+        if isinstance(node, ast.ImportFrom) and node.module:
+            names = [node.module]
+        for name in names:
+            parts = name.split(".")
+            if parts[0] == "navga3c" and len(parts) > 1:
+                layers.add(parts[1])
+    return layers
+
+
+def test_no_layer_imports_one_above_it():
+    found = []
+    for layer, forbidden in FORBIDDEN.items():
+        for path in sorted((PACKAGE / layer).rglob("*.py")):
+            for bad in imported_layers(path) & forbidden:
+                found.append(f"{path.relative_to(PACKAGE)} imports navga3c.{bad}")
+    assert not found, "\n".join(found)
+
+
+def test_the_check_sees_function_level_imports(tmp_path: Path):
+    module = tmp_path / "m.py"
+    module.write_text("def f():\n    from navga3c.ros.launcher import ros_fleet\n    import navga3c.bench.report\n")
+    assert imported_layers(module) == {"ros", "bench"}
