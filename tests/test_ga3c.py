@@ -220,7 +220,7 @@ def test_bad_config_values_are_refused():
 
 def test_reward_and_named_settings_are_part_of_the_saved_config(tmp_path: Path):
     config = TrainConfig(**merged(settings("paper"), {"reward": {"kind": "path"}}, {"reward": {"novelty_cell": 0.5}}))
-    assert config.optimizer == "ga3c-rmsprop" and config.loss_reduction == "sum"
+    assert config.optimizer == "ga3c-rmsprop" and config.loss.reduction == "sum"
     assert config.reward.kind == "path" and config.reward.novelty_cell == 0.5, "nested fields merge one by one"
     config.save(tmp_path / "config.yaml")
     assert TrainConfig.load(tmp_path / "config.yaml") == config

@@ -1,6 +1,8 @@
 """The package's layers, from its import graph (every import, at module level or inside a function)."""
 
 import ast
+import subprocess
+import sys
 from pathlib import Path
 
 import navga3c
@@ -41,3 +43,9 @@ def test_the_check_sees_function_level_imports(tmp_path: Path):
     module = tmp_path / "m.py"
     module.write_text("def f():\n    from navga3c.ros.launcher import ros_fleet\n    import navga3c.bench.report\n")
     assert imported_layers(module) == {"ros", "bench"}
+
+
+def test_agent_processes_need_no_pytorch():
+    """An agent process imports the agent, its launcher and the config; PyTorch stays out (memory, start-up)."""
+    code = "import sys, navga3c.ga3c.agent, navga3c.ga3c.launch; sys.exit('torch' in sys.modules)"
+    assert subprocess.run([sys.executable, "-c", code]).returncode == 0

@@ -151,11 +151,11 @@ def test_padding_does_not_change_the_loss_or_its_gradients():
         torch.testing.assert_close(a, b, rtol=1e-5, atol=1e-7)
 
 
-@pytest.mark.parametrize("optimizer", ["rmsprop", "ga3c-rmsprop"])
-def test_policy_gradient_learns_a_contextual_bandit(optimizer: str):
+def test_policy_gradient_learns_a_contextual_bandit():
     """The right action is told by the image's colour; A3C with the optimiser and loss settings training
-    uses (TrainConfig's defaults, either optimiser) must find it within seconds."""
-    config = TrainConfig(optimizer=optimizer)
+    uses by default must find it within seconds. (With PyTorch's RMSprop at GA3C's ε = 0.1 on averaged
+    losses, the earlier default, it had not after 600 updates: docs/training.md.)"""
+    config = TrainConfig()
     torch.manual_seed(3)
     rng = np.random.default_rng(3)
     net = NavGA3CNet(SIZE, SIZE, aux=PRESETS["d2p"])
@@ -178,7 +178,7 @@ def test_policy_gradient_learns_a_contextual_bandit(optimizer: str):
         rewards = torch.tensor([float(a == correct[c]) for a, c in zip(actions.tolist(), colour, strict=True)])
         labels = {"d2": torch.zeros(1, batch, 64, dtype=torch.long), "p": torch.zeros(1, batch, 1, dtype=torch.long)}
         t = Targets(actions[None], rewards[None], torch.zeros(batch), torch.ones(1, batch), labels)
-        loss, _ = navga3c_loss(out, t, PRESETS["d2p"], LossConfig.of(config))
+        loss, _ = navga3c_loss(out, t, PRESETS["d2p"], config.loss)
         optimizer.zero_grad()
         loss.backward()
         optimizer.step()

@@ -55,7 +55,7 @@ class AgentSpec:
             config.robots_per_agent,
             self.first_robot,
             config.map,
-            image_size=config.image_size,
+            sim=config.sim,
             max_steps=config.max_steps,
             random_start=config.random_start,
             reward=config.reward,

@@ -15,14 +15,16 @@ GA3C's TRAINING_MIN_BATCH_SIZE does: a trainer concatenates whole rollouts until
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any
 
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, field_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
+from navga3c.envs.fleets import backends
 from navga3c.envs.signals import RewardConfig
-from navga3c.model.optim import OptimizerName
 from navga3c.model.presets import PRESETS, AuxWeights, preset
+from navga3c.model.settings import LossConfig, OptimizerName
+from navga3c.sim.scene import SimConfig
 
 # Named groups of learning settings; a run's config.yaml records the values, not the name.
 SETTINGS: dict[str, dict[str, Any]] = {
@@ -31,7 +33,7 @@ SETTINGS: dict[str, dict[str, Any]] = {
     # summed over the batch, lr 0.0005, batches of at least 50 frames.
     "paper": {
         "optimizer": "ga3c-rmsprop",
-        "loss_reduction": "sum",
+        "loss": {"reduction": "sum"},
         "lr": 5e-4,
         "rmsprop_alpha": 0.99,
         "rmsprop_eps": 0.1,
@@ -61,45 +63,45 @@ def settings(name: str) -> dict[str, Any]:
 
 
 class TrainConfig(BaseModel):
+    """Everything a training run is made of, saved as the run's ``config.yaml``: the task (map, episodes,
+    ``sim`` and ``reward``), the model, GA3C's counts, the budget, the ``loss`` and the optimiser."""
+
     model_config = ConfigDict(extra="forbid", validate_assignment=True)
 
     model: str = Field("d2p", description="Table I preset: " + ", ".join(PRESETS))
-    map: str = Field("corridor", description="shipped map name or map file path")
+    map: str = Field("corridor", description="shipped map name or map .yaml path")
     image_size: int = Field(84, ge=16, le=256, description="square camera image side in pixels")
     max_steps: int = Field(2000, ge=1, description="episode step limit (2,000 steps of 0.1 s: 40 m)")
     random_start: bool = Field(False, description="start episodes at random clear poses instead of the map start")
-    backend: Literal["embedded", "ros"] = Field("embedded", description="simulator in-process or behind ROS")
+    backend: str = Field("embedded", description="simulator backend: embedded (in-process) or ros (one master each)")
+    sim: SimConfig = Field(default_factory=SimConfig, description="simulator, camera and lidar (size: image_size)")
     reward: RewardConfig = Field(default_factory=RewardConfig, description="terms and weights of the reward")
 
     agents: int = Field(3, ge=1, le=64, description="agent processes")
     robots_per_agent: int = Field(8, ge=1, le=64, description="robots (environments) each agent process drives")
-    predictors: int = Field(1, ge=1, le=16)
-    trainers: int = Field(1, ge=1, le=16)
+    predictors: int = Field(1, ge=1, le=16, description="predictor threads")
+    trainers: int = Field(1, ge=1, le=16, description="trainer threads")
     dynamic: bool = Field(False, description="GA3C's dynamic adjustment of the three counts")
     adjust_period: float = Field(20.0, gt=0, description="seconds between dynamic adjustments")
 
-    frames: int = Field(2_000_000, ge=1, description="budget of environment frames")
+    frames: int = Field(2_000_000, ge=1, description="frame budget")
     time_limit: float | None = Field(None, gt=0, description="stop after this many seconds of wall-clock time")
     unroll: int = Field(20, ge=1, le=200, description="steps per rollout (t_max)")
     train_batch: int = Field(50, ge=1, description="minimum frames per optimiser step")
     predict_batch: int | None = Field(None, ge=1, description="most requests per prediction batch (default: agents)")
 
-    gamma: float = Field(0.99, gt=0, le=1)
-    entropy_beta: float = Field(0.001, ge=0)
-    value_weight: float = Field(0.5, ge=0)
-    log_epsilon: float = Field(1e-6, gt=0)
-    loss_reduction: Literal["mean", "sum"] = Field("mean", description="losses averaged or summed (GA3C) over steps")
+    loss: LossConfig = Field(default_factory=LossConfig, description="discount, loss weights and reduction")
     optimizer: OptimizerName = Field("rmsprop", description="rmsprop (PyTorch's) or ga3c-rmsprop (TensorFlow's)")
-    lr: float = Field(5e-4, gt=0)
-    rmsprop_alpha: float = Field(0.99, gt=0, lt=1)
-    rmsprop_eps: float = Field(0.1, gt=0)
-    grad_clip: float = Field(40.0, gt=0)
+    lr: float = Field(5e-4, gt=0, description="learning rate")
+    rmsprop_alpha: float = Field(0.99, gt=0, lt=1, description="RMSProp decay of the mean square")
+    rmsprop_eps: float = Field(1e-5, gt=0, description="RMSProp ε (GA3C's 0.1 in the paper settings)")
+    grad_clip: float = Field(40.0, gt=0, description="largest gradient norm")
 
-    seed: int = 0
-    device: str = "cpu"
+    seed: int = Field(0, description="random seed")
+    device: str = Field("cpu", description="torch device: cpu, cuda, cuda:1")
     torch_threads: int = Field(1, ge=1, description="intra-op threads of the predictors and trainers")
     checkpoint_every: float = Field(300.0, gt=0, description="seconds between checkpoints")
-    keep_checkpoints: int = Field(3, ge=1)
+    keep_checkpoints: int = Field(3, ge=1, description="checkpoints kept")
     log_every: float = Field(10.0, gt=0, description="seconds between TensorBoard points")
 
     @field_validator("model")
@@ -107,6 +109,28 @@ class TrainConfig(BaseModel):
     def _known_preset(cls, name: str) -> str:
         preset(name)
         return name
+
+    @field_validator("backend")
+    @classmethod
+    def _known_backend(cls, name: str) -> str:
+        if name not in backends():
+            raise ValueError(f"unknown simulator backend {name!r}: choose one of {', '.join(backends())}")
+        return name
+
+    @model_validator(mode="before")
+    @classmethod
+    def _camera_from_image_size(cls, data: Any) -> Any:
+        """The simulator's camera is ``image_size`` square: filled in, or refused where ``sim`` says otherwise."""
+        if not isinstance(data, dict):
+            return data
+        size = data.get("image_size", cls.model_fields["image_size"].default)
+        sim = data.get("sim") or {}
+        sim = sim.model_dump() if isinstance(sim, SimConfig) else dict(sim)
+        for key in ("image_height", "image_width"):
+            if sim.get(key, size) != size:
+                raise ValueError(f"sim.{key} is {sim[key]} but image_size is {size}: set the camera with image_size")
+            sim[key] = size
+        return {**data, "sim": sim}
 
     @property
     def aux(self) -> AuxWeights:
@@ -123,7 +147,29 @@ class TrainConfig(BaseModel):
     def load(cls, path: Path) -> TrainConfig:
         if not path.is_file():
             raise FileNotFoundError(f"{path}: no training config (is this a run folder?)")
-        fields = yaml.safe_load(path.read_text())
-        # Runs saved before the reward was part of the config all trained with the path reward.
-        fields.setdefault("reward", {"kind": "path"})
-        return cls(**fields)
+        return cls(**upgraded(yaml.safe_load(path.read_text())))
+
+
+_LEGACY_LOSS_FIELDS = {"gamma": "gamma", "entropy_beta": "entropy_beta", "value_weight": "value_weight",
+                       "log_epsilon": "log_epsilon", "loss_reduction": "reduction"}  # fmt: skip
+
+
+def upgraded(fields: dict[str, Any]) -> dict[str, Any]:
+    """The fields of a ``config.yaml`` written by an earlier version, in today's layout: loss settings move
+    into ``loss``, and a run saved before the reward was part of the config trained with the path reward."""
+    fields = dict(fields)
+    loss = dict(fields.pop("loss", None) or {})
+    for old, new in _LEGACY_LOSS_FIELDS.items():
+        if old in fields:
+            loss[new] = fields.pop(old)
+    fields["loss"] = loss
+    fields.setdefault("reward", {"kind": "path"})
+    return fields
+
+
+def upper_bound(field: str) -> int:
+    """The largest value ``TrainConfig`` allows for an integer ``field``."""
+    for constraint in TrainConfig.model_fields[field].metadata:
+        if hasattr(constraint, "le"):
+            return int(constraint.le)
+    raise ValueError(f"TrainConfig.{field} has no upper bound")

@@ -354,7 +354,7 @@ def evaluate(
         seed,
         {"policy": policy, "model": config.model},
         map=map or config.map,
-        image_size=config.image_size,
+        sim=config.sim,
         max_steps=max_steps or config.max_steps,
         random_start=config.random_start if random_start is None else random_start,
         reward=reward or config.reward,

@@ -23,7 +23,7 @@ import torch
 
 from navga3c.ga3c.agent import AgentSpec
 from navga3c.ga3c.checkpoint import Checkpoints, load_weights
-from navga3c.ga3c.config import TrainConfig
+from navga3c.ga3c.config import TrainConfig, upper_bound
 from navga3c.ga3c.launch import AgentHandle, AgentLauncher, ProcessLauncher
 from navga3c.ga3c.link import ServerLink, ServerTransport
 from navga3c.ga3c.stats import RunLog, Stats
@@ -34,7 +34,7 @@ from navga3c.sim.maps import load_map
 LOOP_SECONDS = 0.25
 JOIN_SECONDS = 5.0
 RESTART_WINDOW, MAX_RESTARTS_IN_WINDOW = 60.0, 10  # more agent deaths than this in a minute end the run
-MAX_COUNTS = {"agents": 32, "predictors": 8, "trainers": 8}
+MAX_COUNTS = {name: upper_bound(name) for name in ("agents", "predictors", "trainers")}
 
 
 class TrainingError(RuntimeError):

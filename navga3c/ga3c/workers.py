@@ -21,7 +21,7 @@ import torch
 from navga3c.ga3c.config import TrainConfig
 from navga3c.ga3c.link import OBSERVATION_KEYS, Prediction, Rollout, ServerLink
 from navga3c.ga3c.stats import Stats
-from navga3c.model.losses import LossConfig, Targets, navga3c_loss
+from navga3c.model.losses import Targets, navga3c_loss
 from navga3c.model.network import LSTMState, NavGA3CNet
 from navga3c.model.optim import make_optimizer
 from navga3c.model.presets import AuxWeights
@@ -177,7 +177,7 @@ class Trainer(Worker):
         super().__init__(name, on_error)
         self.shared, self.link, self.stats = shared, link, stats
         self.train_batch, self.grad_clip = config.train_batch, config.grad_clip
-        self.loss_config = LossConfig.of(config)
+        self.loss_config = config.loss
 
     def step(self) -> None:
         rollouts: list[Rollout] = []

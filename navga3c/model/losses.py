@@ -8,27 +8,13 @@ auxiliary loss is the mean over its cells (64 for depth) either way, scaled by i
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Literal
 
 import torch
 import torch.nn.functional as F
 
 from navga3c.model.network import NetOutput
 from navga3c.model.presets import AuxWeights
-
-
-@dataclass(frozen=True)
-class LossConfig:
-    gamma: float = 0.99
-    entropy_beta: float = 0.001
-    value_weight: float = 0.5
-    log_epsilon: float = 1e-6
-    reduction: Literal["mean", "sum"] = "mean"
-
-    @classmethod
-    def of(cls, config: Any) -> LossConfig:
-        """The loss settings of a training config."""
-        return cls(config.gamma, config.entropy_beta, config.value_weight, config.log_epsilon, config.loss_reduction)
+from navga3c.model.settings import LossConfig
 
 
 @dataclass

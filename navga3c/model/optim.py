@@ -7,17 +7,16 @@
 - ``ga3c-rmsprop``: TensorFlow's RMSProp as GA3C ran it, ``ms ← αms + (1−α)g²``,
   ``θ ← θ − lr·g / √(ms + ε)``, ``ms`` starting at 1, so steps start near lr·g/√1.1 and grow where
   gradients stay small. GA3C also sums its losses over the batch where this project averages them: the
-  ``loss_reduction`` setting (``sum``) gives that half.
+  ``loss.reduction`` setting (``sum``) gives that half.
 """
 
 from __future__ import annotations
 
 from collections.abc import Iterable
-from typing import Literal
 
 import torch
 
-OptimizerName = Literal["rmsprop", "ga3c-rmsprop"]
+from navga3c.model.settings import OptimizerName
 
 
 class GA3CRMSprop(torch.optim.Optimizer):

@@ -63,8 +63,7 @@ def load_policy(run_dir: Path, device: str = "cpu") -> TrainedPolicy:
             out, state = net(*batch_tensors([obs], device), state)
         return int(out.logits[0, 0].argmax()), state
 
-    sim = SimConfig(image_width=config.image_size, image_height=config.image_size)
-    return TrainedPolicy(policy, net.initial_state(1, device), sim=sim, reward=config.reward)
+    return TrainedPolicy(policy, net.initial_state(1, device), sim=config.sim, reward=config.reward)
 
 
 @dataclass

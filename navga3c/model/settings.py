@@ -1,0 +1,22 @@
+"""Learning settings that need no PyTorch (agent processes read the config without importing it): the
+loss's settings and the names of the optimisers (:mod:`navga3c.model.losses`, :mod:`navga3c.model.optim`)."""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+OptimizerName = Literal["rmsprop", "ga3c-rmsprop"]
+
+
+class LossConfig(BaseModel):
+    """The A3C loss's settings (the paper gives none; each is a documented choice, docs/training.md)."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    gamma: float = Field(0.99, gt=0, le=1, description="discount of the n-step returns")
+    entropy_beta: float = Field(0.001, ge=0, description="weight of the entropy bonus")
+    value_weight: float = Field(0.5, ge=0, description="weight of the value loss")
+    log_epsilon: float = Field(1e-6, gt=0, description="ε of GA3C's log(π + ε)")
+    reduction: Literal["mean", "sum"] = Field("mean", description="each term averaged or summed (GA3C) over steps")
