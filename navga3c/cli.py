@@ -57,7 +57,7 @@ def bench_train(
     warmup: Annotated[float, typer.Option(help="seconds of each training run before measuring")] = 20.0,
     try_counts: Annotated[
         list[str] | None,
-        typer.Option("--try", help="more counts to run, AGENTS,PREDICTORS,TRAINERS[,ROBOTS] (repeatable)"),
+        typer.Option("--try", help="more counts to run, AGENTS,PREDICTORS,TRAINERS or A,P,T,ROBOTS (repeatable)"),
     ] = None,
     json_path: JsonOption = None,
 ) -> None:
@@ -108,22 +108,30 @@ def _parse_sets(items: list[str] | None) -> dict[str, Any]:
     return fields
 
 
+def _field_help(name: str) -> str:
+    """A ``train`` option's help: the config field's description and default."""
+    from navga3c.ga3c.config import TrainConfig
+
+    field = TrainConfig.model_fields[name]
+    return f"{field.description} (default: {field.default})"
+
+
 @app.command()
 def train(
-    model: Annotated[str | None, typer.Option(help="Table I preset: none d1 d2 p d1d2 d1p d2p d1d2p [d2p]")] = None,
-    map: Annotated[str | None, typer.Option(help="shipped map name or map .yaml path [corridor]")] = None,
-    frames: Annotated[int | None, typer.Option(help="frame budget [2000000]")] = None,
+    model: Annotated[str | None, typer.Option(help=_field_help("model"))] = None,
+    map: Annotated[str | None, typer.Option(help=_field_help("map"))] = None,
+    frames: Annotated[int | None, typer.Option(help=_field_help("frames"))] = None,
     minutes: Annotated[float | None, typer.Option(help="wall-clock limit in minutes")] = None,
-    agents: Annotated[int | None, typer.Option(help="agent processes [3]")] = None,
-    predictors: Annotated[int | None, typer.Option(help="predictor threads [1]")] = None,
-    trainers: Annotated[int | None, typer.Option(help="trainer threads [1]")] = None,
-    robots: Annotated[int | None, typer.Option(help="robots per agent process [8]")] = None,
-    dynamic: Annotated[bool | None, typer.Option(help="GA3C's dynamic adjustment of the counts")] = None,
-    image_size: Annotated[int | None, typer.Option(help="square camera image side [84]")] = None,
-    seed: Annotated[int | None, typer.Option(help="random seed [0]")] = None,
-    device: Annotated[str | None, typer.Option(help="torch device: cpu, cuda, cuda:1 [cpu]")] = None,
-    backend: Annotated[str | None, typer.Option(help="embedded or ros [embedded]")] = None,
-    run_dir: Annotated[Path | None, typer.Option(help="run folder [runs/<model>-<map>-s<seed>-<time>]")] = None,
+    agents: Annotated[int | None, typer.Option(help=_field_help("agents"))] = None,
+    predictors: Annotated[int | None, typer.Option(help=_field_help("predictors"))] = None,
+    trainers: Annotated[int | None, typer.Option(help=_field_help("trainers"))] = None,
+    robots: Annotated[int | None, typer.Option(help=_field_help("robots_per_agent"))] = None,
+    dynamic: Annotated[bool | None, typer.Option(help=_field_help("dynamic"))] = None,
+    image_size: Annotated[int | None, typer.Option(help=_field_help("image_size"))] = None,
+    seed: Annotated[int | None, typer.Option(help=_field_help("seed"))] = None,
+    device: Annotated[str | None, typer.Option(help=_field_help("device"))] = None,
+    backend: Annotated[str | None, typer.Option(help=_field_help("backend"))] = None,
+    run_dir: Annotated[Path | None, typer.Option(help="run folder (default: runs/MODEL-MAP-sSEED-TIME)")] = None,
     resume: Annotated[Path | None, typer.Option(help="continue the run in this folder")] = None,
     settings: Annotated[
         str | None, typer.Option(help="named learning settings: default, or paper (GA3C's RMSProp, summed losses)")
@@ -132,7 +140,10 @@ def train(
         list[str] | None, typer.Option("--set", help="any other config field, KEY=VALUE (see docs/training.md)")
     ] = None,
 ) -> None:
-    """Train NavGA3C with GA3C (default: the paper's best model d2p; 3 agents of 8 robots, 1 predictor, 1 trainer)."""
+    """Train NavGA3C with GA3C (default: the paper's best model d2p; 3 agents of 8 robots, 1 predictor, 1 trainer).
+
+    Every field of the config (docs/training.md) can be set with --set KEY=VALUE, nested ones as
+    --set reward.kind=path or --set loss.entropy_beta=0.01."""
     import time
 
     from pydantic import ValidationError
@@ -140,6 +151,7 @@ def train(
     from navga3c.ga3c.checkpoint import CheckpointError
     from navga3c.ga3c.config import TrainConfig, merged
     from navga3c.ga3c.config import settings as named_settings
+    from navga3c.ga3c.run_folder import RunFolder
     from navga3c.ga3c.server import GA3C, TrainingError
 
     given = {
@@ -155,7 +167,7 @@ def train(
         )
         if resume is not None:
             folder = resume
-            config = TrainConfig(**merged(TrainConfig.load(folder / "config.yaml").model_dump(), overrides))
+            config = TrainConfig(**merged(TrainConfig.load(RunFolder(folder).config).model_dump(), overrides))
         else:
             config = TrainConfig(**overrides)
             stamp = time.strftime("%Y%m%d-%H%M%S")
@@ -176,9 +188,9 @@ def eval_(
     baseline: Annotated[
         str | None, typer.Option(help="drive a scripted baseline instead: random, spin, straight, wall-follower")
     ] = None,
-    map: Annotated[str | None, typer.Option(help="map name or .yaml path [the run's; corridor for a baseline]")] = None,
-    max_steps: Annotated[int | None, typer.Option(help="episode step limit [the run's; 2000 for a baseline]")] = None,
-    random_start: Annotated[bool | None, typer.Option(help="random start poses [as in training]")] = None,
+    map: Annotated[str | None, typer.Option(help="map name or .yaml path (default: the run's, or corridor)")] = None,
+    max_steps: Annotated[int | None, typer.Option(help="episode step limit (default: the run's, or 2000)")] = None,
+    random_start: Annotated[bool | None, typer.Option(help="random start poses (default: as in training)")] = None,
     out: Annotated[Path | None, typer.Option(help="folder for a baseline's eval.json and trajectories")] = None,
     greedy: Annotated[bool, typer.Option(help="take the most likely action instead of sampling")] = False,
     random_policy: Annotated[bool, typer.Option(help="random actions on the run's task (eval-random.json)")] = False,
@@ -191,6 +203,7 @@ def eval_(
     and eval-trajectories.csv (every pose)."""
     from navga3c.ga3c.checkpoint import CheckpointError
     from navga3c.ga3c.evaluate import VideoSink, evaluate, evaluate_baseline
+    from navga3c.ga3c.run_folder import EVAL_FILE, RANDOM_POLICY_EVAL_FILE, RunFolder
 
     if (run_dir is None) == (baseline is None):
         raise _fail("give a run folder or --baseline NAME (not both)", 2)
@@ -201,11 +214,11 @@ def eval_(
             metrics = evaluate_baseline(
                 baseline, out, map or "corridor", episodes, bool(random_start), seed, max_steps or 2000
             )
-            written = out / "eval.json"
+            written = out / EVAL_FILE
         else:
             assert run_dir is not None
             if video is None and not random_policy:
-                video = run_dir / "eval.mp4"
+                video = RunFolder(run_dir).video
             sink = None if video is None else VideoSink(video)
             try:
                 metrics = evaluate(
@@ -215,7 +228,7 @@ def eval_(
             finally:
                 if sink is not None:
                     sink.close()
-            written = run_dir / ("eval-random.json" if random_policy else "eval.json")
+            written = run_dir / (RANDOM_POLICY_EVAL_FILE if random_policy else EVAL_FILE)
     except (CheckpointError, FileNotFoundError, ValueError) as err:
         raise _fail(str(err)) from None
     for key, value in metrics.items():

@@ -12,6 +12,7 @@ from tensorboard.backend.event_processing.event_accumulator import EventAccumula
 from navga3c.experiments.table1 import table_columns
 from navga3c.ga3c.config import TrainConfig
 from navga3c.ga3c.evaluate import evaluate
+from navga3c.ga3c.run_folder import RunFolder
 from navga3c.ga3c.server import GA3C
 from navga3c.ga3c.stats import RunLog
 from navga3c.model import presets
@@ -47,7 +48,7 @@ def test_a_task_registered_in_one_place_is_trained_evaluated_and_logged(heading_
     trained = ga3c.shared.net.heading.state_dict()
     assert any(not torch.equal(initial[k], trained[k]) for k in initial), "the head was trained"
     assert {"heading_loss", "heading_accuracy"} <= set(ga3c.stats.losses)
-    line = RunLog(tmp_path / "log", 1, ga3c.stats).line({"fps": 0, "pps": 0, "tps": 0}, ga3c.stats.summary())
+    line = RunLog(RunFolder(tmp_path / "log"), 1, ga3c.stats).line({"fps": 0, "pps": 0, "tps": 0}, ga3c.stats.summary())
     assert "| HD " in line, "on the progress line"
     tags = EventAccumulator(str(run / "tensorboard")).Reload().Tags()["scalars"]
     assert "heading_loss" in tags, "in TensorBoard"

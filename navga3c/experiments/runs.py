@@ -10,9 +10,8 @@ from pathlib import Path
 
 import numpy as np
 
-from navga3c.ga3c.checkpoint import FINAL_WEIGHTS, CheckpointError, Checkpoints, load_checkpoint, save_atomically
-
-TRAINED_FILE = "trained.json"
+from navga3c.ga3c.checkpoint import CheckpointError, load_checkpoint, save_atomically
+from navga3c.ga3c.run_folder import EVAL_FILE, RunFolder
 
 
 @dataclass
@@ -43,7 +42,7 @@ _COLUMNS = {
 
 
 def read_episodes(run_dir: Path) -> Episodes:
-    path = run_dir / "episodes.csv"
+    path = RunFolder(run_dir).episodes
     if not path.is_file():
         return Episodes(*(np.zeros(0) for _ in _COLUMNS))
     with path.open() as f:
@@ -59,7 +58,7 @@ def read_episodes(run_dir: Path) -> Episodes:
 
 def read_seconds(run_dir: Path) -> np.ndarray:
     """Wall-clock seconds of training at the end of each episode."""
-    with (run_dir / "episodes.csv").open() as f:
+    with RunFolder(run_dir).episodes.open() as f:
         return np.array([float(r["seconds"]) for r in csv.DictReader(f)])
 
 
@@ -67,14 +66,14 @@ def trained_frames(run_dir: Path) -> int:
     """Frames in the run's latest checkpoint, else in its ``trained.json`` (a finished run kept without
     checkpoints); 0 if it has neither."""
     try:
-        return int(load_checkpoint(Checkpoints(run_dir / "checkpoints", 1).latest())["frames"])
+        return int(load_checkpoint(RunFolder(run_dir).checkpoints().latest())["frames"])
     except CheckpointError:
         return int(read_trained(run_dir).get("frames", 0))
 
 
 def read_trained(run_dir: Path) -> dict:
     """A finished run's ``trained.json`` (frames, updates, episodes, seconds); empty if it is not finished."""
-    path = run_dir / TRAINED_FILE
+    path = RunFolder(run_dir).trained
     return json.loads(path.read_text()) if path.is_file() else {}
 
 
@@ -82,13 +81,11 @@ def write_trained(run_dir: Path, payload: dict) -> None:
     """Record a finished run: ``trained.json`` (frames, updates, seconds) and its final weights, ``model.pt``,
     so the run can be summarised, evaluated and plotted without its checkpoints. The weights are written
     first: ``trained.json`` marks the run finished only once they are there."""
-    save_atomically({"model": payload["model"]}, run_dir / FINAL_WEIGHTS)
-    (run_dir / TRAINED_FILE).write_text(
+    folder = RunFolder(run_dir)
+    save_atomically({"model": payload["model"]}, folder.final_weights)
+    folder.trained.write_text(
         json.dumps({k: payload[k] for k in ("frames", "updates", "episodes", "seconds")}, indent=2)
     )
-
-
-EVAL_FILE, RANDOM_START_EVAL_FILE = "eval.json", "eval-random-start.json"
 
 
 def read_eval(run_dir: Path, name: str = EVAL_FILE) -> dict | None:

@@ -21,17 +21,16 @@ from navga3c.envs.baselines import BASELINES
 from navga3c.envs.metrics import SUCCESS_CELLS
 from navga3c.experiments.claims import write_claims
 from navga3c.experiments.runs import (
-    EVAL_FILE,
-    RANDOM_START_EVAL_FILE,
     read_episodes,
     read_eval,
     read_trained,
     trained_frames,
     write_trained,
 )
-from navga3c.ga3c.checkpoint import Checkpoints, load_checkpoint
+from navga3c.ga3c.checkpoint import load_checkpoint
 from navga3c.ga3c.config import TrainConfig
 from navga3c.ga3c.evaluate import evaluate, evaluate_baseline
+from navga3c.ga3c.run_folder import EVAL_FILE, RANDOM_START_EVAL_FILE, RunFolder
 from navga3c.ga3c.server import GA3C
 from navga3c.model.aux_tasks import AUX_TASKS
 from navga3c.model.presets import PAPER_NAMES, PRESETS
@@ -109,7 +108,7 @@ def train_all(
                     return trained
             if trained_frames(folder) >= frames:
                 if not read_trained(folder):  # trained here, or continued by ``navga3c train --resume``
-                    write_trained(folder, load_checkpoint(Checkpoints(folder / "checkpoints", 1).latest()))
+                    write_trained(folder, load_checkpoint(RunFolder(folder).checkpoints().latest()))
                 evaluate_run(folder, eval_episodes, seed)
     evaluate_baselines(root, eval_episodes, TrainConfig(**overrides))
     return trained
@@ -118,7 +117,7 @@ def train_all(
 def _clear_unfinished(folder: Path) -> None:
     """Remove the logs of a run that has no checkpoint to resume from (one cut short on another machine),
     so its fresh start does not append to them."""
-    log, tensorboard = folder / "episodes.csv", folder / "tensorboard"
+    log, tensorboard = RunFolder(folder).episodes, RunFolder(folder).tensorboard
     if log.is_file():
         print(f"{folder}: no checkpoint to resume from; starting again from frame 0")
         log.unlink()

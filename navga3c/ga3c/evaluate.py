@@ -24,9 +24,10 @@ from navga3c.envs.baselines import Baseline, baseline
 from navga3c.envs.metrics import EPISODE_METRICS, SUCCESS_CELLS, summarize
 from navga3c.envs.nav_env import NUM_ACTIONS, RobotFleet
 from navga3c.envs.signals import POSITION_GRID, RewardConfig
-from navga3c.ga3c.checkpoint import FINAL_WEIGHTS, CheckpointError, Checkpoints, load_into
+from navga3c.ga3c.checkpoint import CheckpointError, load_into
 from navga3c.ga3c.config import TrainConfig
 from navga3c.ga3c.link import OBSERVATION_KEYS
+from navga3c.ga3c.run_folder import EVAL_FILE, RANDOM_POLICY_EVAL_FILE, RunFolder
 from navga3c.model.network import LSTMState, NavGA3CNet
 from navga3c.prediction_view import prediction_frame
 
@@ -55,10 +56,11 @@ def load_trained(run_dir: Path, checkpoint: Path | None = None, device: str = "c
     run's config."""
     if not run_dir.is_dir():
         raise CheckpointError(f"{run_dir}: no such run folder")
-    config = TrainConfig.load(run_dir / "config.yaml")
-    checkpoints = Checkpoints(run_dir / "checkpoints", config.keep_checkpoints)
-    if checkpoint is None and not checkpoints.paths() and (run_dir / FINAL_WEIGHTS).is_file():
-        checkpoint = run_dir / FINAL_WEIGHTS
+    folder = RunFolder(run_dir)
+    config = TrainConfig.load(folder.config)
+    checkpoints = folder.checkpoints(config.keep_checkpoints)
+    if checkpoint is None and not checkpoints.paths() and folder.final_weights.is_file():
+        checkpoint = folder.final_weights
     path = checkpoint or checkpoints.latest()
     net = NavGA3CNet(config.image_size, config.image_size, aux=config.aux).to(device)
     load_into(net, path, device)
@@ -346,7 +348,7 @@ def evaluate(
     else:
         policy = "greedy" if greedy else "sampled"
         driver = NetworkDriver(net, count, greedy, config.model, frame_sink, device)
-    name = out_name or ("eval-random.json" if random_policy else "eval.json")
+    name = out_name or (RANDOM_POLICY_EVAL_FILE if random_policy else EVAL_FILE)
     metrics, results = _run(
         driver,
         episodes,
@@ -377,7 +379,7 @@ def evaluate_baseline(
     max_steps: int = 2000,
     reward: RewardConfig | None = None,
     robots: int = EVAL_ROBOTS,
-    out_name: str = "eval.json",
+    out_name: str = EVAL_FILE,
 ) -> dict[str, Any]:
     """Drive ``episodes`` with the scripted baseline ``name`` (no run folder needed); the metrics in the form
     of :func:`evaluate`'s, written to ``out/eval.json`` (or ``out/out_name``) and the trajectories CSV beside

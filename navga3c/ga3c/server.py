@@ -22,10 +22,11 @@ from typing import Any
 import torch
 
 from navga3c.ga3c.agent import AgentSpec
-from navga3c.ga3c.checkpoint import Checkpoints, load_weights
+from navga3c.ga3c.checkpoint import load_weights
 from navga3c.ga3c.config import TrainConfig, upper_bound
 from navga3c.ga3c.launch import AgentHandle, AgentLauncher, ProcessLauncher
 from navga3c.ga3c.link import ServerLink, ServerTransport
+from navga3c.ga3c.run_folder import RunFolder, checkpoint_payload
 from navga3c.ga3c.stats import RunLog, Stats
 from navga3c.ga3c.workers import Predictor, SharedModel, Trainer, Worker
 from navga3c.model.aux_tasks import tasks_of
@@ -97,7 +98,8 @@ class GA3C:
         torch.set_num_threads(config.torch_threads)
         torch.manual_seed(config.seed)
         self.shared = SharedModel(config, self.device)
-        self.checkpoints = Checkpoints(run_dir / "checkpoints", config.keep_checkpoints)
+        self.folder = RunFolder(run_dir)
+        self.checkpoints = self.folder.checkpoints(config.keep_checkpoints)
         self._next_key = 0
         counters: dict[str, Any] = {}
         self.skipped_checkpoints: list[str] = []  # damaged newer checkpoints passed over on resume
@@ -202,18 +204,18 @@ class GA3C:
             weights = {k: v.detach().clone() for k, v in shared.net.state_dict().items()}
             if not all(bool(torch.isfinite(v).all()) for v in weights.values()):
                 raise TrainingError(f"weights are not finite at update {shared.version}: no checkpoint written")
-            payload = {
-                "model": weights,
-                "optimizer": copy.deepcopy(shared.optimizer.state_dict()),
-                "updates": shared.version,
-            }
-        payload.update(
+            optimizer = copy.deepcopy(shared.optimizer.state_dict())
+            updates = shared.version
+        payload = checkpoint_payload(
+            weights,
+            optimizer,
+            self.config.model_dump(),
+            torch.get_rng_state(),
+            updates=updates,
             frames=self.stats.frames,
             episodes=self.stats.episodes,
             seconds=self.stats.seconds,
             next_agent_key=self._next_key,
-            torch_rng=torch.get_rng_state(),
-            config=self.config.model_dump(),
         )
         return self.checkpoints.save(payload, self.stats.frames)
 
@@ -229,8 +231,8 @@ class GA3C:
         """Train until the frame budget, the time limit or a signal; return why it stopped."""
         config = self.config
         self.run_dir.mkdir(parents=True, exist_ok=True)
-        config.save(self.run_dir / "config.yaml")
-        log = RunLog(self.run_dir, config.frames, self.stats, config.time_limit)
+        config.save(self.folder.config)
+        log = RunLog(self.folder, config.frames, self.stats, config.time_limit)
         for reason in self.skipped_checkpoints:
             log.console.print(f"[yellow]resume: skipped a checkpoint that does not load: {reason}[/yellow]")
         in_main_thread = threading.current_thread() is threading.main_thread()

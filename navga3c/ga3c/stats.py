@@ -10,7 +10,6 @@ import csv
 import threading
 import time
 from collections import deque
-from pathlib import Path
 from typing import Any
 
 from rich.console import Console
@@ -27,6 +26,7 @@ from torch.utils.tensorboard import SummaryWriter
 
 from navga3c.envs.metrics import EPISODE_METRICS
 from navga3c.ga3c.link import EpisodeReport
+from navga3c.ga3c.run_folder import RunFolder
 from navga3c.model.aux_tasks import AUX_TASKS
 
 EPISODE_WINDOW = 20
@@ -100,11 +100,11 @@ class Stats:
 class RunLog:
     """Progress line, TensorBoard and ``episodes.csv`` of one run folder."""
 
-    def __init__(self, run_dir: Path, total_frames: int, stats: Stats, time_limit: float | None = None) -> None:
+    def __init__(self, folder: RunFolder, total_frames: int, stats: Stats, time_limit: float | None = None) -> None:
         self.stats, self.total_frames, self.time_limit = stats, total_frames, time_limit
         self._started, self._start_frames = time.monotonic(), stats.frames
-        self.writer = SummaryWriter(str(run_dir / "tensorboard"))
-        path = run_dir / "episodes.csv"
+        self.writer = SummaryWriter(str(folder.tensorboard))
+        path = folder.episodes
         new = not path.exists()
         self._csv_file = path.open("a", newline="")
         self._csv = csv.writer(self._csv_file)

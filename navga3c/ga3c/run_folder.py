@@ -1,0 +1,71 @@
+"""A training run's folder: the names of everything in it, and what a checkpoint holds.
+
+config.yaml          the resolved TrainConfig (task, reward, model, counts, loss, optimiser)
+episodes.csv         one row per finished episode (reward and navigation metrics)
+tensorboard/         scalars every ``log_every`` seconds
+checkpoints/         ckpt-<frames>.pt, written atomically, the last ``keep_checkpoints`` kept
+model.pt             a finished run's weights alone (kept in git where checkpoints are not)
+trained.json         frames, updates, episodes and seconds of a finished run
+eval.json            ``navga3c eval``; eval-random.json the random policy on the run's task;
+                     eval-random-start.json from random start poses; each with <name>-trajectories.csv
+eval.mp4             the first evaluation episode, the paper's Fig. 4 moving
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from navga3c.ga3c.checkpoint import FINAL_WEIGHTS, Checkpoints
+
+CONFIG_FILE, EPISODES_FILE, TRAINED_FILE = "config.yaml", "episodes.csv", "trained.json"
+TENSORBOARD_DIR, CHECKPOINTS_DIR, VIDEO_FILE = "tensorboard", "checkpoints", "eval.mp4"
+EVAL_FILE, RANDOM_POLICY_EVAL_FILE, RANDOM_START_EVAL_FILE = "eval.json", "eval-random.json", "eval-random-start.json"
+# What a checkpoint holds besides the weights ("model") and the optimiser's state ("optimizer").
+CHECKPOINT_COUNTERS = ("updates", "frames", "episodes", "seconds", "next_agent_key")
+
+
+@dataclass(frozen=True)
+class RunFolder:
+    path: Path
+
+    @property
+    def config(self) -> Path:
+        return self.path / CONFIG_FILE
+
+    @property
+    def episodes(self) -> Path:
+        return self.path / EPISODES_FILE
+
+    @property
+    def tensorboard(self) -> Path:
+        return self.path / TENSORBOARD_DIR
+
+    @property
+    def final_weights(self) -> Path:
+        return self.path / FINAL_WEIGHTS
+
+    @property
+    def trained(self) -> Path:
+        return self.path / TRAINED_FILE
+
+    @property
+    def video(self) -> Path:
+        return self.path / VIDEO_FILE
+
+    def checkpoints(self, keep: int = 1) -> Checkpoints:
+        return Checkpoints(self.path / CHECKPOINTS_DIR, keep)
+
+    def evaluation(self, name: str = EVAL_FILE) -> Path:
+        return self.path / name
+
+
+def checkpoint_payload(
+    weights: dict[str, Any], optimizer: dict[str, Any], config: dict[str, Any], torch_rng: Any, **counters: Any
+) -> dict[str, Any]:
+    """Everything a run resumes from: weights, optimiser state, ``CHECKPOINT_COUNTERS``, random state, config."""
+    missing = set(CHECKPOINT_COUNTERS) - set(counters)
+    if missing:
+        raise ValueError(f"a checkpoint needs {', '.join(sorted(missing))}")
+    return {"model": weights, "optimizer": optimizer, "config": config, "torch_rng": torch_rng, **counters}
