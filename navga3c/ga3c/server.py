@@ -241,44 +241,10 @@ class GA3C:
             if in_main_thread
             else {}
         )
-        adjuster = CountAdjuster(config.seed) if config.dynamic else None
-        started = time.monotonic()
-        last_point = last_checkpoint = last_adjust = started
-        adjust_frames = self.stats.frames
         failed = True
         try:
             self.set_counts(Counts(config.agents, config.predictors, config.trainers))
-            while True:
-                time.sleep(LOOP_SECONDS)
-                for report in self.link.episodes():
-                    log.episode(report)
-                if self._errors:
-                    name, error = self._errors[0]
-                    raise TrainingError(f"{name} failed: {type(error).__name__}: {error}") from error
-                self._replace_dead_agents(log)
-                now = time.monotonic()
-                if self.stats.frames >= config.frames:
-                    reason = f"frame budget of {config.frames} reached"
-                    break
-                if config.time_limit is not None and now - started >= config.time_limit:
-                    reason = f"time limit of {config.time_limit:.0f} s reached"
-                    break
-                if self._stop_reason is not None:
-                    reason = self._stop_reason
-                    break
-                if now - last_point >= config.log_every:
-                    rates = self.stats.rates()
-                    log.write_point(rates, self.stats.summary())
-                    log.update(rates, self.stats.summary())
-                    last_point = now
-                if now - last_checkpoint >= config.checkpoint_every:
-                    self.save_checkpoint()
-                    last_checkpoint = now
-                if adjuster is not None and now - last_adjust >= config.adjust_period:
-                    fps = (self.stats.frames - adjust_frames) / (now - last_adjust)
-                    self.set_counts(adjuster.next_counts(fps, self.counts))
-                    log.console.print(f"dynamic adjustment: {fps:.0f} fps, now {self.counts}")
-                    last_adjust, adjust_frames = now, self.stats.frames
+            reason = self._supervise(log)
             failed = False
         finally:
             self._stop_agents(self.agents)
@@ -294,3 +260,45 @@ class GA3C:
             for s, handler in previous.items():
                 signal.signal(s, handler)
         return reason
+
+    def _supervise(self, log: RunLog) -> str:
+        """The run loop: log episodes, replace dead agents, log, checkpoint and adjust on time, until a stop
+        condition; returns it. A failed worker raises :class:`TrainingError`."""
+        config = self.config
+        adjuster = CountAdjuster(config.seed) if config.dynamic else None
+        started = time.monotonic()
+        last_point = last_checkpoint = last_adjust = started
+        adjust_frames = self.stats.frames
+        while True:
+            time.sleep(LOOP_SECONDS)
+            for report in self.link.episodes():
+                log.episode(report)
+            if self._errors:
+                name, error = self._errors[0]
+                raise TrainingError(f"{name} failed: {type(error).__name__}: {error}") from error
+            self._replace_dead_agents(log)
+            now = time.monotonic()
+            reason = self._stop_condition(now - started)
+            if reason is not None:
+                return reason
+            if now - last_point >= config.log_every:
+                rates = self.stats.rates()
+                log.write_point(rates, self.stats.summary())
+                log.update(rates, self.stats.summary())
+                last_point = now
+            if now - last_checkpoint >= config.checkpoint_every:
+                self.save_checkpoint()
+                last_checkpoint = now
+            if adjuster is not None and now - last_adjust >= config.adjust_period:
+                fps = (self.stats.frames - adjust_frames) / (now - last_adjust)
+                self.set_counts(adjuster.next_counts(fps, self.counts))
+                log.console.print(f"dynamic adjustment: {fps:.0f} fps, now {self.counts}")
+                last_adjust, adjust_frames = now, self.stats.frames
+
+    def _stop_condition(self, elapsed: float) -> str | None:
+        config = self.config
+        if self.stats.frames >= config.frames:
+            return f"frame budget of {config.frames} reached"
+        if config.time_limit is not None and elapsed >= config.time_limit:
+            return f"time limit of {config.time_limit:.0f} s reached"
+        return self._stop_reason

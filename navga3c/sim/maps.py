@@ -10,6 +10,7 @@ import math
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import yaml
@@ -132,78 +133,32 @@ def load_map(name_or_path: str | Path) -> Map:
     )
 
 
+class _Source:
+    """A map file's name, for errors that point at a line of it."""
+
+    def __init__(self, name: str) -> None:
+        self.name = name
+
+    def fail(self, node: yaml.Node, problem: str, line_offset: int = 0) -> MapError:
+        return MapError(f"{self.name}: line {node.start_mark.line + 1 + line_offset}: {problem}")
+
+
 def parse_map(text: str, source: str = "<string>") -> Map:
     """Parse and validate map text; ``source`` names the file in error messages."""
-    try:
-        root = yaml.compose(text)
-    except yaml.YAMLError as err:
-        mark = getattr(err, "problem_mark", None)
-        where = f"line {mark.line + 1}: " if mark is not None else ""
-        raise MapError(f"{source}: {where}not valid YAML ({getattr(err, 'problem', err)})") from None
-    if not isinstance(root, yaml.MappingNode):
-        raise MapError(f"{source}: line 1: expected a mapping with keys {', '.join(REQUIRED_KEYS)}")
-    nodes = {key.value: value for key, value in root.value}
-    data = yaml.safe_load(text)
-
-    def fail(node: yaml.Node, problem: str, line_offset: int = 0) -> MapError:
-        return MapError(f"{source}: line {node.start_mark.line + 1 + line_offset}: {problem}")
-
-    for key in REQUIRED_KEYS:
-        if key not in nodes:
-            raise MapError(f"{source}: missing key {key!r} (a map needs {', '.join(REQUIRED_KEYS)})")
-    for key in nodes:
-        if key not in REQUIRED_KEYS:
-            raise fail(nodes[key], f"unknown key {key!r} (allowed: {', '.join(REQUIRED_KEYS)})")
+    where = _Source(source)
+    nodes, data = _document(text, where)
 
     def positive(key: str) -> float:
         value = data[key]
         if isinstance(value, bool) or not isinstance(value, int | float) or not value > 0:
-            raise fail(nodes[key], f"{key} must be a positive number of metres, got {value!r}")
+            raise where.fail(nodes[key], f"{key} must be a positive number of metres, got {value!r}")
         return float(value)
 
     cell_size, wall_height = positive("cell_size"), positive("wall_height")
     if not isinstance(data["name"], str) or not data["name"]:
-        raise fail(nodes["name"], "name must be a non-empty string")
-
-    legend: dict[str, tuple[float, float, float]] = {}
-    if not isinstance(nodes["legend"], yaml.MappingNode):
-        raise fail(nodes["legend"], "legend must map wall characters to [r, g, b] colours")
-    for key_node, value_node in nodes["legend"].value:
-        char, colour = key_node.value, yaml.safe_load(yaml.serialize(value_node))
-        if len(char) != 1 or char == FREE or char in START_HEADINGS or char.isspace():
-            raise fail(key_node, f"legend key {char!r} must be one character other than '.', ' ' and ^ > v <")
-        if (
-            not isinstance(colour, list)
-            or len(colour) != 3
-            or not all(isinstance(v, int | float) and 0 <= v <= 1 for v in colour)
-        ):
-            raise fail(value_node, f"colour of {char!r} must be [r, g, b] with values in 0..1, got {colour!r}")
-        legend[char] = (float(colour[0]), float(colour[1]), float(colour[2]))
-
-    grid_node = nodes["grid"]
-    if not isinstance(grid_node, yaml.ScalarNode) or not isinstance(data["grid"], str):
-        raise fail(grid_node, "grid must be a block of text (grid: |, then one line per row)")
-    # In a block scalar ("grid: |") the first row is on the line after the indicator.
-    first = 1 if grid_node.style == "|" else 0
-    rows = data["grid"].rstrip("\n").split("\n")
-    if len(rows) < 3 or len(rows[0]) < 3:
-        raise fail(grid_node, "grid must have at least 3 rows and 3 columns")
-    start: tuple[int, int] | None = None
-    for r, row in enumerate(rows):
-        if len(row) != len(rows[0]):
-            raise fail(grid_node, f"row {r} has {len(row)} cells, row 0 has {len(rows[0])}", first + r)
-        for c, char in enumerate(row):
-            if char in START_HEADINGS:
-                if start is not None:
-                    raise fail(grid_node, f"second start cell at column {c} (first at row {start[0]})", first + r)
-                start = (r, c)
-            elif char != FREE and char not in legend:
-                raise fail(grid_node, f"column {c}: character {char!r} is not in the legend", first + r)
-            edge = r in (0, len(rows) - 1) or c in (0, len(row) - 1)
-            if edge and (char == FREE or char in START_HEADINGS):
-                raise fail(grid_node, f"column {c}: free cell on the map's edge; the border must be walls", first + r)
-    if start is None:
-        raise fail(grid_node, "no start cell: put one of ^ > v < where the robot starts")
+        raise where.fail(nodes["name"], "name must be a non-empty string")
+    legend = _legend(nodes["legend"], where)
+    rows, start = _grid(nodes["grid"], data["grid"], legend, where)
     return Map(
         name=data["name"],
         source=source,
@@ -214,3 +169,69 @@ def parse_map(text: str, source: str = "<string>") -> Map:
         start_cell=start,
         start_yaw=START_HEADINGS[rows[start[0]][start[1]]],
     )
+
+
+def _document(text: str, where: _Source) -> tuple[dict[str, yaml.Node], dict[str, Any]]:
+    """The map's top-level nodes (for line numbers) and values, with exactly the required keys."""
+    try:
+        root = yaml.compose(text)
+    except yaml.YAMLError as err:
+        mark = getattr(err, "problem_mark", None)
+        line = f"line {mark.line + 1}: " if mark is not None else ""
+        raise MapError(f"{where.name}: {line}not valid YAML ({getattr(err, 'problem', err)})") from None
+    if not isinstance(root, yaml.MappingNode):
+        raise MapError(f"{where.name}: line 1: expected a mapping with keys {', '.join(REQUIRED_KEYS)}")
+    nodes = {key.value: value for key, value in root.value}
+    for key in REQUIRED_KEYS:
+        if key not in nodes:
+            raise MapError(f"{where.name}: missing key {key!r} (a map needs {', '.join(REQUIRED_KEYS)})")
+    for key in nodes:
+        if key not in REQUIRED_KEYS:
+            raise where.fail(nodes[key], f"unknown key {key!r} (allowed: {', '.join(REQUIRED_KEYS)})")
+    return nodes, yaml.safe_load(text)
+
+
+def _legend(node: yaml.Node, where: _Source) -> dict[str, tuple[float, float, float]]:
+    """Wall characters → colours."""
+    if not isinstance(node, yaml.MappingNode):
+        raise where.fail(node, "legend must map wall characters to [r, g, b] colours")
+    legend: dict[str, tuple[float, float, float]] = {}
+    for key_node, value_node in node.value:
+        char, colour = key_node.value, yaml.safe_load(yaml.serialize(value_node))
+        if len(char) != 1 or char == FREE or char in START_HEADINGS or char.isspace():
+            raise where.fail(key_node, f"legend key {char!r} must be one character other than '.', ' ' and ^ > v <")
+        if (
+            not isinstance(colour, list)
+            or len(colour) != 3
+            or not all(isinstance(v, int | float) and 0 <= v <= 1 for v in colour)
+        ):
+            raise where.fail(value_node, f"colour of {char!r} must be [r, g, b] with values in 0..1, got {colour!r}")
+        legend[char] = (float(colour[0]), float(colour[1]), float(colour[2]))
+    return legend
+
+
+def _grid(node: yaml.Node, text: Any, legend: dict[str, Any], where: _Source) -> tuple[list[str], tuple[int, int]]:
+    """The grid's rows and start cell: rectangular, walled at the border, one start, known characters."""
+    if not isinstance(node, yaml.ScalarNode) or not isinstance(text, str):
+        raise where.fail(node, "grid must be a block of text (grid: |, then one line per row)")
+    first = 1 if node.style == "|" else 0  # in a block scalar ("grid: |") row 0 is on the next line
+    rows = text.rstrip("\n").split("\n")
+    if len(rows) < 3 or len(rows[0]) < 3:
+        raise where.fail(node, "grid must have at least 3 rows and 3 columns")
+    start: tuple[int, int] | None = None
+    for r, row in enumerate(rows):
+        if len(row) != len(rows[0]):
+            raise where.fail(node, f"row {r} has {len(row)} cells, row 0 has {len(rows[0])}", first + r)
+        for c, char in enumerate(row):
+            if char in START_HEADINGS:
+                if start is not None:
+                    raise where.fail(node, f"second start cell at column {c} (first at row {start[0]})", first + r)
+                start = (r, c)
+            elif char != FREE and char not in legend:
+                raise where.fail(node, f"column {c}: character {char!r} is not in the legend", first + r)
+            edge = r in (0, len(rows) - 1) or c in (0, len(row) - 1)
+            if edge and (char == FREE or char in START_HEADINGS):
+                raise where.fail(node, f"column {c}: free cell on the map's edge; the border must be walls", first + r)
+    if start is None:
+        raise where.fail(node, "no start cell: put one of ^ > v < where the robot starts")
+    return rows, start
