@@ -326,20 +326,22 @@ def plot(
         list[Path] | None,
         typer.Option(
             help="folder of the experiment's run folders; repeat it to draw each model from the first folder "
-            "that has it [experiments/table1]"
+            "that has it (default: experiments/table1)"
         ),
     ] = None,
     seeds: SeedsOption = 3,
     out: Annotated[Path, typer.Option(help="folder for the PNGs")] = Path("docs/figures"),
     window: Annotated[int, typer.Option(help="episodes in the trailing mean")] = 50,
-    run: Annotated[Path | None, typer.Option(help="plot this one run folder's learning curve instead")] = None,
+    run: Annotated[
+        list[Path] | None, typer.Option(help="plot these run folders' learning curves instead (repeatable)")
+    ] = None,
 ) -> None:
     """The paper's Fig. 5 (a: single tasks, b: two tasks) and all eight models: reward and distance per
-    episode against episodes and frames, mean ± s.d. over seeds; or one run's curve (--run)."""
-    from navga3c.experiments.plots import plot_figures, plot_run
+    episode against episodes and frames, mean ± s.d. over seeds; or the learning curves of runs (--run)."""
+    from navga3c.experiments.plots import plot_figures, plot_runs
 
     paths = (
-        [plot_run(run, out / f"{run.name}.png", window)]
+        [plot_runs(run, out / f"{'-vs-'.join(r.name for r in run)}.png", window)]
         if run
         else plot_figures(root or [Path("experiments/table1")], seeds, out, window)
     )

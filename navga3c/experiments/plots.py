@@ -109,23 +109,41 @@ def plot_figures(roots: Sequence[Path], seeds: int, out_dir: Path, window: int =
     return written
 
 
-def plot_run(run_dir: Path, out: Path, window: int = 50) -> Path:
-    """The learning curve of one run: reward and distance per episode against frames and against minutes."""
+RUN_METRICS = {
+    "reward": "reward per episode",
+    "coverage": "grid cells covered per episode",
+    "collision": "share of episodes ending in a wall",
+}
+
+
+def plot_runs(run_dirs: Sequence[Path], out: Path, window: int = 50) -> Path:
+    """Learning curves of one or more runs, against frames and against minutes of training: reward, grid
+    cells covered and the crash rate per episode (each run's episodes as dots when there is one run, and
+    the trailing mean of ``window``). Runs logged before the navigation metrics have no coverage curve."""
     from navga3c.experiments.runs import read_seconds
 
-    episodes = read_episodes(run_dir)
-    seconds = read_seconds(run_dir)
-    fig, axes = plt.subplots(2, 2, figsize=(13, 7), sharex="col")
-    for row, metric in enumerate(METRICS):
-        values = getattr(episodes, metric)
-        for col, x in enumerate((episodes.frames, seconds / 60)):
-            axes[row, col].plot(x, values, ".", ms=2, alpha=0.25, color="grey")
-            axes[row, col].plot(x, smooth(values, window), lw=1.8)
-            axes[row, col].grid(alpha=0.3)
-        axes[row, 0].set_ylabel(METRICS[metric])
-    axes[1, 0].set_xlabel("frames")
-    axes[1, 1].set_xlabel("minutes of training")
-    fig.suptitle(f"{run_dir.name}: each episode (dots) and the trailing mean of {window}")
+    fig, axes = plt.subplots(len(RUN_METRICS), 2, figsize=(13, 10), sharex="col")
+    for run_dir in run_dirs:
+        episodes, minutes = read_episodes(run_dir), read_seconds(run_dir) / 60
+        colour = None
+        for row, metric in enumerate(RUN_METRICS):
+            values = getattr(episodes, metric)
+            if np.isnan(values).all():
+                continue
+            for col, x in enumerate((episodes.frames, minutes)):
+                if len(run_dirs) == 1:
+                    axes[row, col].plot(x, values, ".", ms=2, alpha=0.25, color="grey")
+                line = axes[row, col].plot(x, smooth(values, window), lw=1.8, color=colour, label=run_dir.name)
+                colour = line[0].get_color()
+    for row, label in enumerate(RUN_METRICS.values()):
+        axes[row, 0].set_ylabel(label)
+        for ax in axes[row]:
+            ax.grid(alpha=0.3)
+    axes[0, 1].legend(fontsize=8)
+    axes[-1, 0].set_xlabel("frames")
+    axes[-1, 1].set_xlabel("minutes of training")
+    names = ", ".join(run.name for run in run_dirs)
+    fig.suptitle(f"{names}: trailing mean of {window} episodes")
     fig.tight_layout()
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, dpi=110)
