@@ -59,6 +59,9 @@ def bench_train(
         list[str] | None,
         typer.Option("--try", help="more counts to run, AGENTS,PREDICTORS,TRAINERS or A,P,T,ROBOTS (repeatable)"),
     ] = None,
+    compare: Annotated[
+        str | None, typer.Option(help="first benchmark this commit of the project (its default counts) for a ratio")
+    ] = None,
     json_path: JsonOption = None,
 ) -> None:
     """Training frames/s against the bound cores / (env + prediction + training ms per frame)."""
@@ -81,7 +84,10 @@ def bench_train(
         except (ValueError, ValidationError):
             expected = "AGENTS,PREDICTORS,TRAINERS[,ROBOTS] such as 4,1,1 or 2,1,1,4"
             raise _fail(f"--try {item!r}: expected {expected}", 2) from None
-    main(json_path, config, seconds=seconds, warmup=warmup, extra_configs=extra)
+    try:
+        main(json_path, config, compare, seconds=seconds, warmup=warmup, extra_configs=extra)
+    except ValueError as err:
+        raise _fail(str(err), 2) from None
 
 
 def _fail(message: str, code: int = 1) -> typer.Exit:

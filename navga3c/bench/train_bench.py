@@ -5,12 +5,19 @@ In one run it measures (a) the environment alone, one process per core, each dri
 prediction ms per frame at the batch sizes the predictors see and training ms per frame at the
 trainers' batch; (c) the bound ``frames/s ≤ cores / (env ms + prediction ms + training ms)``; (d) full
 NavGA3C training for a fixed time at the given counts and at each extra set of counts to try.
+
+``compare`` benchmarks another commit of the project first, in the same sitting: a git worktree of it,
+its own ``navga3c bench train`` at its default counts run with this interpreter, so that a speed-up is a
+ratio of two numbers measured minutes apart on the same machine.
 """
 
 from __future__ import annotations
 
+import json
 import math
 import os
+import subprocess
+import sys
 import tempfile
 import threading
 import time
@@ -166,8 +173,34 @@ def bench_train(
     return rows, summary
 
 
-def main(json_path: Path | None, config: TrainConfig, **kwargs: Any) -> None:
+def other_commit(rev: str, seconds: float, warmup: float) -> dict[str, Any]:
+    """``navga3c bench train`` (default counts) of commit ``rev`` of this repository: its JSON summary."""
+    repo = Path(__file__).resolve().parents[2]
+    found = subprocess.run(["git", "-C", str(repo), "rev-parse", "--verify", f"{rev}^{{commit}}"],
+                           capture_output=True, text=True)  # fmt: skip
+    if found.returncode != 0:
+        raise ValueError(f"--compare {rev}: not a commit of the repository at {repo}")
+    commit = found.stdout.strip()
+    with tempfile.TemporaryDirectory(prefix="navga3c-compare-") as folder:
+        tree, out = Path(folder) / "tree", Path(folder) / "bench.json"
+        subprocess.run(["git", "-C", str(repo), "worktree", "add", "--detach", str(tree), commit],
+                       check=True, capture_output=True)  # fmt: skip
+        try:
+            command = [sys.executable, "-m", "navga3c", "bench", "train", "--seconds", str(seconds),
+                       "--warmup", str(warmup), "--json", str(out)]  # fmt: skip
+            subprocess.run(command, cwd=tree, env={**os.environ, "PYTHONPATH": str(tree)}, check=True)
+            summary = json.loads(out.read_text())["summary"]
+        finally:
+            subprocess.run(["git", "-C", str(repo), "worktree", "remove", "--force", str(tree)], capture_output=True)
+    return {"commit": commit, **summary}
+
+
+def main(json_path: Path | None, config: TrainConfig, compare: str | None = None, **kwargs: Any) -> None:
     from navga3c.bench.report import report
 
+    other = None if compare is None else other_commit(compare, kwargs["seconds"], kwargs["warmup"])
     rows, summary = bench_train(config, **kwargs)
+    if other is not None:
+        summary["compare"] = {k: other[k] for k in ("commit", "train_fps", "bound_fps", "ratio_to_bound")}
+        summary["speedup"] = summary["train_fps"] / other["train_fps"]
     report("navga3c bench train", rows, summary, json_path)
