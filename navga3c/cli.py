@@ -26,8 +26,13 @@ def show(
 ) -> None:
     """Write PNGs of a map's top-down view and of the camera, depth and depth label at the start pose."""
     from navga3c.show import show as write_pictures
+    from navga3c.sim.maps import MapError
 
-    for path in write_pictures(map, out, image_size):
+    try:
+        paths = write_pictures(map, out, image_size)
+    except MapError as err:
+        raise _fail(str(err)) from None
+    for path in paths:
         typer.echo(f"wrote {path}")
 
 
@@ -243,6 +248,40 @@ def eval_(
     typer.echo(f"wrote {written} and {written.with_name(written.stem + '-trajectories.csv')}")
     if video is not None:
         typer.echo(f"video: {video}")
+
+
+maps_app = typer.Typer(help="Procedural maps: corridors, loops, dead ends, junctions, rooms.", no_args_is_help=True)
+app.add_typer(maps_app, name="maps")
+
+
+@maps_app.command("generate")
+def maps_generate(
+    seed: Annotated[int, typer.Option(help="map seed (0-999 are the held-out test maps)")],
+    out: Annotated[Path | None, typer.Option(help="map file to write (default: print it)")] = None,
+    set_: Annotated[
+        list[str] | None, typer.Option("--set", help="generator setting KEY=VALUE (docs/maps.md), e.g. max_size_m=12")
+    ] = None,
+) -> None:
+    """Write the procedural map of a seed in the map format; `navga3c show --map FILE` draws it."""
+    from pydantic import ValidationError
+
+    from navga3c.sim.maps import MapError
+    from navga3c.sim.procedural import GeneratorConfig, generate, generate_text
+
+    try:
+        config = GeneratorConfig(**_parse_sets(set_))
+        world = generate(seed, config)
+    except ValidationError as err:
+        raise _fail(f"invalid generator setting:\n{err}", 2) from None
+    except MapError as err:
+        raise _fail(str(err)) from None
+    text = generate_text(seed, config)
+    if out is None:
+        typer.echo(text, nl=False)
+        return
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(text)
+    typer.echo(f"wrote {out}: {world.width:.1f} x {world.height:.1f} m, {int(world.free_mask().sum())} free cells")
 
 
 experiment_app = typer.Typer(help="The paper's experiments: Table I models, Fig. 4 pictures.", no_args_is_help=True)

@@ -1,0 +1,63 @@
+"""Procedural maps: deterministic, valid map files, every free cell reachable, different for each seed."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from pydantic import ValidationError
+
+from navga3c.envs.nav_env import CorridorEnv
+from navga3c.sim.maps import load_map, parse_map
+from navga3c.sim.procedural import CELL_SIZE, GeneratorConfig, generate, generate_text, reachable
+
+
+def test_two_hundred_seeds_generate_load_are_reachable_and_differ():
+    grids = set()
+    for seed in range(200):
+        world = parse_map(generate_text(seed), source=f"seed {seed}")  # the map format, as a file holds it
+        free = world.free_mask()
+        assert reachable(free, world.start_cell)[free].all(), f"seed {seed}: a free cell cut off from the start"
+        assert 8 <= world.width <= 20 and 8 <= world.height <= 20
+        grids.add(world.grid)
+    assert len(grids) == 200
+    assert generate_text(17) == generate_text(17), "the same seed gives the same map"
+
+
+def test_corridors_have_the_documented_widths():
+    config = GeneratorConfig(min_corridor_m=1.2, max_corridor_m=1.2, room_chance=0.0)
+    world = generate(5, config)
+    free = world.free_mask()
+    widths = []  # lengths of free runs across horizontal corridors, read down each column
+    for c in range(world.cols):
+        run = 0
+        for r in range(world.rows):
+            run = run + 1 if free[r, c] else 0
+            if run and (r + 1 == world.rows or not free[r + 1, c]):
+                widths.append(run)
+    narrowest = min(widths)
+    assert narrowest * CELL_SIZE == pytest.approx(1.2), "no corridor narrower than the setting"
+    assert np.median(widths) * CELL_SIZE <= 1.6
+
+
+def test_bad_settings_are_clear_errors(tmp_path: Path):
+    with pytest.raises(ValidationError, match="min_size_m 15.0 is above max_size_m 10.0"):
+        GeneratorConfig(min_size_m=15, max_size_m=10)
+    with pytest.raises(ValidationError, match="cannot hold two"):
+        GeneratorConfig(min_size_m=4, max_size_m=4, max_corridor_m=2.0)
+    result = subprocess.run([sys.executable, "-m", "navga3c", "maps", "generate", "--seed", "1", "--set", "loops=2"],
+                            capture_output=True, text=True)  # fmt: skip
+    assert result.returncode == 2 and "loops" in result.stderr and "Traceback" not in result.stderr
+
+
+def test_a_generated_map_file_is_driven_like_any_other(tmp_path: Path):
+    path = tmp_path / "p.yaml"
+    result = subprocess.run([sys.executable, "-m", "navga3c", "maps", "generate", "--seed", "42", "--out", str(path)],
+                            capture_output=True, text=True)  # fmt: skip
+    assert result.returncode == 0, result.stderr
+    assert load_map(path).grid == generate(42).grid
+    env = CorridorEnv(path, image_size=16)
+    obs, info = env.reset(seed=0)
+    assert not info["collision"] and obs["rgb"].std() > 5
+    env.close()
