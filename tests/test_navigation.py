@@ -60,11 +60,19 @@ def test_metrics_recomputed_from_the_trajectories_equal_the_written_ones(tmp_pat
     for episode, trajectory in zip(on_disk["per_episode"], poses, strict=True):
         assert len(trajectory) == episode["steps"] + 1, "one pose per step and the start"
         xy = [(x, y) for x, y, _ in trajectory]
-        track = track_of(xy, episode["collided"], on_disk["map_width_m"], on_disk["map_height_m"])
+        track = track_of(xy, episode["collided"], episode["map_width_m"], episode["map_height_m"])
         assert track.metrics() == {k: episode[k] for k in track.metrics()}
         recomputed.append(track.metrics())
     again = summarize(recomputed, on_disk["max_steps"])
     assert again == {k: on_disk[k] for k in again}
+
+
+def test_procedural_evaluation_drives_each_episode_on_its_own_held_out_map():
+    metrics = evaluate_baseline("wall-follower", None, map="procedural", episodes=3, random_start=True, max_steps=50)
+    assert metrics["map"] == "procedural"
+    assert [e["map"] for e in metrics["per_episode"]] == ["procedural-0", "procedural-1", "procedural-2"]
+    with pytest.raises(ValueError, match="1000 test maps"):
+        evaluate_baseline("spin", None, map="procedural", episodes=1001)
 
 
 def test_episode_track_measures_displacement_coverage_and_success():

@@ -30,6 +30,8 @@ from navga3c.ga3c.link import OBSERVATION_KEYS
 from navga3c.ga3c.run_folder import EVAL_FILE, RANDOM_POLICY_EVAL_FILE, RunFolder
 from navga3c.model.network import LSTMState, NavGA3CNet
 from navga3c.prediction_view import prediction_frame
+from navga3c.sim.maps import Map
+from navga3c.sim.procedural import TEST_SEEDS, generate
 
 EVAL_ROBOTS = 10  # episodes driven at once, as one fleet
 BASELINE_IMAGE_SIZE = 32  # the baselines do not look at the camera: a small image is rendered for speed
@@ -92,6 +94,9 @@ class _Episode:
 class Driver(Protocol):
     """Chooses the actions of every robot of the fleet, one step at a time."""
 
+    def begin(self, robots: int) -> None:
+        """A fleet of ``robots`` robots is about to be driven."""
+
     def start(self, robot: int) -> None:
         """A new episode begins on ``robot``."""
 
@@ -106,6 +111,9 @@ class BaselineDriver:
 
     def __init__(self, policy: Baseline) -> None:
         self.policy = policy
+
+    def begin(self, robots: int) -> None:
+        pass
 
     def start(self, robot: int) -> None:
         pass
@@ -123,13 +131,14 @@ class NetworkDriver:
     head guesses (the share of its cells right, under its task's ``metric``; for P also how many grid cells
     off, ``position_grid_distance``) and draws the Fig. 4 picture of every step of episode 0 for ``frame_sink``."""
 
-    def __init__(
-        self, net: NavGA3CNet, robots: int, greedy: bool, caption: str, frame_sink: FrameSink | None, device: str
-    ) -> None:
+    def __init__(self, net: NavGA3CNet, greedy: bool, caption: str, frame_sink: FrameSink | None, device: str) -> None:
         self.net, self.greedy, self.caption, self.frame_sink, self.device = net, greedy, caption, frame_sink, device
-        self.state: LSTMState = net.initial_state(robots, device)
+        self.state: LSTMState = net.initial_state(1, device)
         self.hits: dict[str, list[float]] = {task.metric: [] for task in net.aux_tasks}
         self.grid_distances: list[float] = []
+
+    def begin(self, robots: int) -> None:
+        self.state = self.net.initial_state(robots, self.device)
 
     def start(self, robot: int) -> None:
         for part in self.state:
@@ -267,31 +276,48 @@ def read_trajectories(path: Path) -> list[list[tuple[float, float, float]]]:
     return episodes
 
 
+PROCEDURAL = "procedural"  # the map argument for held-out procedural maps: episode i on test map i
+
+
+def map_blocks(map: str | Map, episodes: int) -> list[tuple[str | Map, int]]:
+    """The maps an evaluation drives and how many episodes on each: ``procedural`` is one episode on each of
+    the first ``episodes`` held-out test maps (seeds 0, 1, ...), any other map all episodes."""
+    if map == PROCEDURAL:
+        if episodes > len(TEST_SEEDS):
+            raise ValueError(f"--map procedural has {len(TEST_SEEDS)} test maps; asked for {episodes} episodes")
+        return [(generate(seed), 1) for seed in TEST_SEEDS[:episodes]]
+    return [(map, episodes)]
+
+
 def _run(
     driver: Driver,
     episodes: int,
     robots: int,
     seed: int,
     header: dict[str, Any],
+    map: str | Map,
     **env_options: Any,
 ) -> tuple[dict[str, Any], list[dict[str, Any]]]:
-    """Drive ``episodes`` with ``driver`` on a fleet of ``env_options``; the metrics (``header`` first, the
-    episodes last) and each episode's result with its poses."""
+    """Drive ``episodes`` with ``driver`` on fleets of ``env_options`` over the maps of :func:`map_blocks`;
+    the metrics (``header`` first, the episodes last) and each episode's result with its poses."""
     if episodes < 1 or robots < 1:
         raise ValueError(f"episodes and robots must be at least 1, got {episodes} and {robots}")
-    fleet = RobotFleet(min(robots, episodes), render_mode="rgb_array", **env_options)
-    world = fleet.envs[0].world
-    try:
-        results = _drive(fleet, driver, episodes, seed)
-    finally:  # a failing evaluation does not keep its GL contexts
-        fleet.close()
+    results: list[dict[str, Any]] = []
+    for world, count in map_blocks(map, episodes):
+        fleet = RobotFleet(min(robots, count), world, render_mode="rgb_array", **env_options)
+        driver.begin(len(fleet.envs))
+        try:
+            block = _drive(fleet, driver, count, seed + len(results))
+        finally:  # a failing evaluation does not keep its GL contexts
+            fleet.close()
+        where = fleet.envs[0].world
+        results += [{**r, "map": where.name, "map_width_m": where.width, "map_height_m": where.height} for r in block]
     max_steps = env_options["max_steps"]
-    per_episode = [{k: r[k] for k in ("reward", *EPISODE_METRICS)} for r in results]
+    keys = ("reward", *EPISODE_METRICS, "map", "map_width_m", "map_height_m")
+    per_episode = [{k: r[k] for k in keys} for r in results]
     metrics: dict[str, Any] = {
         **header,
-        "map": world.name,
-        "map_width_m": world.width,
-        "map_height_m": world.height,
+        "map": map if isinstance(map, str) else map.name,
         "max_steps": max_steps,
         "random_start": env_options["random_start"],
         "reward_kind": env_options["reward"].kind,
@@ -324,7 +350,7 @@ def evaluate(
     write: bool = True,
     out_name: str | None = None,
     robots: int = EVAL_ROBOTS,
-    map: str | None = None,
+    map: str | Map | None = None,
     max_steps: int | None = None,
     reward: RewardConfig | None = None,
 ) -> dict[str, Any]:
@@ -332,22 +358,21 @@ def evaluate(
     ``eval-random.json`` for the random policy, or ``run_dir/out_name``, with its trajectories CSV) the metrics.
 
     The run's map, step limit, start poses and reward are used unless ``map``, ``max_steps``,
-    ``random_start`` or ``reward`` say otherwise. Up to ``robots`` episodes are driven at once as a
-    :class:`RobotFleet` with one batched forward pass per step; episode ``i`` starts from
-    ``reset(seed=seed + i)`` and samples its actions from its own generator, so its result does not depend
-    on how many are driven together.
-    ``random_policy`` drives with uniformly random actions instead of the network (the baseline).
-    ``frame_sink(step, picture)`` receives the Fig. 4 picture of every step of the first episode.
+    ``random_start`` or ``reward`` say otherwise (``map="procedural"``: episode i on held-out test map i). Up to
+    ``robots`` episodes are driven at once as a :class:`RobotFleet` with one batched forward pass per step;
+    episode ``i`` starts from ``reset(seed=seed + i)`` and samples its actions from its own generator, so
+    its result does not depend on how many are driven together. ``random_policy`` drives with uniformly
+    random actions instead of the network (the baseline). ``frame_sink(step, picture)`` receives the Fig. 4
+    picture of every step of the first episode.
     """
     net, config = load_trained(run_dir, device=device)
     torch.set_num_threads(config.torch_threads)  # more threads than free cores make small batches crawl
-    count = min(robots, max(episodes, 1))
     driver: Driver
     if random_policy:
         driver, policy = BaselineDriver(baseline("random")), "random"
     else:
         policy = "greedy" if greedy else "sampled"
-        driver = NetworkDriver(net, count, greedy, config.model, frame_sink, device)
+        driver = NetworkDriver(net, greedy, config.model, frame_sink, device)
     name = out_name or (RANDOM_POLICY_EVAL_FILE if random_policy else EVAL_FILE)
     metrics, results = _run(
         driver,
@@ -372,7 +397,7 @@ def evaluate(
 def evaluate_baseline(
     name: str,
     out: Path | None,
-    map: str = "corridor",
+    map: str | Map = "corridor",
     episodes: int = 20,
     random_start: bool = False,
     seed: int = 12345,
