@@ -352,6 +352,23 @@ def experiment_reward_check(
         typer.echo(f"table put into {out.parent / 'training.md'}")
 
 
+@experiment_app.command("generalization")
+def experiment_generalization(
+    run_dirs: Annotated[list[Path], typer.Argument(help="trained run folders")],
+    out: Annotated[Path, typer.Option(help="Markdown table to write")] = Path("docs/generalization.md"),
+) -> None:
+    """Evaluate runs on maps they never trained on (maze, office, 20 procedural test maps), from random
+    starts, beside the wall-follower and random baselines: success, coverage, collisions/km, displacement."""
+    from navga3c.experiments.generalization import generalization
+    from navga3c.ga3c.checkpoint import CheckpointError
+
+    try:
+        typer.echo(generalization(run_dirs, out))
+    except (CheckpointError, FileNotFoundError, ValueError) as err:
+        raise _fail(str(err)) from None
+    typer.echo(f"wrote {out}")
+
+
 @experiment_app.command("fig4")
 def experiment_fig4(
     run_dirs: Annotated[list[Path], typer.Argument(help="trained run folders (e.g. d2p and d1d2p)")],

@@ -1,11 +1,13 @@
 """Evaluation of a run's network, driven as a fleet: each episode's result is its own, however many run at once."""
 
+import json
 from pathlib import Path
 
 import numpy as np
 import pytest
 import torch
 
+from navga3c.experiments.generalization import HeldOut, generalization
 from navga3c.ga3c.checkpoint import FINAL_WEIGHTS, save_atomically
 from navga3c.ga3c.config import TrainConfig
 from navga3c.ga3c.evaluate import evaluate
@@ -44,3 +46,15 @@ def test_network_evaluation_measures_heads_and_shows_the_first_episode(run_dir: 
     assert (run_dir / "eval.json").is_file()
     with pytest.raises(ValueError, match="episodes and robots must be at least 1"):
         evaluate(run_dir, episodes=0)
+
+
+def test_generalization_table_over_held_out_maps_with_baselines(run_dir: Path, tmp_path: Path):
+    held_out = HeldOut({"maze": 2, "procedural": 2}, max_steps=30)
+    table = generalization([run_dir], tmp_path / "docs" / "generalization.md", held_out)
+    results = json.loads((run_dir / "generalization.json").read_text())
+    assert set(results) == {"maze", "procedural"} and results["procedural"]["episodes"] == 2
+    assert f"| {run_dir.name} | procedural (2 test maps) |" in table
+    assert "| baseline: wall-follower | maze |" in table and "| baseline: random | maze |" in table
+    stamp = (run_dir / "generalization.json").stat().st_mtime_ns
+    generalization([run_dir], tmp_path / "docs" / "generalization.md", held_out)
+    assert (run_dir / "generalization.json").stat().st_mtime_ns == stamp, "evaluated once"

@@ -1,0 +1,96 @@
+"""``navga3c experiment generalization``: how runs drive maps they never trained on.
+
+The held-out set (:class:`HeldOut`): the shipped ``maze`` and ``office`` and the first 20 procedural
+test maps (seeds 0, 1, ...; no training ever draws them), every episode from a random start pose and at
+most 1,000 steps. Each run (and, as reference rows, the wall-follower and random baselines) is
+evaluated on each map family; the table gives success rate, coverage, collisions per km and the largest
+displacement per family. Each run's results are written to its folder as ``generalization.json``, the
+baselines' to ``<out folder>/baselines/<name>.json``; what is there already is not driven again.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from navga3c.ga3c.evaluate import PROCEDURAL, evaluate, evaluate_baseline
+
+SEED = 30_000
+RESULT_FILE = "generalization.json"
+REFERENCE_BASELINES = ("wall-follower", "random")
+COLUMNS = {  # title → (metrics key, format)
+    "success": ("success_rate", "{:.0%}"),
+    "no collision": ("collision_rate", "{:.0%}"),
+    "cells": ("mean_coverage_cells", "{:.1f}"),
+    "collisions/km": ("collisions_per_km", "{:.1f}"),
+    "max displacement m": ("mean_max_displacement_m", "{:.1f}"),
+}
+
+
+def _summary(metrics: dict[str, Any]) -> dict[str, Any]:
+    return {key: metrics[key] for key, _ in COLUMNS.values()} | {"episodes": metrics["episodes"]}
+
+
+@dataclass(frozen=True)
+class HeldOut:
+    """The held-out maps (map → episodes; ``procedural``: one episode per test map) and the step limit."""
+
+    families: dict[str, int] = field(default_factory=lambda: {"maze": 10, "office": 10, PROCEDURAL: 20})
+    max_steps: int = 1000
+
+
+def run_results(run_dir: Path, held_out: HeldOut) -> dict[str, dict[str, Any]]:
+    path = run_dir / RESULT_FILE
+    if not path.is_file():
+        results = {
+            family: _summary(evaluate(run_dir, episodes, random_start=True, seed=SEED, map=family,
+                                      max_steps=held_out.max_steps, write=False))
+            for family, episodes in held_out.families.items()
+        }  # fmt: skip
+        path.write_text(json.dumps(results, indent=2))
+    return json.loads(path.read_text())
+
+
+def baseline_results(name: str, folder: Path, held_out: HeldOut) -> dict[str, dict[str, Any]]:
+    path = folder / "baselines" / f"{name}.json"
+    if not path.is_file():
+        results = {
+            family: _summary(evaluate_baseline(name, None, family, episodes, random_start=True, seed=SEED,
+                                               max_steps=held_out.max_steps))
+            for family, episodes in held_out.families.items()
+        }  # fmt: skip
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(results, indent=2))
+    return json.loads(path.read_text())
+
+
+def markdown(rows: dict[str, dict[str, dict[str, Any]]], held_out: HeldOut) -> str:
+    """One line per run or baseline and map family."""
+    lines = ["| policy | maps | " + " | ".join(COLUMNS) + " |", "|---|---|" + "---:|" * len(COLUMNS)]
+    for name, families in rows.items():
+        for family, metrics in families.items():
+            cells = []
+            for title, (key, fmt) in COLUMNS.items():
+                value = 1 - metrics[key] if title == "no collision" else metrics[key]
+                cells.append(fmt.format(value))
+            label = f"{family} ({metrics['episodes']} test maps)" if family == PROCEDURAL else family
+            lines.append(f"| {name} | {label} | " + " | ".join(cells) + " |")
+    lines.append("")
+    lines.append(
+        f"Episodes of at most {held_out.max_steps} steps from random start poses "
+        "(`navga3c experiment generalization`); success: the step limit without a collision and at least 20 "
+        "grid cells."
+    )
+    return "\n".join(lines) + "\n"
+
+
+def generalization(run_dirs: list[Path], out: Path, held_out: HeldOut | None = None) -> str:
+    """Evaluate ``run_dirs`` and the reference baselines on the held-out set; write and return the table."""
+    held_out = held_out or HeldOut()
+    rows = {run.name: run_results(run, held_out) for run in run_dirs}
+    rows |= {f"baseline: {name}": baseline_results(name, out.parent, held_out) for name in REFERENCE_BASELINES}
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(markdown(rows, held_out))
+    return out.read_text()
