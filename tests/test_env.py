@@ -235,3 +235,43 @@ def test_a_fleet_drives_like_separate_robots_with_one_render_pass():
         env.close()
     with pytest.raises(ValueError, match="same map"):
         CorridorEnv("maze", image_size=32, share=CorridorEnv("corridor", image_size=32))
+
+
+def test_robots_of_a_fleet_move_to_maps_of_their_own_every_k_episodes():
+    """Over procedural maps each robot draws its own map every ``map_every`` episodes and sees it as a robot
+    alone on that map, started at the same pose and given the same actions, does."""
+    fleet = RobotFleet(3, "procedural", image_size=32, random_start=True, map_every=2, max_steps=5)
+    maps: list[list[str]] = [[] for _ in fleet.envs]
+    for episode in range(4):
+        alone = []
+        for i, env in enumerate(fleet.envs):
+            _, info = env.reset(seed=10 * i if episode == 0 else None)
+            maps[i].append(env.world.name)
+            alone.append(CorridorEnv(env.world, image_size=32))
+            alone[i].reset(options={"pose": tuple(info["pose"])})
+        for step in range(5):
+            actions = [step * 4, 10, 20 - step * 4]
+            stepped = [env.step(action) for env, action in zip(alone, actions, strict=True)]
+            for i, (mine, theirs) in enumerate(zip(fleet.step(actions), stepped, strict=True)):
+                np.testing.assert_array_equal(mine[0]["rgb"], theirs[0]["rgb"], f"robot {i} on {maps[i][-1]}")
+                assert 0 <= mine[4]["position_label"] < 256 and mine[4]["position_label"] == theirs[4]["position_label"]
+        for env in alone:
+            env.close()
+    for names in maps:
+        assert names[0] == names[1] and names[2] == names[3] and names[1] != names[2], names
+        assert all(int(name.split("-")[1]) >= 1000 for name in names), "training never draws a test map"
+    assert len({names[0] for names in maps}) == 3, "each robot its own map"
+    fleet.close()
+
+
+def test_closing_one_camera_leaves_the_others_of_the_process_intact():
+    """Freeing a camera's MuJoCo context deletes GL objects by id in the current context: it must be its own."""
+    other = CorridorEnv("maze", image_size=32)
+    new = CorridorEnv("office", image_size=32)  # its camera's context is current now
+    other.close()
+    new.reset(seed=0)
+    reference = CorridorEnv("office", image_size=32)
+    reference.reset(seed=0)
+    np.testing.assert_array_equal(new.sim.render()[0], reference.sim.render()[0])
+    new.close()
+    reference.close()

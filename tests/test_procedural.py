@@ -9,6 +9,10 @@ import pytest
 from pydantic import ValidationError
 
 from navga3c.envs.nav_env import CorridorEnv
+from navga3c.experiments.runs import read_episodes
+from navga3c.ga3c.config import TrainConfig
+from navga3c.ga3c.server import GA3C
+from navga3c.sim.map_sources import MapSource
 from navga3c.sim.maps import load_map, parse_map
 from navga3c.sim.procedural import CELL_SIZE, GeneratorConfig, generate, generate_text, reachable
 
@@ -61,3 +65,27 @@ def test_a_generated_map_file_is_driven_like_any_other(tmp_path: Path):
     obs, info = env.reset(seed=0)
     assert not info["collision"] and obs["rgb"].std() > 5
     env.close()
+
+
+def test_training_over_procedural_maps(tmp_path: Path):
+    run = tmp_path / "run"
+    config = TrainConfig(map="procedural", map_every=1, frames=400, image_size=24, agents=1, robots_per_agent=2,
+                         unroll=10, max_steps=30, random_start=True)  # fmt: skip
+    assert "frame budget" in GA3C(config, run).run()
+    assert len(read_episodes(run)) >= 4
+
+
+def test_a_map_list_with_a_bad_file_is_one_clear_error_before_anything_starts(tmp_path: Path):
+    good = tmp_path / "maps"
+    good.mkdir()
+    (good / "a.yaml").write_text(generate_text(1001))
+    (good / "b.yaml").write_text("name: b\n")
+    for spec in (f"corridor,{tmp_path / 'missing.yaml'}", str(good)):
+        command = [sys.executable, "-m", "navga3c", "train", "--map", spec, "--run-dir", str(tmp_path / "run")]
+        result = subprocess.run(command, capture_output=True, text=True, timeout=60)
+        lines = (result.stdout + result.stderr).strip().splitlines()
+        assert result.returncode != 0 and len(lines) <= 5, lines
+        assert "missing.yaml: no such map file" in lines[-1] or "b.yaml: missing key" in lines[-1], lines[-1]
+        assert not (tmp_path / "run").exists()
+    drawn = MapSource(f"corridor, {good / 'a.yaml'}").draw(np.random.default_rng(0))
+    assert drawn.name in ("corridor", "procedural-1001")

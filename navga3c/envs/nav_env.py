@@ -40,7 +40,8 @@ from navga3c.envs.signals import (
     step_reward,
 )
 from navga3c.envs.topdown import draw_topdown, map_image
-from navga3c.sim.maps import Map, load_map
+from navga3c.sim.map_sources import MapSource
+from navga3c.sim.maps import Map
 from navga3c.sim.scene import SimConfig
 from navga3c.sim.simulator import Simulator
 
@@ -91,19 +92,25 @@ class NavEnvBase(gym.Env, ABC):
 
     def __init__(
         self,
-        map: str | Path | Map = "corridor",
+        map: str | Path | Map | MapSource = "corridor",
         sim: SimConfig | dict[str, Any] | None = None,
         image_size: int | tuple[int, int] | None = None,
         reward: RewardConfig | dict[str, Any] | None = None,
         max_steps: int = 2000,
         random_start: bool = False,
         render_mode: str | None = None,
+        map_every: int = 10,
     ) -> None:
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         if not isinstance(max_steps, int) or max_steps < 1:
             raise ValueError(f"max_steps must be a positive integer, got {max_steps!r}")
-        self.world = map if isinstance(map, Map) else load_map(map)
+        if not isinstance(map_every, int) or map_every < 1:
+            raise ValueError(f"map_every must be a positive integer, got {map_every!r}")
+        self.maps = map if isinstance(map, MapSource) else MapSource(map)
+        self.map_every = map_every
+        self._episodes_on_map: int | None = None  # None: no episode yet
+        self.world = self.maps.first()
         self.sim_config = make_sim_config(sim, image_size)
         self.reward_config = reward if isinstance(reward, RewardConfig) else RewardConfig(**(reward or {}))
         self.max_steps = max_steps
@@ -137,6 +144,10 @@ class NavEnvBase(gym.Env, ABC):
     def _drive(self, linear: float, angular: float) -> Sensed:
         """Command the velocities for one control period and sense (``collided`` set if a wall was hit)."""
 
+    def _load(self, world: Map) -> None:
+        """Move the robot's simulation to another map (only environments over a map distribution)."""
+        raise NotImplementedError(f"{type(self).__name__} drives one map only")
+
     # -- the task ----------------------------------------------------------------------------------
     def _clear_cells(self) -> list[tuple[int, int]]:
         """Free cells whose eight neighbours are free too: safe random start positions."""
@@ -162,6 +173,11 @@ class NavEnvBase(gym.Env, ABC):
     ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
         """Start an episode at the map's start pose, a random clear pose (``random_start``) or ``options['pose']``."""
         super().reset(seed=seed)
+        if not self.maps.fixed and (self._episodes_on_map is None or self._episodes_on_map >= self.map_every):
+            self.world = self.maps.draw(self.np_random)
+            self._load(self.world)
+            self._start_cells, self._map_picture, self._episodes_on_map = self._clear_cells(), None, 0
+        self._episodes_on_map = (self._episodes_on_map or 0) + 1
         sensed = self._place(self._start_pose(options))
         x, y = float(sensed.pose[0]), float(sensed.pose[1])
         self._track = EpisodeTrack(self.world.width, self.world.height, x, y)
@@ -249,11 +265,15 @@ class NavEnvBase(gym.Env, ABC):
 class CorridorEnv(NavEnvBase):
     """The navigation task on the embedded MuJoCo simulator (registered as ``navga3c/<Map>-v0``).
 
-    ``tiles`` and ``share`` let several robots share one model and camera (see :class:`RobotFleet`).
+    ``tiles`` and ``share`` let several robots of one map share one model and camera (see :class:`RobotFleet`).
     """
 
     def __init__(
-        self, map: str | Path | Map = "corridor", tiles: int = 1, share: CorridorEnv | None = None, **kwargs: Any
+        self,
+        map: str | Path | Map | MapSource = "corridor",
+        tiles: int = 1,
+        share: CorridorEnv | None = None,
+        **kwargs: Any,
     ) -> None:
         super().__init__(map, **kwargs)
         self.sim = Simulator(self.world, self.sim_config, tiles=tiles, share=share.sim if share else None)
@@ -269,6 +289,11 @@ class CorridorEnv(NavEnvBase):
     def _drive(self, linear: float, angular: float) -> Sensed:
         return self._sense(self.sim.step(linear, angular))
 
+    def _load(self, world: Map) -> None:
+        config = self.sim.config
+        self.sim.close()
+        self.sim = Simulator(world, config)
+
     def close(self) -> None:
         self.sim.close()
 
@@ -277,20 +302,28 @@ StepResult = tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]
 
 
 class RobotFleet:
-    """Several robots in one map and process, stepped together: physics robot by robot, then every camera
-    in one render pass with one read-back (docs/architecture.md). ``envs[i]`` is robot i's own environment (reset it
-    there); :meth:`step` gives what ``env.step`` would, for every robot."""
+    """Several robots in one process, stepped together: physics robot by robot, then every camera in one
+    render pass with one read-back (docs/architecture.md). Over a map distribution each robot moves to
+    maps of its own, with a model and camera of its own (a camera renders one model only), rendered one
+    by one. ``envs[i]`` is robot i's own environment (reset it there); :meth:`step` gives what
+    ``env.step`` would, for every robot."""
 
-    def __init__(self, robots: int, map: str | Path | Map = "corridor", **kwargs: Any) -> None:
+    def __init__(self, robots: int, map: str | Path | Map | MapSource = "corridor", **kwargs: Any) -> None:
         first = CorridorEnv(map, tiles=robots, **kwargs)
-        self.envs = [first] + [CorridorEnv(first.world, share=first, **kwargs) for _ in range(robots - 1)]
+        if first.maps.fixed:
+            self.envs = [first] + [CorridorEnv(first.maps, share=first, **kwargs) for _ in range(robots - 1)]
+        else:
+            self.envs = [first] + [CorridorEnv(first.maps, **kwargs) for _ in range(robots - 1)]
 
     def step(self, actions: list[int]) -> list[StepResult]:
         if len(actions) != len(self.envs):
             raise ValueError(f"expected {len(self.envs)} actions, one per robot, got {len(actions)}")
         checked = [env._check_action(a) for env, a in zip(self.envs, actions, strict=True)]
         collided = [env.sim.step(FORWARD_SPEED, float(ACTIONS[a])) for env, a in zip(self.envs, checked, strict=True)]
-        images = self.envs[0].sim.camera.render_many([env.sim.data for env in self.envs])
+        if self.envs[0].maps.fixed:  # one model: every camera in one render pass
+            images = self.envs[0].sim.camera.render_many([env.sim.data for env in self.envs])
+        else:  # maps of their own: each robot its own camera
+            images = [env.sim.render() for env in self.envs]
         return [
             env._complete_step(a, env._sense(c, image))
             for env, a, c, image in zip(self.envs, checked, collided, images, strict=True)

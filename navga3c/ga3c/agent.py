@@ -59,6 +59,7 @@ class AgentSpec:
             max_steps=config.max_steps,
             random_start=config.random_start,
             reward=config.reward,
+            map_every=config.map_every,
         )
 
 

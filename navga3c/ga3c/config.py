@@ -69,8 +69,11 @@ class TrainConfig(BaseModel):
     model_config = ConfigDict(extra="forbid", validate_assignment=True)
 
     model: str = Field("d2p", description="Table I preset: " + ", ".join(PRESETS))
-    map: str = Field("corridor", description="shipped map name or map .yaml path")
-    image_size: int = Field(84, ge=16, le=256, description="square camera image side in pixels")
+    map: str = Field(
+        "corridor", description="shipped map name, map .yaml path, folder or comma list of maps, or procedural"
+    )
+    map_every: int = Field(10, ge=1, description="episodes a robot drives one map before drawing the next")
+    image_size: int = Field(84, ge=20, le=256, description="square camera image side in pixels (the CNN needs 20)")
     max_steps: int = Field(2000, ge=1, description="episode step limit (2,000 steps of 0.1 s: 40 m)")
     random_start: bool = Field(False, description="start episodes at random clear poses instead of the map start")
     backend: str = Field("embedded", description="simulator backend: embedded (in-process) or ros (one master each)")

@@ -30,7 +30,7 @@ from navga3c.ga3c.run_folder import RunFolder, checkpoint_payload
 from navga3c.ga3c.stats import RunLog, Stats
 from navga3c.ga3c.workers import Predictor, SharedModel, Trainer, Worker
 from navga3c.model.aux_tasks import tasks_of
-from navga3c.sim.maps import load_map
+from navga3c.sim.map_sources import MapSource
 
 LOOP_SECONDS = 0.25
 JOIN_SECONDS = 5.0
@@ -94,7 +94,7 @@ class GA3C:
     ) -> None:
         self.config, self.run_dir = config, run_dir
         self.device = resolve_device(config.device)
-        load_map(config.map)  # a bad map is one clear error here, before any agent starts
+        MapSource(config.map).first()  # a bad map (or map list) is one clear error here, before any agent starts
         torch.set_num_threads(config.torch_threads)
         torch.manual_seed(config.seed)
         self.shared = SharedModel(config, self.device)

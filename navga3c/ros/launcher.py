@@ -37,6 +37,7 @@ from navga3c.ros.env import RosNavEnv
 from navga3c.ros.interface import Topics
 from navga3c.ros.master import MasterClient, master_uri, ros_environ
 from navga3c.ros.sim_node import READY_PARAM, SimNodeSpec
+from navga3c.sim.map_sources import PROCEDURAL
 from navga3c.sim.maps import load_map
 from navga3c.sim.scene import SimConfig
 
@@ -322,5 +323,7 @@ class ManagedRosEnv(gym.Wrapper):
 def ros_fleet(robots: int, first: int, map: str, **env_options: Any) -> SeparateRobots:
     """The ``ros`` simulator backend (:mod:`navga3c.envs.fleets`): robots ``first`` … each a simulator behind
     its own ROS master (the paper's ROS multimaster), each restarted on a fresh master if it dies."""
+    if "," in map or map == PROCEDURAL or Path(map).is_dir():
+        raise ValueError(f"the ros backend drives one map, not {map!r}")
     ports = [robot_base_port(first + i) for i in range(robots)]
     return SeparateRobots([ManagedRosEnv(map, base_port=port, **env_options) for port in ports])

@@ -112,6 +112,9 @@ class DepthCamera:
 
     def close(self) -> None:
         if self._gl is not None:
+            # mjr_freeContext deletes GL objects by id in the current context: it must be this camera's,
+            # or another camera of the process would lose its textures and buffers.
+            self._gl.make_current()
             self._context.free()
             self._gl.free()
             self._gl = None

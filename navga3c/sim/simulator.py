@@ -21,7 +21,8 @@ class Simulator:
     """One robot in one map. Units: metres, radians, seconds; yaw 0 faces +x, counter-clockwise.
 
     ``tiles`` > 1 gives the camera room for that many robots; ``share`` is such a simulator of the same map
-    and config whose model and camera this one uses, with its own state (:class:`RobotFleet`).
+    and config whose model and camera this one uses, with its own state (:class:`RobotFleet`). A camera
+    made for one map's model renders that model only: its context keeps the model's materials.
     """
 
     def __init__(

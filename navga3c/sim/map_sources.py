@@ -1,0 +1,65 @@
+"""Where a robot's maps come from: one map, or a distribution it moves through every few episodes.
+
+:class:`MapSource` reads a map argument (``--map``, ``TrainConfig.map``):
+
+- a shipped map name or a map file: that map, always;
+- ``procedural``: procedural maps (:mod:`navga3c.sim.procedural`) of training seeds, 1000 and up, drawn
+  at random (the held-out test seeds 0–999 never are);
+- a folder of ``.yaml`` maps, or a comma-separated list of maps: one of them at random.
+
+Every map of a folder or list is loaded when the source is made, so a bad file is one clear error before
+anything starts.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from navga3c.sim.maps import Map, MapError, load_map
+from navga3c.sim.procedural import TEST_SEEDS, generate
+
+PROCEDURAL = "procedural"
+FIRST_TRAINING_SEED = TEST_SEEDS.stop  # 1000
+TRAINING_SEEDS = 10**9  # training draws seeds from FIRST_TRAINING_SEED to FIRST_TRAINING_SEED + TRAINING_SEEDS
+
+
+class MapSource:
+    """One map (``fixed``) or several to draw from."""
+
+    def __init__(self, spec: str | Path | Map) -> None:
+        self.spec = spec if isinstance(spec, Map) else str(spec)
+        self._maps: list[Map] = []
+        self._first: Map | None = None
+        if isinstance(spec, Map):
+            self._maps = [spec]
+        elif self.spec != PROCEDURAL:
+            self._maps = [load_map(name) for name in _names(self.spec)]
+
+    @property
+    def fixed(self) -> bool:
+        return len(self._maps) == 1
+
+    def first(self) -> Map:
+        """The map before anything is drawn."""
+        if self._first is None:
+            self._first = self._maps[0] if self._maps else generate(FIRST_TRAINING_SEED)
+        return self._first
+
+    def draw(self, rng: np.random.Generator) -> Map:
+        if not self._maps:
+            return generate(FIRST_TRAINING_SEED + int(rng.integers(TRAINING_SEEDS)))
+        return self._maps[int(rng.integers(len(self._maps)))]
+
+
+def _names(spec: str) -> list[str | Path]:
+    if "," in spec:
+        return [name.strip() for name in spec.split(",") if name.strip()]
+    folder = Path(spec)
+    if folder.is_dir():
+        files = sorted(folder.glob("*.yaml"))
+        if not files:
+            raise MapError(f"{folder}: a map folder with no .yaml map in it")
+        return list(files)
+    return [spec]
