@@ -23,13 +23,17 @@ def show(
     map: MapOption = "corridor",
     out: Annotated[Path, typer.Option(help="folder for the PNGs")] = Path("show"),
     image_size: Annotated[int, typer.Option(help="camera image side in pixels")] = 84,
+    randomized: Annotated[int, typer.Option(help="also this many start-pose views under domain randomization")] = 0,
 ) -> None:
     """Write PNGs of a map's top-down view and of the camera, depth and depth label at the start pose."""
     from navga3c.show import show as write_pictures
+    from navga3c.show import show_randomized
     from navga3c.sim.maps import MapError
 
     try:
         paths = write_pictures(map, out, image_size)
+        if randomized:
+            paths.append(show_randomized(map, out / "randomized.png", randomized, image_size))
     except MapError as err:
         raise _fail(str(err)) from None
     for path in paths:

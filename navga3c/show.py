@@ -63,3 +63,20 @@ def show(map_name: str, out_dir: Path, image_size: int = 84) -> list[Path]:
     fig.savefig(paths[4], dpi=100, bbox_inches="tight")
     plt.close(fig)
     return paths
+
+
+def show_randomized(map_name: str, out: Path, views: int = 8, image_size: int = 84) -> Path:
+    """One picture of ``views`` camera images at the start pose, each episode under its own domain
+    randomization (seeds 0, 1, ...)."""
+    env = CorridorEnv(map_name, image_size=image_size, sim={"randomize": {"enabled": True}})
+    images = []
+    for seed in range(views):
+        obs, _ = env.reset(seed=seed)
+        images.append(obs["rgb"])
+    env.close()
+    columns = min(views, 4)
+    rows = [np.concatenate(images[i : i + columns], axis=1) for i in range(0, views - views % columns, columns)]
+    picture = Image.fromarray(np.concatenate(rows, axis=0))
+    out.parent.mkdir(parents=True, exist_ok=True)
+    picture.resize((picture.width * 2, picture.height * 2), Image.NEAREST).save(out)
+    return out

@@ -42,6 +42,7 @@ from navga3c.envs.signals import (
 from navga3c.envs.topdown import draw_topdown, map_image
 from navga3c.sim.map_sources import MapSource
 from navga3c.sim.maps import Map
+from navga3c.sim.randomization import Randomizer
 from navga3c.sim.scene import SimConfig
 from navga3c.sim.simulator import Simulator
 
@@ -277,12 +278,21 @@ class CorridorEnv(NavEnvBase):
     ) -> None:
         super().__init__(map, **kwargs)
         self.sim = Simulator(self.world, self.sim_config, tiles=tiles, share=share.sim if share else None)
+        self._randomizer = self._new_randomizer()
+
+    def _new_randomizer(self) -> Randomizer | None:
+        randomize = self.sim_config.randomize
+        return Randomizer(self.sim.model, randomize) if randomize.enabled else None
 
     def _sense(self, collided: bool, images: tuple[np.ndarray, np.ndarray] | None = None) -> Sensed:
         rgb, depth = images if images is not None else self.sim.render()
+        if self._randomizer is not None:
+            rgb = self._randomizer.noisy(rgb, self.np_random)
         return Sensed(rgb, depth, self.sim.lidar(), self.sim.pose, self.sim.velocity, collided)
 
     def _place(self, pose: tuple[float, float, float]) -> Sensed:
+        if self._randomizer is not None:
+            self._randomizer.apply(self.np_random)
         self.sim.reset(pose)
         return self._sense(self.sim.in_collision())
 
@@ -293,6 +303,7 @@ class CorridorEnv(NavEnvBase):
         config = self.sim.config
         self.sim.close()
         self.sim = Simulator(world, config)
+        self._randomizer = self._new_randomizer()
 
     def close(self) -> None:
         self.sim.close()
@@ -303,14 +314,15 @@ StepResult = tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]
 
 class RobotFleet:
     """Several robots in one process, stepped together: physics robot by robot, then every camera in one
-    render pass with one read-back (docs/architecture.md). Over a map distribution each robot moves to
-    maps of its own, with a model and camera of its own (a camera renders one model only), rendered one
-    by one. ``envs[i]`` is robot i's own environment (reset it there); :meth:`step` gives what
+    render pass with one read-back (docs/architecture.md). Over a map distribution, or with domain
+    randomization, each robot has a model and camera of its own (a camera renders one model only),
+    rendered one by one. ``envs[i]`` is robot i's own environment (reset it there); :meth:`step` gives what
     ``env.step`` would, for every robot."""
 
     def __init__(self, robots: int, map: str | Path | Map | MapSource = "corridor", **kwargs: Any) -> None:
         first = CorridorEnv(map, tiles=robots, **kwargs)
-        if first.maps.fixed:
+        self._shared = first.maps.fixed and not first.sim_config.randomize.enabled
+        if self._shared:
             self.envs = [first] + [CorridorEnv(first.maps, share=first, **kwargs) for _ in range(robots - 1)]
         else:
             self.envs = [first] + [CorridorEnv(first.maps, **kwargs) for _ in range(robots - 1)]
@@ -320,7 +332,7 @@ class RobotFleet:
             raise ValueError(f"expected {len(self.envs)} actions, one per robot, got {len(actions)}")
         checked = [env._check_action(a) for env, a in zip(self.envs, actions, strict=True)]
         collided = [env.sim.step(FORWARD_SPEED, float(ACTIONS[a])) for env, a in zip(self.envs, checked, strict=True)]
-        if self.envs[0].maps.fixed:  # one model: every camera in one render pass
+        if self._shared:  # one model: every camera in one render pass
             images = self.envs[0].sim.camera.render_many([env.sim.data for env in self.envs])
         else:  # maps of their own: each robot its own camera
             images = [env.sim.render() for env in self.envs]

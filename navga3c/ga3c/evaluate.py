@@ -32,6 +32,7 @@ from navga3c.model.network import LSTMState, NavGA3CNet
 from navga3c.prediction_view import prediction_frame
 from navga3c.sim.maps import Map
 from navga3c.sim.procedural import TEST_SEEDS, generate
+from navga3c.sim.randomization import RandomizationConfig
 
 EVAL_ROBOTS = 10  # episodes driven at once, as one fleet
 BASELINE_IMAGE_SIZE = 32  # the baselines do not look at the camera: a small image is rendered for speed
@@ -381,7 +382,7 @@ def evaluate(
         seed,
         {"policy": policy, "model": config.model},
         map=map or config.map,
-        sim=config.sim,
+        sim=config.sim.model_copy(update={"randomize": RandomizationConfig()}),  # evaluated as the world is
         max_steps=max_steps or config.max_steps,
         random_start=config.random_start if random_start is None else random_start,
         reward=reward or config.reward,

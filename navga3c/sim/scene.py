@@ -11,6 +11,7 @@ import math
 from pydantic import BaseModel, ConfigDict, Field
 
 from navga3c.sim.maps import Map
+from navga3c.sim.randomization import RandomizationConfig
 
 WALL_GROUP = 1
 ROBOT_BODY = "robot"
@@ -34,6 +35,9 @@ class SimConfig(BaseModel):
     camera_height: float = Field(0.25, gt=0.02, description="camera and lidar height above the floor")
     camera_forward: float = Field(0.1, ge=0, description="camera offset ahead of the robot centre")
     max_depth: float = Field(10.0, gt=1, description="depth in metres read where nothing is nearer (sky)")
+    randomize: RandomizationConfig = Field(
+        default_factory=RandomizationConfig, description="domain randomization at every reset"
+    )
 
     @property
     def fovy_deg(self) -> float:
