@@ -135,6 +135,7 @@ def _field_help(name: str) -> str:
 def train(
     model: Annotated[str | None, typer.Option(help=_field_help("model"))] = None,
     map: Annotated[str | None, typer.Option(help=_field_help("map"))] = None,
+    random_start: Annotated[bool | None, typer.Option(help=_field_help("random_start"))] = None,
     frames: Annotated[int | None, typer.Option(help=_field_help("frames"))] = None,
     minutes: Annotated[float | None, typer.Option(help="wall-clock limit in minutes")] = None,
     agents: Annotated[int | None, typer.Option(help=_field_help("agents"))] = None,
@@ -170,8 +171,9 @@ def train(
     from navga3c.ga3c.server import GA3C, TrainingError
 
     given = {
-        "model": model, "map": map, "frames": frames, "agents": agents, "predictors": predictors,
-        "trainers": trainers, "robots_per_agent": robots, "dynamic": dynamic, "image_size": image_size,
+        "model": model, "map": map, "random_start": random_start, "frames": frames, "agents": agents,
+        "predictors": predictors, "trainers": trainers, "robots_per_agent": robots, "dynamic": dynamic,
+        "image_size": image_size,
         "seed": seed, "device": device, "backend": backend, "time_limit": None if minutes is None else minutes * 60,
     }  # fmt: skip
     try:
