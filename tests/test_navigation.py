@@ -90,20 +90,24 @@ def test_episode_track_measures_displacement_coverage_and_success():
     assert summary["collisions_per_km"] == pytest.approx(1 / 0.016) and summary["success_rate"] == 0.5
 
 
-def test_novelty_memory_pays_each_cell_once_or_again_after_its_memory():
-    once = NoveltyMemory(cell=0.5, memory=0)
-    once.reset(0.1, 0.1)
-    assert [once.visit(x, 0.1) for x in (0.2, 0.6, 0.7, 0.2, 0.6)] == [False, True, False, False, False]
-    forgetting = NoveltyMemory(cell=0.5, memory=2)
+def test_a_cell_is_new_ground_for_a_while_after_its_first_entry_or_again_after_its_memory():
+    once = NoveltyMemory(cell=0.5, fresh=2, memory=0)
+    once.reset(0.1, 0.1)  # the start cell is new ground for its first steps too
+    visits = [once.visit(x, 0.1) for x in (0.2, 0.3, 0.6, 0.7, 0.8, 0.2, 0.7)]
+    assert visits == [True, False, True, True, False, False, False]
+    forgetting = NoveltyMemory(cell=0.5, fresh=1, memory=2)
     forgetting.reset(0.1, 0.1)
     assert [forgetting.visit(x, 0.1) for x in (0.6, 0.6, 0.6, 0.1, 0.6)] == [True, False, False, True, False]
 
 
 def test_novelty_reward_in_the_environment(room_map: Path):
-    env = CorridorEnv(room_map, image_size=16, max_steps=200)
+    env = CorridorEnv(room_map, image_size=16, max_steps=400)
     env.reset(seed=0, options={"pose": (6.1, 6.1, 0.0)})
-    rewards = [env.step(10)[1] for _ in range(60)]  # 1.2 m east from x = 6.1: enters the cells at 6.4, 6.8, 7.2
-    assert sum(r == RewardConfig().novelty_reward for r in rewards) == 3 and rewards.count(0.0) == 57
+    straight = [env.step(10)[1] for _ in range(60)]  # 1.2 m east through an open room: new ground all along
+    assert min(straight) > 0 and sum(straight) == pytest.approx(60 * RewardConfig().progress_weight, rel=0.05)
+    spinning = [env.step(0)[1] for _ in range(200)]  # circling on the spot: its few cells go stale
+    config = RewardConfig()
+    assert sum(spinning[-150:]) == 0 and sum(spinning) <= 4 * config.novelty_fresh * config.progress_weight
     env.close()
 
 

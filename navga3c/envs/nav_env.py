@@ -131,7 +131,7 @@ class NavEnvBase(gym.Env, ABC):
         self._nominal_step = FORWARD_SPEED * self.sim_config.control_period
         self._start_cells = self._clear_cells()
         self._map_picture: np.ndarray | None = None
-        self._novelty = NoveltyMemory(self.reward_config.novelty_cell, self.reward_config.novelty_memory)
+        self._novelty = NoveltyMemory.of(self.reward_config)
         self._track = EpisodeTrack(self.world.width, self.world.height, 0.0, 0.0)
         self._trajectory: list[tuple[float, float]] = []
         self._last: Sensed | None = None

@@ -13,18 +13,20 @@ and the ROS environment compute identical rewards and labels from what they sens
 - Reward: the paper computes it from the lidar "to estimate the distance from the wall", and its goal
   is a robot that "can move as far as possible". Ours has three terms:
 
-  * **progress** (``kind``): ``novelty`` (the default) pays ``novelty_reward`` for each cell of a
-    ``novelty_cell`` metre grid the robot enters that it has not been in for ``novelty_memory`` steps
-    (0: this episode), so only ground newly covered pays and circling, dithering or oscillating in one
-    place earns nothing after the first few cells; ``path`` pays ``progress_weight`` per step driven at
-    full speed wherever it goes (the earlier reward, kept for comparison: it pays a spinning robot as much
-    as one that drives the corridors);
+  * **progress** (``kind``): ``novelty`` (the default) pays ``progress_weight`` per full step driven,
+    but only while the robot is in new ground: a cell of a ``novelty_cell`` metre grid that it entered
+    for the first time (this episode, or again after ``novelty_memory`` steps away; 0: never) at most
+    ``novelty_fresh`` steps ago. Driving into new ground is paid at every step (a cell is crossed in
+    fewer steps than it stays fresh), weaving pays no more than driving straight (the pay is per metre
+    driven), and circling, dithering or oscillating in one place earns nothing once its few cells are
+    stale. ``path`` pays every full step driven wherever it goes (the earlier reward, kept for
+    comparison: it pays a spinning robot as much as one that drives the corridors);
   * **proximity**: up to ``proximity_weight`` taken off when the nearest lidar range is under
     ``safe_distance``;
   * **collision**: hitting a wall ends the episode with ``-collision_penalty``.
 
-  With the defaults, driving into new ground earns 2.0 per 0.4 m cell, 0.1 per step on average, the
-  same scale as the path reward; docs/training.md shows what the baselines earn on each.
+  With the defaults a step of driving into new ground earns 0.1, as a step of the path reward does;
+  docs/training.md shows what the baselines earn under each.
 """
 
 from __future__ import annotations
@@ -49,10 +51,10 @@ class RewardConfig(BaseModel):
     kind: Literal["novelty", "path"] = Field(
         "novelty", description="progress term: novelty pays new ground only; path pays every metre (circling too)"
     )
-    novelty_reward: float = Field(2.0, ge=0, description="novelty: reward for entering a cell not visited recently")
     novelty_cell: float = Field(0.4, gt=0, description="novelty: side of the grid cells in metres")
-    novelty_memory: int = Field(0, ge=0, description="novelty: steps after which a cell pays again (0: never)")
-    progress_weight: float = Field(0.1, ge=0, description="path: reward for a full step of driving forward")
+    novelty_fresh: int = Field(30, ge=1, description="novelty: steps a cell pays after the robot first enters it")
+    novelty_memory: int = Field(0, ge=0, description="novelty: steps away after which a cell is new again (0: never)")
+    progress_weight: float = Field(0.1, ge=0, description="reward for a full step of driving (novelty: in new ground)")
     proximity_weight: float = Field(0.1, ge=0, description="most taken off when the nearest wall is at the base")
     safe_distance: float = Field(0.45, gt=0, description="lidar range (m) below which the proximity cost starts")
     collision_penalty: float = Field(2.0, ge=0, description="reward of the step that hits a wall is minus this")
@@ -97,29 +99,35 @@ def position_cell_center(label: int, width: float, height: float) -> tuple[float
 
 
 class NoveltyMemory:
-    """The cells of a ``cell`` metre grid an episode has visited and the step of each last visit."""
+    """The cells of a ``cell`` metre grid an episode has visited: when the robot (last) entered each as new
+    ground, and when it was last there."""
 
-    def __init__(self, cell: float, memory: int) -> None:
-        self.cell, self.memory = cell, memory
-        self._last_visit: dict[tuple[int, int], int] = {}
+    def __init__(self, cell: float, fresh: int, memory: int) -> None:
+        self.cell, self.fresh, self.memory = cell, fresh, memory
+        self._cells: dict[tuple[int, int], tuple[int, int]] = {}  # cell → (step entered as new, last step there)
         self._step = 0
 
+    @classmethod
+    def of(cls, config: RewardConfig) -> NoveltyMemory:
+        return cls(config.novelty_cell, config.novelty_fresh, config.novelty_memory)
+
     def reset(self, x: float, y: float) -> None:
-        self._last_visit = {self._key(x, y): 0}
+        self._cells = {self._key(x, y): (0, 0)}
         self._step = 0
 
     def _key(self, x: float, y: float) -> tuple[int, int]:
         return math.floor(x / self.cell), math.floor(y / self.cell)
 
     def visit(self, x: float, y: float) -> bool:
-        """Record the robot at (x, y) one step later; True if its cell is new ground."""
+        """Record the robot at (x, y) one step later; True while its cell is new ground (entered as new at
+        most ``fresh`` steps ago)."""
         self._step += 1
         key = self._key(x, y)
-        last = self._last_visit.get(key)
-        self._last_visit[key] = self._step
-        if last is None:
-            return True
-        return self.memory > 0 and self._step - last > self.memory
+        entered, last = self._cells.get(key, (None, None))
+        if entered is None or last is None or (self.memory and self._step - last > self.memory):
+            entered = self._step
+        self._cells[key] = (entered, self._step)
+        return self._step - entered < self.fresh
 
 
 def step_reward(
@@ -131,14 +139,13 @@ def step_reward(
     robot_radius: float,
     config: RewardConfig,
 ) -> float:
-    """Reward of one step: ``moved`` metres driven of ``nominal_step`` commanded, whether it entered
+    """Reward of one step: ``moved`` metres driven of ``nominal_step`` commanded, whether the robot is in
     ``new_ground`` (see :class:`NoveltyMemory`), lidar ``ranges`` after it."""
     if collided:
         return -config.collision_penalty
-    if config.kind == "novelty":
-        progress = config.novelty_reward if new_ground else 0.0
-    else:
-        progress = config.progress_weight * (min(moved / nominal_step, 1.0) if nominal_step > 0 else 0.0)
+    progress = config.progress_weight * (min(moved / nominal_step, 1.0) if nominal_step > 0 else 0.0)
+    if config.kind == "novelty" and not new_ground:
+        progress = 0.0
     clearance = float(np.min(ranges))
     span = max(config.safe_distance - robot_radius, 1e-6)
     closeness = float(np.clip((config.safe_distance - clearance) / span, 0.0, 1.0))
@@ -147,5 +154,4 @@ def step_reward(
 
 def reward_bounds(config: RewardConfig) -> tuple[float, float]:
     """Lowest and highest reward of one step."""
-    top = config.novelty_reward if config.kind == "novelty" else config.progress_weight
-    return -(config.collision_penalty + config.proximity_weight), top
+    return -(config.collision_penalty + config.proximity_weight), config.progress_weight

@@ -131,7 +131,7 @@ class Driver:
             messages = self._act(0.0, 0.0, period)
             obs = self._observation(messages, 0.0, None)
             pose, _ = odom_pose_velocity(messages[t.odom])
-            novelty = NoveltyMemory(trained.reward.novelty_cell, trained.reward.novelty_memory)
+            novelty = NoveltyMemory.of(trained.reward)
             novelty.reset(pose[0], pose[1])
             for _ in range(steps):
                 action, state = trained.policy(obs, state)
