@@ -119,4 +119,5 @@ def test_unknown_baseline_or_map_names_what_is_allowed(tmp_path: Path):
     assert bad.returncode != 0 and "random, spin, straight, wall-follower" in bad.stderr
     bad = run("--baseline", "spin", "--map", "atlantis", "--out", str(tmp_path))
     assert bad.returncode != 0 and "corridor, maze, office" in bad.stderr
-    assert run().returncode == 2 and "--baseline" in run().stderr
+    neither = run()
+    assert neither.returncode == 2 and "--baseline" in neither.stderr
