@@ -42,7 +42,7 @@ def reward_check(
         options = {"map": map, "random_start": random_start, "seed": seed, "write": False}
         row = evaluate(run_dir, episodes, reward=novelty, **options)
         row["path_reward"] = evaluate(run_dir, episodes, reward=path, **options)["mean_reward"]
-        rows.append({"policy": f"trained {row['model']} ({run_dir.name})", **row})
+        rows.append({**row, "policy": f"trained {row['model']} ({run_dir.name})"})
     return rows
 
 
