@@ -276,11 +276,11 @@ class GA3C:
             if self._errors:
                 name, error = self._errors[0]
                 raise TrainingError(f"{name} failed: {type(error).__name__}: {error}") from error
-            self._replace_dead_agents(log)
             now = time.monotonic()
             reason = self._stop_condition(now - started)
-            if reason is not None:
+            if reason is not None:  # before replacing agents: a signal to the group may have ended them too
                 return reason
+            self._replace_dead_agents(log)
             if now - last_point >= config.log_every:
                 rates = self.stats.rates()
                 log.write_point(rates, self.stats.summary())
