@@ -36,7 +36,7 @@ class EpisodeTrack:
     def __init__(self, width: float, height: float, x: float, y: float) -> None:
         self.width, self.height = width, height
         self.start = (x, y)
-        self.last = (x, y)
+        self.points = [(x, y)]  # every position of the episode, the start first
         self.path_m = 0.0
         self.max_displacement_m = 0.0
         self.steps = 0
@@ -45,8 +45,9 @@ class EpisodeTrack:
 
     def advance(self, x: float, y: float, collided: bool = False) -> float:
         """Record the pose after a step; returns the metres moved in it."""
-        moved = math.hypot(x - self.last[0], y - self.last[1])
-        self.last = (x, y)
+        last = self.points[-1]
+        moved = math.hypot(x - last[0], y - last[1])
+        self.points.append((x, y))
         self.path_m += moved
         self.steps += 1
         self.collided = self.collided or collided

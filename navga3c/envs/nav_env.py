@@ -133,7 +133,6 @@ class NavEnvBase(gym.Env, ABC):
         self._map_picture: np.ndarray | None = None
         self._novelty = NoveltyMemory.of(self.reward_config)
         self._track = EpisodeTrack(self.world.width, self.world.height, 0.0, 0.0)
-        self._trajectory: list[tuple[float, float]] = []
         self._last: Sensed | None = None
 
     # -- what a concrete environment provides ------------------------------------------------------
@@ -183,7 +182,6 @@ class NavEnvBase(gym.Env, ABC):
         x, y = float(sensed.pose[0]), float(sensed.pose[1])
         self._track = EpisodeTrack(self.world.width, self.world.height, x, y)
         self._novelty.reset(x, y)
-        self._trajectory = [(x, y)]
         self._last = sensed
         return self._observation(sensed, 0.0, None), self._info(sensed)
 
@@ -205,7 +203,6 @@ class NavEnvBase(gym.Env, ABC):
         assert self._last is not None
         x, y = float(sensed.pose[0]), float(sensed.pose[1])
         moved = self._track.advance(x, y, sensed.collided)
-        self._trajectory.append((x, y))
         self._last = sensed
         reward = step_reward(
             moved,
@@ -242,11 +239,6 @@ class NavEnvBase(gym.Env, ABC):
         return self._track.steps
 
     @property
-    def trajectory(self) -> list[tuple[float, float]]:
-        """(x, y) of every step of the current episode, the start first."""
-        return self._trajectory
-
-    @property
     def last_depth(self) -> np.ndarray | None:
         """The depth image (metres) of the latest observation."""
         return None if self._last is None else self._last.depth
@@ -259,7 +251,7 @@ class NavEnvBase(gym.Env, ABC):
             self._map_picture = map_image(self.world)
         pose = tuple(float(v) for v in self._last.pose)
         return draw_topdown(
-            self.world, self._map_picture, self._trajectory, pose, self.sim_config.robot_radius, predicted_cell
+            self.world, self._map_picture, self._track.points, pose, self.sim_config.robot_radius, predicted_cell
         )
 
 

@@ -153,15 +153,20 @@ def evaluate_baselines(root: Path, episodes: int, config: TrainConfig) -> None:
                 )  # fmt: skip
 
 
-def baseline_row(folder: Path) -> dict[str, Any]:
-    """The evaluation columns of a baseline's folder (the training columns are NaN)."""
-    row: dict[str, Any] = {column: float("nan") for column in table_columns()}
+def eval_columns(folder: Path) -> dict[str, Any]:
+    """The evaluation columns of a run's or a baseline's folder (NaN where an evaluation has no such key)."""
+    row: dict[str, Any] = {}
     for prefix, name, fields in (("eval", EVAL_FILE, eval_fields()), ("random_start", RANDOM_START_EVAL_FILE,
                                                                     RANDOM_START_FIELDS)):  # fmt: skip
         evaluation = read_eval(folder, name) or {}
         for key in fields:
             row[f"{prefix}_{key}"] = evaluation.get(key, float("nan"))
     return row
+
+
+def baseline_row(folder: Path) -> dict[str, Any]:
+    """A baseline's row: its evaluation columns, the training columns NaN."""
+    return {column: float("nan") for column in table_columns()} | eval_columns(folder)
 
 
 def _auc(episodes_frames: np.ndarray, values: np.ndarray, until: float) -> float:
@@ -185,13 +190,7 @@ def run_row(folder: Path, preset: str, seed: int, budget: int) -> dict[str, Any]
     row["auc_distance"] = _auc(episodes.frames, episodes.distance, budget)
     row["early_auc_distance"] = _auc(episodes.frames, episodes.distance, EARLY_FRACTION * budget)
     row["hours"] = read_trained(folder).get("seconds", float("nan")) / 3600
-    evaluation = read_eval(folder) or {}
-    for key in eval_fields():
-        row[f"eval_{key}"] = evaluation.get(key, float("nan"))
-    elsewhere = read_eval(folder, RANDOM_START_EVAL_FILE) or {}
-    for key in RANDOM_START_FIELDS:
-        row[f"random_start_{key}"] = elsewhere.get(key, float("nan"))
-    return row
+    return row | eval_columns(folder)
 
 
 def _decimals(value: float, figures: int) -> int:
