@@ -110,7 +110,7 @@ class NavEnvBase(gym.Env, ABC):
             raise ValueError(f"map_every must be a positive integer, got {map_every!r}")
         self.maps = map if isinstance(map, MapSource) else MapSource(map)
         self.map_every = map_every
-        self._episodes_on_map: int | None = None  # None: no episode yet
+        self._episodes_on_map = map_every  # a distribution draws the first map at the first reset
         self.world = self.maps.first()
         self.sim_config = make_sim_config(sim, image_size)
         self.reward_config = reward if isinstance(reward, RewardConfig) else RewardConfig(**(reward or {}))
@@ -173,11 +173,11 @@ class NavEnvBase(gym.Env, ABC):
     ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
         """Start an episode at the map's start pose, a random clear pose (``random_start``) or ``options['pose']``."""
         super().reset(seed=seed)
-        if not self.maps.fixed and (self._episodes_on_map is None or self._episodes_on_map >= self.map_every):
+        if not self.maps.fixed and self._episodes_on_map >= self.map_every:
             self.world = self.maps.draw(self.np_random)
             self._load(self.world)
             self._start_cells, self._map_picture, self._episodes_on_map = self._clear_cells(), None, 0
-        self._episodes_on_map = (self._episodes_on_map or 0) + 1
+        self._episodes_on_map += 1
         sensed = self._place(self._start_pose(options))
         x, y = float(sensed.pose[0]), float(sensed.pose[1])
         self._track = EpisodeTrack(self.world.width, self.world.height, x, y)
