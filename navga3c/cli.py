@@ -3,12 +3,15 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 
 import navga3c  # noqa: F401  (rendering defaults and Gymnasium ids)
 from navga3c.ros import DEFAULT_BASE_PORT
+
+if TYPE_CHECKING:
+    from navga3c.ga3c.config import TrainConfig
 
 app = typer.Typer(help="Mobile robot navigation with GA3C and supervised auxiliary tasks.", no_args_is_help=True)
 bench_app = typer.Typer(help="Benchmarks: print a table and write JSON with --json.", no_args_is_help=True)
@@ -155,6 +158,11 @@ def train(
     set_: Annotated[
         list[str] | None, typer.Option("--set", help="any other config field, KEY=VALUE (see docs/training.md)")
     ] = None,
+    ray: Annotated[
+        str | None,
+        typer.Option(help="run the agents as actors on the Ray cluster at HOST:PORT, auto, or local (docs/cluster.md)"),
+    ] = None,
+    ray_agent_cpus: Annotated[float, typer.Option(help="CPUs each agent actor reserves on its node")] = 1.0,
 ) -> None:
     """Train NavGA3C with GA3C (default: the paper's best model d2p; 3 agents of 8 robots, 1 predictor, 1 trainer).
 
@@ -190,12 +198,26 @@ def train(
             stamp = time.strftime("%Y%m%d-%H%M%S")
             folder = run_dir or Path("runs") / f"{config.model}-{Path(config.map).stem}-s{config.seed}-{stamp}"
         typer.echo(f"run folder {folder}")
-        reason = GA3C(config, folder, resume=resume is not None).run()
+        if ray is None:
+            reason = GA3C(config, folder, resume=resume is not None).run()
+        else:
+            reason = _train_on_ray(config, folder, resume is not None, ray, ray_agent_cpus)
     except ValidationError as err:
         raise _fail(f"invalid training config:\n{err}", 2) from None
-    except (CheckpointError, TrainingError, FileNotFoundError, ValueError) as err:
+    except (CheckpointError, TrainingError, FileNotFoundError, ValueError, RuntimeError) as err:
         raise _fail(str(err)) from None
     typer.echo(reason)
+
+
+def _train_on_ray(config: TrainConfig, folder: Path, resume: bool, address: str, agent_cpus: float) -> str:
+    """A training run whose agents are Ray actors on the cluster at ``address``."""
+    from navga3c.cluster.agents import ray_agents
+    from navga3c.cluster.connect import on_cluster
+    from navga3c.ga3c.server import GA3C
+
+    with on_cluster(address):
+        transport, launcher = ray_agents(config.robots_per_agent, agent_cpus)
+        return GA3C(config, folder, resume=resume, transport=transport, launcher=launcher).run()
 
 
 @app.command("eval")
@@ -313,6 +335,12 @@ def experiment_table1(
         Path, typer.Option(help="folder for runs.csv, table1.md and claims.md (put into its results.md if it has one)")
     ] = Path("docs"),
     set_: Annotated[list[str] | None, typer.Option("--set", help="config field for every run, KEY=VALUE")] = None,
+    ray: Annotated[
+        str | None, typer.Option(help="run the runs in parallel on the Ray cluster at HOST:PORT, auto, or local")
+    ] = None,
+    cpus_per_run: Annotated[
+        float | None, typer.Option(help="CPUs each run reserves on its node with --ray [agents + 1]")
+    ] = None,
 ) -> None:
     """Train all eight Table I presets × seeds (resuming unfinished runs, skipping finished ones), then
     write docs/runs.csv, the summary table docs/table1.md and the paper's statements checked, docs/claims.md."""
@@ -325,7 +353,19 @@ def experiment_table1(
         unknown = sorted(set(chosen) - set(PRESETS))
         if unknown:
             raise _fail(f"--preset {', '.join(unknown)}: not a Table I preset ({' '.join(PRESETS)})", 2)
-        train_all(root, seeds, frames, eval_episodes, _parse_sets(set_), presets=chosen, max_runs=max_runs)
+        overrides = _parse_sets(set_)
+        if ray is None:
+            train_all(root, seeds, frames, eval_episodes, overrides, presets=chosen, max_runs=max_runs)
+        else:
+            from navga3c.cluster.connect import ClusterError, on_cluster
+            from navga3c.cluster.sweep import cluster_executor
+
+            try:
+                with on_cluster(ray):
+                    executor = cluster_executor(cpus_per_run)
+                    train_all(root, seeds, frames, eval_episodes, overrides, chosen, max_runs, executor)
+            except ClusterError as err:
+                raise _fail(str(err)) from None
     out.mkdir(parents=True, exist_ok=True)
     table, claims = out / "table1.md", out / "claims.md"
     rows = summarize(root, seeds, frames, out / "runs.csv", table, claims)
@@ -415,6 +455,27 @@ def plot(
     )
     for path in paths:
         typer.echo(f"wrote {path}")
+
+
+@bench_app.command("ray")
+def bench_ray(
+    model: Annotated[str, typer.Option(help="Table I preset")] = "d2p",
+    seconds: Annotated[float, typer.Option(help="measured seconds of each training run")] = 60.0,
+    warmup: Annotated[float, typer.Option(help="seconds of each training run before measuring")] = 20.0,
+    rounds: Annotated[int, typer.Option(help="runs without and with Ray, alternating")] = 2,
+    minutes: Annotated[
+        float | None, typer.Option(help="then train this long on the cluster, losing a worker node halfway")
+    ] = None,
+    run_dir: Annotated[Path | None, typer.Option(help="folder to keep the long run in")] = None,
+    json_path: JsonOption = None,
+) -> None:
+    """Training frames/s with the agents as Ray actors on a local 3-node cluster against the same counts
+    without Ray, back to back; with --minutes, memory, node loss and recovery over a long run."""
+    from navga3c.bench.ray_bench import main
+    from navga3c.ga3c.config import TrainConfig
+
+    main(json_path, TrainConfig(model=model), seconds=seconds, warmup=warmup, rounds=rounds, minutes=minutes,
+         out=run_dir)  # fmt: skip
 
 
 @bench_app.command("ros")

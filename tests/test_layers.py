@@ -9,11 +9,12 @@ import navga3c
 
 PACKAGE = Path(navga3c.__file__).parent
 FORBIDDEN = {  # layer → layers it must not import
-    "ga3c": {"ros", "bench", "experiments"},
-    "ros": {"bench", "experiments"},
-    "envs": {"ga3c", "ros", "bench", "experiments", "model"},
-    "sim": {"envs", "ga3c", "ros", "bench", "experiments", "model"},
-    "model": {"ga3c", "ros", "bench", "experiments"},
+    "ga3c": {"ros", "bench", "experiments", "cluster"},
+    "ros": {"bench", "experiments", "cluster"},
+    "envs": {"ga3c", "ros", "bench", "experiments", "model", "cluster"},
+    "sim": {"envs", "ga3c", "ros", "bench", "experiments", "model", "cluster"},
+    "model": {"ga3c", "ros", "bench", "experiments", "cluster"},
+    "experiments": {"cluster"},
 }
 
 
@@ -48,4 +49,14 @@ def test_the_check_sees_function_level_imports(tmp_path: Path):
 def test_agent_processes_need_no_pytorch():
     """An agent process imports the agent, its launcher and the config; PyTorch stays out (memory, start-up)."""
     code = "import sys, navga3c.ga3c.agent, navga3c.ga3c.launch; sys.exit('torch' in sys.modules)"
+    assert subprocess.run([sys.executable, "-c", code]).returncode == 0
+
+
+def test_agent_actors_need_no_pytorch():
+    code = "import sys, navga3c.cluster.agents; sys.exit('torch' in sys.modules)"
+    assert subprocess.run([sys.executable, "-c", code]).returncode == 0
+
+
+def test_ray_is_imported_only_with_ray():
+    code = "import sys, navga3c.cli, navga3c.ga3c.server, navga3c.experiments.table1; sys.exit('ray' in sys.modules)"
     assert subprocess.run([sys.executable, "-c", code]).returncode == 0

@@ -21,6 +21,7 @@ import sys
 import tempfile
 import threading
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -29,7 +30,8 @@ import torch
 
 from navga3c.bench.env_bench import parallel_fleet_steps_per_second
 from navga3c.ga3c.config import TrainConfig
-from navga3c.ga3c.link import Rollout, ServerLink
+from navga3c.ga3c.launch import AgentLauncher
+from navga3c.ga3c.link import Rollout, ServerLink, ServerTransport
 from navga3c.ga3c.server import GA3C
 from navga3c.ga3c.stats import Stats
 from navga3c.ga3c.workers import SharedModel, Trainer, collate
@@ -101,14 +103,22 @@ def _cpu_seconds(pids: list[int]) -> float:
     return total
 
 
-def training_run(config: TrainConfig, seconds: float, warmup: float) -> dict[str, float]:
-    """Train for ``warmup + seconds``; frames/s, CPU cores busy and policy lag over the last ``seconds``."""
+Agents = Callable[[], tuple[ServerTransport, AgentLauncher]]  # where a run's agents go (default: local processes)
+
+
+def training_run(
+    config: TrainConfig, seconds: float, warmup: float, agents_on: Agents | None = None
+) -> dict[str, float]:
+    """Train for ``warmup + seconds``; frames/s, CPU cores busy and policy lag over the last ``seconds``
+    (the CPU time of agents on this machine only)."""
     with tempfile.TemporaryDirectory() as folder:
-        ga3c = GA3C(config.model_copy(update={"time_limit": warmup + seconds + 30, "frames": 10**12}), Path(folder))
+        transport, launcher = agents_on() if agents_on is not None else (None, None)
+        budget = {"time_limit": warmup + seconds + 30, "frames": 10**12}
+        ga3c = GA3C(config.model_copy(update=budget), Path(folder), transport=transport, launcher=launcher)
         thread = threading.Thread(target=ga3c.run)
         thread.start()
         time.sleep(warmup)
-        agents = [a.process.pid for a in ga3c.agents]
+        agents = [a.pid for a in ga3c.agents]  # type: ignore[attr-defined]
         frames0, t0 = ga3c.stats.frames, time.monotonic()
         server0, agents0 = _cpu_seconds([os.getpid()]), _cpu_seconds(agents)
         time.sleep(seconds)

@@ -12,6 +12,8 @@ import csv
 import math
 import shutil
 import time
+from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -77,6 +79,23 @@ def run_folder(root: Path, preset: str, seed: int) -> Path:
     return root / f"{preset}-s{seed}"
 
 
+@dataclass
+class PlannedRun:
+    """One run of an experiment still to be trained (or resumed at ``done`` frames) and evaluated."""
+
+    folder: Path
+    config: TrainConfig
+    done: int
+
+    @property
+    def name(self) -> str:
+        return f"{self.config.model} seed {self.config.seed}"
+
+
+# Trains and evaluates the runs (with that many evaluation episodes); returns how many it finished.
+RunExecutor = Callable[[list[PlannedRun], int], int]
+
+
 def train_all(
     root: Path,
     seeds: int,
@@ -85,33 +104,60 @@ def train_all(
     overrides: dict[str, Any],
     presets: tuple[str, ...] = tuple(PRESETS),
     max_runs: int | None = None,
+    executor: RunExecutor | None = None,
 ) -> int:
     """Train (or resume) every preset for every seed, seed by seed, then evaluate each finished run once;
-    at most ``max_runs`` runs are trained in this call (a sitting). Returns the number trained."""
-    trained = 0
+    at most ``max_runs`` runs are trained in this call (a sitting). ``executor`` runs them (default: one
+    after another here; :func:`navga3c.cluster.sweep.cluster_executor`: in parallel on a Ray cluster).
+    Returns the number trained; when a signal stopped one, nothing else is trained or evaluated."""
+    planned = []
     for seed in range(seeds):
         for preset in presets:
             folder = run_folder(root, preset, seed)
             done = trained_frames(folder)
             if done < frames:
-                if max_runs is not None and trained >= max_runs:
-                    return trained
                 config = TrainConfig(**{**overrides, "model": preset, "seed": seed, "frames": frames})
-                if not done:
-                    _clear_unfinished(folder)
-                print(f"{preset} seed {seed}: {'resuming at ' + str(done) if done else 'starting'} → {frames} frames")
-                ga3c = GA3C(config, folder, resume=done > 0)
-                reason = ga3c.run()
-                trained += 1
-                if ga3c.stats.frames < frames:  # stopped by a signal: the experiment stops too, resumable
-                    print(f"{preset} seed {seed}: {reason} at {ga3c.stats.frames} frames; run again to resume")
-                    return trained
+                planned.append(PlannedRun(folder, config, done))
+    planned = planned[:max_runs]
+    finished = (executor or run_here)(planned, eval_episodes)
+    if finished < len(planned):
+        return finished
+    for seed in range(seeds):
+        for preset in presets:
+            folder = run_folder(root, preset, seed)
             if trained_frames(folder) >= frames:
-                if not read_trained(folder):  # trained here, or continued by ``navga3c train --resume``
-                    write_trained(folder, load_checkpoint(RunFolder(folder).checkpoints().latest()))
-                evaluate_run(folder, eval_episodes, seed)
+                finish_evaluation(folder, eval_episodes, seed)
     evaluate_baselines(root, eval_episodes, TrainConfig(**overrides))
-    return trained
+    return finished
+
+
+def run_here(planned: list[PlannedRun], eval_episodes: int) -> int:
+    """Train and evaluate the runs one after another on this machine; a signal stops the experiment too."""
+    for finished, run in enumerate(planned):
+        if not train_run(run):
+            return finished
+        finish_evaluation(run.folder, eval_episodes, run.config.seed)
+    return len(planned)
+
+
+def train_run(run: PlannedRun) -> bool:
+    """Train ``run`` to its frame budget; False if a signal stopped it first (it can be resumed)."""
+    if not run.done:
+        _clear_unfinished(run.folder)
+    print(f"{run.name}: {'resuming at ' + str(run.done) if run.done else 'starting'} → {run.config.frames} frames")
+    ga3c = GA3C(run.config, run.folder, resume=run.done > 0)
+    reason = ga3c.run()
+    if ga3c.stats.frames < run.config.frames:
+        print(f"{run.name}: {reason} at {ga3c.stats.frames} frames; run again to resume")
+        return False
+    return True
+
+
+def finish_evaluation(folder: Path, episodes: int, seed: int) -> None:
+    """Record what a finished run trained on and evaluate it, once."""
+    if not read_trained(folder):  # trained here, or continued by ``navga3c train --resume``
+        write_trained(folder, load_checkpoint(RunFolder(folder).checkpoints().latest()))
+    evaluate_run(folder, episodes, seed)
 
 
 def _clear_unfinished(folder: Path) -> None:

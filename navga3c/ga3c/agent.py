@@ -150,6 +150,11 @@ def run_agent(spec: AgentSpec, link: AgentTransport, stop: Any, server: int) -> 
     """An agent process's entry point (started by the process of pid ``server``): step until ``stop`` is set."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C reaches the whole group; the server stops us
     die_with_parent(server)
+    drive(spec, link, stop)
+
+
+def drive(spec: AgentSpec, link: AgentTransport, stop: Any) -> None:
+    """Build the agent's fleet and step it until ``stop`` is set (wherever the agent runs)."""
     fleet = spec.make_fleet()
     try:
         Agent(fleet, spec.seed, spec.first_robot, spec.config.unroll, spec.tasks, link, stop).run()

@@ -106,6 +106,24 @@ class ServerTransport(Protocol):
     def close(self) -> None: ...
 
 
+def wait_reply(replies: Any, stop: Any) -> Prediction | None:
+    """The next prediction from ``replies`` (a queue), or None once ``stop`` is set."""
+    while not stop.is_set():
+        try:
+            return replies.get(timeout=POLL_SECONDS)
+        except queue.Empty:
+            continue
+    return None
+
+
+def wait_credit(credits: Any | None, stop: Any) -> bool:
+    """Take one of an agent's rollout credits (a semaphore; None: no limit); False once ``stop`` is set."""
+    while not stop.is_set():
+        if credits is None or credits.acquire(timeout=POLL_SECONDS):
+            return True
+    return False
+
+
 class AgentLink:
     """An agent's end: ask for predictions, hand in rollouts and episode reports.
 
@@ -144,20 +162,12 @@ class AgentLink:
         """The policy, value and next state for the robots' stacked ``obs``; None once ``stop`` is set."""
         if not self._send((REQUEST, (self.key, obs, state))):
             return None
-        while not stop.is_set():
-            try:
-                return self._replies.get(timeout=POLL_SECONDS)
-            except queue.Empty:
-                continue
-        return None
+        return wait_reply(self._replies, stop)
 
     def send_rollout(self, rollout: Rollout, stop: Any) -> bool:
         """Hand in a rollout, waiting while this agent has no credit (backpressure: it never runs more than
         its credits ahead of the trainers); False once ``stop`` is set."""
-        while not stop.is_set():
-            if self._credits is None or self._credits.acquire(timeout=POLL_SECONDS):
-                return self._send((ROLLOUT, (self.key, rollout)))
-        return False
+        return wait_credit(self._credits, stop) and self._send((ROLLOUT, (self.key, rollout)))
 
     def report_episode(self, report: EpisodeReport) -> None:
         self._send((EPISODE, report))
@@ -176,7 +186,53 @@ class AgentLink:
         self._replies.cancel_join_thread()
 
 
-class ServerLink:
+class Inbox:
+    """What all agents sent, sorted for the server: prediction requests (taken in batches by predictors),
+    rollouts (by trainers) and episode reports (by the run loop). A transport's server end fills it with
+    :meth:`sort` and is told by :meth:`taken` that one of an agent's rollouts went to a trainer."""
+
+    def __init__(self) -> None:
+        self._requests: queue.Queue[tuple[int, Observation, State]] = queue.Queue()
+        self._rollouts: queue.Queue[tuple[int, Rollout]] = queue.Queue()
+        self._episodes: queue.Queue[EpisodeReport] = queue.Queue()
+
+    def sort(self, kind: str, payload: Any) -> None:
+        {REQUEST: self._requests, ROLLOUT: self._rollouts, EPISODE: self._episodes}[kind].put(payload)
+
+    def requests(self, max_batch: int, timeout: float) -> list[tuple[int, Observation, State]]:
+        """Wait up to ``timeout`` for one request, then take whatever else is queued, up to ``max_batch`` requests."""
+        try:
+            batch = [self._requests.get(timeout=timeout)]
+        except queue.Empty:
+            return []
+        while len(batch) < max_batch:
+            try:
+                batch.append(self._requests.get_nowait())
+            except queue.Empty:
+                break
+        return batch
+
+    def rollout(self, timeout: float) -> Rollout | None:
+        try:
+            key, rollout = self._rollouts.get(timeout=timeout)
+        except queue.Empty:
+            return None
+        self.taken(key)
+        return rollout
+
+    def taken(self, key: int) -> None:
+        """One of agent ``key``'s rollouts went to a trainer: it may hand in another one."""
+
+    def episodes(self) -> list[EpisodeReport]:
+        reports = []
+        while True:
+            try:
+                reports.append(self._episodes.get_nowait())
+            except queue.Empty:
+                return reports
+
+
+class ServerLink(Inbox):
     """The server's end: batches of prediction requests, replies, rollouts and episode reports.
 
     One reader thread takes every agent's messages off its pipe as they come and sorts them into the
@@ -186,10 +242,8 @@ class ServerLink:
     def __init__(self, ctx: SpawnContext | None = None, rollout_capacity: int = 0) -> None:
         """``rollout_capacity``: most rollouts of one agent waiting for the trainers (0: no limit). Each
         agent has credits of its own, so an agent killed with rollouts in flight takes only its own along."""
+        super().__init__()
         self._ctx = ctx or mp.get_context("spawn")
-        self._requests: queue.Queue[tuple[int, Observation, State]] = queue.Queue()
-        self._rollouts: queue.Queue[tuple[int, Rollout]] = queue.Queue()
-        self._episodes: queue.Queue[EpisodeReport] = queue.Queue()
         self._replies: dict[int, Any] = {}
         self._capacity = rollout_capacity
         self._credits: dict[int, Any] = {}
@@ -241,43 +295,17 @@ class ServerLink:
                             del self._inboxes[keys[inbox]]
                     inbox.close()  # type: ignore[union-attr]
                     continue
-                {REQUEST: self._requests, ROLLOUT: self._rollouts, EPISODE: self._episodes}[kind].put(payload)
-
-    def requests(self, max_batch: int, timeout: float) -> list[tuple[int, Observation, State]]:
-        """Wait up to ``timeout`` for one request, then take whatever else is queued, up to ``max_batch`` requests."""
-        try:
-            batch = [self._requests.get(timeout=timeout)]
-        except queue.Empty:
-            return []
-        while len(batch) < max_batch:
-            try:
-                batch.append(self._requests.get_nowait())
-            except queue.Empty:
-                break
-        return batch
+                self.sort(kind, payload)
 
     def reply(self, key: int, prediction: Prediction) -> None:
         reply_queue = self._replies.get(key)
         if reply_queue is not None:
             reply_queue.put(prediction)
 
-    def rollout(self, timeout: float) -> Rollout | None:
-        try:
-            key, rollout = self._rollouts.get(timeout=timeout)
-        except queue.Empty:
-            return None
+    def taken(self, key: int) -> None:
         credits = self._credits.get(key)
         if credits is not None:
-            credits.release()  # the agent may hand in another one
-        return rollout
-
-    def episodes(self) -> list[EpisodeReport]:
-        reports = []
-        while True:
-            try:
-                reports.append(self._episodes.get_nowait())
-            except queue.Empty:
-                return reports
+            credits.release()
 
     def close(self) -> None:
         """Stop reading (after the agents have stopped) and drop every agent's pipe and reply queue."""

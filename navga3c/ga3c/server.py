@@ -120,7 +120,6 @@ class GA3C:
         self.agents: list[AgentHandle] = []
         self.predictors: list[Worker] = []
         self.trainers: list[Worker] = []
-        self.agent_restarts = 0
         self._restart_times: list[float] = []
         self._workers_lock = threading.RLock()
         self._errors: list[tuple[str, BaseException]] = []
@@ -178,6 +177,10 @@ class GA3C:
         return Trainer(f"trainer-{index}", self.shared, self.link, self.config, self.stats, self._on_error)
 
     @property
+    def agent_restarts(self) -> int:
+        return self.stats.agent_restarts
+
+    @property
     def counts(self) -> Counts:
         return Counts(len(self.agents), len(self.predictors), len(self.trainers))
 
@@ -195,7 +198,7 @@ class GA3C:
         if len(self._restart_times) > MAX_RESTARTS_IN_WINDOW:
             raise TrainingError(f"agents keep dying ({len(self._restart_times)} in a minute); see their errors above")
         self.agents[i] = self._start_agent()
-        self.agent_restarts += 1
+        self.stats.agent_restarts += 1
 
     # -- checkpoints -------------------------------------------------------------------------------
     def save_checkpoint(self) -> Path:

@@ -39,6 +39,7 @@ class Stats:
     def __init__(self, frames: int = 0, updates: int = 0, episodes: int = 0, seconds: float = 0.0) -> None:
         self._lock = threading.Lock()
         self.frames, self.updates, self.episodes, self.predictions = frames, updates, episodes, 0
+        self.agent_restarts = 0  # agents (or their nodes) that died and were replaced, this sitting
         self.seconds_before = seconds  # wall-clock time of earlier sittings of a resumed run
         self.started = time.monotonic()
         self.losses: dict[str, float] = {}
@@ -84,6 +85,8 @@ class Stats:
         """Means over the recent episodes and updates, and the latest losses."""
         with self._lock:
             out: dict[str, float] = dict(self.losses)
+            if self.agent_restarts:
+                out["agent_restarts"] = self.agent_restarts
             if self.lags:
                 out["policy_lag"] = sum(self.lags) / len(self.lags)
             if self.recent:
@@ -153,6 +156,7 @@ class RunLog:
         parts = [f"{share:.0%} ETA {eta}", f"{rates['fps']:.0f} fps", f"{rates['pps']:.0f} pred/s"]
         parts.append(f"{rates['tps']:.1f} train/s")
         for key, label in (
+            ("agent_restarts", "restarts"),
             ("policy_lag", "lag"),
             ("episode_reward", "reward"),
             ("episode_path_m", "path"),
@@ -164,7 +168,9 @@ class RunLog:
             ("entropy", "H"),
             *((f"{task.name}_loss", task.title) for task in AUX_TASKS.values()),
         ):
-            if key in summary:
+            if key == "agent_restarts" and key in summary:
+                parts.append(f"{label} {summary[key]:.0f}")
+            elif key in summary:
                 parts.append(f"{label} {summary[key]:.2f}")
         return " | ".join(parts)
 

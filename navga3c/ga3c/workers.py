@@ -86,7 +86,8 @@ class Predictor(Worker):
         bounds = np.cumsum([0] + [len(o["rgb"]) for o in observations])
 
         def joined(parts: tuple[np.ndarray, ...]) -> torch.Tensor:
-            return torch.from_numpy(parts[0] if len(parts) == 1 else np.concatenate(parts)).to(device)
+            alone = len(parts) == 1 and parts[0].flags.writeable  # (arrays from Ray's object store are read-only)
+            return torch.from_numpy(parts[0] if alone else np.concatenate(parts)).to(device)
 
         version = self.shared.version
         with torch.inference_mode():

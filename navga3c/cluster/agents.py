@@ -1,0 +1,121 @@
+"""GA3C agents as Ray actors: the launcher that places them on a cluster's nodes and the handles the server
+watches them by (the Protocols of :mod:`navga3c.ga3c.launch`).
+
+Each actor reserves ``agent_cpus`` CPUs of a node (default 1: an agent steps its robots in one thread) and
+runs the same agent loop as a local agent process, in a thread of its own, with a
+:class:`~navga3c.cluster.transport.RayAgentEnd`. The actors belong to the driver's job, so they end with
+it however it ends; the server replaces one that dies (its node too) through this launcher, and Ray
+places the replacement on a node with CPUs free, or as soon as one joins.
+"""
+
+from __future__ import annotations
+
+import os
+import threading
+import traceback
+from typing import Any
+
+import ray
+
+from navga3c.cluster.transport import Message, RayAgentEnd, RayServerTransport
+from navga3c.ga3c.agent import AgentSpec, drive
+from navga3c.ga3c.link import Prediction
+
+STOP_SECONDS = 5.0
+
+
+class AgentFailed(RuntimeError):
+    """The agent loop inside an actor raised; the message is its traceback."""
+
+
+class AgentActor:
+    """One agent on a node: its loop runs in a thread; the driver calls ``collect`` and ``deliver``."""
+
+    def __init__(self, spec: AgentSpec, end: RayAgentEnd) -> None:
+        self._end = end
+        self._stop = threading.Event()
+        self._error: str | None = None
+        self._thread = threading.Thread(target=self._drive, args=(spec,), name="agent", daemon=True)
+        self._thread.start()
+
+    def _drive(self, spec: AgentSpec) -> None:
+        try:
+            drive(spec, self._end, self._stop)
+        except BaseException:
+            self._error = traceback.format_exc()
+            self._end.close()
+
+    def collect(self, timeout: float) -> list[Message]:
+        messages = self._end.take(timeout)
+        if self._error is not None and not messages:
+            raise AgentFailed(self._error)
+        return messages
+
+    def deliver(self, prediction: Prediction | None, credits: int) -> None:
+        self._end.give(prediction, credits)
+
+    def where(self) -> tuple[str, int]:
+        """The id of the Ray node this actor runs on, and its process id there."""
+        return ray.get_runtime_context().get_node_id(), os.getpid()
+
+    def stop(self) -> None:
+        self._stop.set()
+        self._thread.join(timeout=STOP_SECONDS)
+
+
+RemoteAgent = ray.remote(AgentActor)
+
+
+class RayAgentHandle:
+    def __init__(self, key: int, actor: Any, transport: RayServerTransport) -> None:
+        self.key, self.actor, self._transport = key, actor, transport
+        self._stopped: Any = None
+
+    def alive(self) -> bool:
+        return self._transport.dead(self.key) is None
+
+    def stopping(self) -> bool:
+        return self._stopped is not None
+
+    def request_stop(self) -> None:
+        if self._stopped is None:
+            self._stopped = self.actor.stop.remote()
+
+    def join(self, timeout: float) -> bool:
+        """Wait for the agent loop to end, then end the actor (its process goes back to Ray)."""
+        self.request_stop()
+        ready, _ = ray.wait([self._stopped], timeout=timeout)
+        ray.kill(self.actor, no_restart=True)
+        return bool(ready)
+
+    def where(self) -> tuple[str, int]:
+        """The node id and process id of the actor (waiting until it is placed)."""
+        return ray.get(self.actor.where.remote())
+
+    @property
+    def pid(self) -> int:
+        return self.where()[1]
+
+    def describe(self) -> str:
+        why = self._transport.dead(self.key) or "ended"
+        return f"agent {self.key} (Ray actor {self.actor._actor_id.hex()[:12]}): {why}"
+
+
+class RayLauncher:
+    """Starts each agent as a Ray actor reserving ``agent_cpus`` CPUs, wired to ``transport``."""
+
+    def __init__(self, transport: RayServerTransport, agent_cpus: float = 1.0) -> None:
+        self.transport, self.agent_cpus = transport, agent_cpus
+
+    def start(self, spec: AgentSpec, link: RayAgentEnd) -> RayAgentHandle:
+        actor = RemoteAgent.options(
+            num_cpus=self.agent_cpus, max_concurrency=4, max_restarts=0, name=f"navga3c-agent-{spec.key}"
+        ).remote(spec, link)
+        self.transport.attach(spec.key, actor)
+        return RayAgentHandle(spec.key, actor, self.transport)
+
+
+def ray_agents(rollout_capacity: int, agent_cpus: float = 1.0) -> tuple[RayServerTransport, RayLauncher]:
+    """The transport and launcher of a run whose agents are Ray actors (the driver must be connected)."""
+    transport = RayServerTransport(rollout_capacity)
+    return transport, RayLauncher(transport, agent_cpus)

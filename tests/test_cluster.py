@@ -1,0 +1,139 @@
+"""Training and sweeps on a real multi-node Ray cluster on this machine: a head node without CPUs (so that
+everything placed runs on the workers) and two worker nodes, on loopback."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import pytest
+from procs import alive, own_descendants
+
+ray = pytest.importorskip("ray", reason="Ray is installed by scripts/setup.sh")
+from ray.cluster_utils import Cluster  # noqa: E402
+
+from navga3c.cluster.agents import ray_agents  # noqa: E402
+from navga3c.cluster.connect import ClusterError, connect  # noqa: E402
+from navga3c.cluster.sweep import cluster_executor  # noqa: E402
+from navga3c.experiments.runs import trained_frames  # noqa: E402
+from navga3c.experiments.table1 import run_folder, train_all  # noqa: E402
+from navga3c.ga3c.config import TrainConfig  # noqa: E402
+from navga3c.ga3c.server import GA3C  # noqa: E402
+
+NODE = {"num_cpus": 2, "object_store_memory": 80 * 2**20}
+SMALL = {"image_size": 32, "agents": 2, "robots_per_agent": 2, "log_every": 1.0, "unroll": 10}
+
+
+def wait_for(condition, seconds: float) -> bool:
+    deadline = time.monotonic() + seconds
+    while time.monotonic() < deadline:
+        if condition():
+            return True
+        time.sleep(0.2)
+    return False
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    before = own_descendants()
+    cluster = Cluster(initialize_head=True, head_node_args={**NODE, "num_cpus": 0, "include_dashboard": False})
+    for _ in range(2):
+        cluster.add_node(**NODE)
+    ray.init(address=cluster.address)
+    yield cluster
+    ray.shutdown()
+    cluster.shutdown()
+    assert wait_for(lambda: not alive(own_descendants() - before), 30), "no Ray process is left"
+
+
+def test_agents_train_on_worker_nodes_and_a_lost_node_is_replaced(cluster, tmp_path: Path):
+    workers = {node.node_id: node for node in cluster.worker_nodes}
+    config = TrainConfig(model="d2", frames=10**9, time_limit=120, **SMALL)
+    transport, launcher = ray_agents(config.robots_per_agent)
+    ga3c = GA3C(config, tmp_path / "run", transport=transport, launcher=launcher)
+    thread = threading.Thread(target=ga3c.run)
+    thread.start()
+    try:
+        assert wait_for(lambda: ga3c.stats.updates >= 2, 90), "training started"
+        nodes = [agent.where()[0] for agent in ga3c.agents]
+        assert set(nodes) <= set(workers), "agents sit on the worker nodes"
+        lost = workers[nodes[0]]
+        cluster.remove_node(lost)
+        assert wait_for(lambda: ga3c.agent_restarts >= 1, 30), "the lost agent is seen and replaced"
+        frames = ga3c.stats.frames
+        assert wait_for(lambda: ga3c.stats.frames > frames + 200, 30), "training goes on within 30 s"
+        placed = [agent.where() for agent in ga3c.agents]
+        assert all(node != lost.node_id for node, _ in placed)
+        assert ga3c.stats.summary()["agent_restarts"] == ga3c.agent_restarts, "shown on the progress line"
+    finally:
+        ga3c.request_stop()
+        thread.join(timeout=60)
+        cluster.add_node(**NODE)  # back to two workers for the other tests
+    assert not thread.is_alive()
+    assert (tmp_path / "run" / "checkpoints").is_dir() and (tmp_path / "run" / "episodes.csv").is_file()
+    assert wait_for(lambda: not alive({pid for _, pid in placed}), 30), "every agent actor ended with the run"
+
+
+def test_a_sweep_of_four_runs_over_two_nodes_finishes_with_all_results(cluster, tmp_path: Path):
+    root = tmp_path / "table1"
+    overrides = {**SMALL, "max_steps": 40}
+    presets = ("none", "d2")
+    executor = cluster_executor(cpus_per_run=2)  # one run per node at a time
+    began = time.monotonic()
+    assert train_all(root, 2, 300, 1, overrides, presets, executor=executor) == 4
+    for preset in presets:
+        for seed in range(2):
+            folder = run_folder(root, preset, seed)
+            assert trained_frames(folder) >= 300
+            assert json.loads((folder / "eval.json").read_text())["episodes"] == 1
+            assert (folder / "eval-random-start.json").is_file() and (folder / "model.pt").is_file()
+    assert (root / "baselines" / "wall-follower" / "eval.json").is_file()
+    stamps = [p.stat().st_mtime_ns for p in sorted(root.rglob("eval.json"))]
+    assert train_all(root, 2, 300, 1, overrides, presets, executor=executor) == 0, "finished runs are skipped"
+    assert [p.stat().st_mtime_ns for p in sorted(root.rglob("eval.json"))] == stamps
+    print(f"sweep of 4 runs: {time.monotonic() - began:.0f} s")
+
+
+def test_a_driver_killed_outright_leaves_no_actor_behind(cluster, tmp_path: Path):
+    """A separate driver starts a run on the cluster and is SIGKILLed: its actors end with its job."""
+    script = f"""
+import os, sys, threading
+import ray
+from pathlib import Path
+from navga3c.cluster.agents import ray_agents
+from navga3c.ga3c.config import TrainConfig
+from navga3c.ga3c.server import GA3C
+ray.init(address={cluster.address!r})
+config = TrainConfig(model="none", frames=10**9, **{SMALL!r})
+transport, launcher = ray_agents(config.robots_per_agent)
+ga3c = GA3C(config, Path({str(tmp_path / "run")!r}), transport=transport, launcher=launcher)
+threading.Thread(target=ga3c.run, daemon=True).start()
+while ga3c.stats.updates < 1:
+    threading.Event().wait(0.2)
+print(*(a.where()[1] for a in ga3c.agents), flush=True)
+threading.Event().wait()
+"""
+    driver = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True)
+    try:
+        pids = {int(p) for p in driver.stdout.readline().split()}
+        assert len(pids) == 2 and alive(pids)
+    finally:
+        driver.send_signal(signal.SIGKILL)
+        driver.wait(timeout=10)
+    assert wait_for(lambda: not alive(pids), 60), "the killed driver's agent actors are gone"
+
+
+def test_an_address_where_no_cluster_answers_is_one_clear_error():
+    with pytest.raises(ClusterError, match="127.0.0.1:9: no Ray head node answers"):
+        connect("127.0.0.1:9")
+    with pytest.raises(ClusterError, match="HOST:PORT"):
+        connect("headnode")
+    result = subprocess.run(
+        [sys.executable, "-m", "navga3c", "train", "--ray", "127.0.0.1:9", "--frames", "10"],
+        capture_output=True, text=True, env={**os.environ, "NO_COLOR": "1"}, timeout=60,
+    )  # fmt: skip
+    assert result.returncode == 1 and "no Ray head node answers" in result.stderr
