@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any
 
@@ -353,19 +355,8 @@ def experiment_table1(
         unknown = sorted(set(chosen) - set(PRESETS))
         if unknown:
             raise _fail(f"--preset {', '.join(unknown)}: not a Table I preset ({' '.join(PRESETS)})", 2)
-        overrides = _parse_sets(set_)
-        if ray is None:
-            train_all(root, seeds, frames, eval_episodes, overrides, presets=chosen, max_runs=max_runs)
-        else:
-            from navga3c.cluster.connect import ClusterError, on_cluster
-            from navga3c.cluster.sweep import cluster_executor
-
-            try:
-                with on_cluster(ray):
-                    executor = cluster_executor(cpus_per_run)
-                    train_all(root, seeds, frames, eval_episodes, overrides, chosen, max_runs, executor)
-            except ClusterError as err:
-                raise _fail(str(err)) from None
+        with _executor(ray, cpus_per_run) as executor:
+            train_all(root, seeds, frames, eval_episodes, _parse_sets(set_), chosen, max_runs, executor)
     out.mkdir(parents=True, exist_ok=True)
     table, claims = out / "table1.md", out / "claims.md"
     rows = summarize(root, seeds, frames, out / "runs.csv", table, claims)
@@ -400,19 +391,65 @@ def experiment_reward_check(
 
 @experiment_app.command("generalization")
 def experiment_generalization(
-    run_dirs: Annotated[list[Path], typer.Argument(help="trained run folders")],
+    run_dirs: Annotated[list[Path] | None, typer.Argument(help="trained run folders to evaluate")] = None,
     out: Annotated[Path, typer.Option(help="Markdown table to write")] = Path("docs/generalization.md"),
+    train: Annotated[
+        bool, typer.Option(help="first train the study: presets × seeds on procedural maps with randomization")
+    ] = False,
+    root: RootOption = Path("experiments/generalization"),
+    seeds: SeedsOption = 3,
+    frames: Annotated[int, typer.Option(help="frame budget of every study run")] = 3_000_000,
+    presets: Annotated[
+        list[str] | None, typer.Option("--preset", help="study presets (repeatable) [none d2 d1d2 d1d2p]")
+    ] = None,
+    max_runs: Annotated[int | None, typer.Option(help="train at most this many runs now (one sitting)")] = None,
+    set_: Annotated[list[str] | None, typer.Option("--set", help="config field for every run, KEY=VALUE")] = None,
+    ray: Annotated[
+        str | None, typer.Option(help="train the runs in parallel on the Ray cluster at HOST:PORT, auto, or local")
+    ] = None,
+    cpus_per_run: Annotated[
+        float | None, typer.Option(help="CPUs each run reserves on its node with --ray [agents + 1]")
+    ] = None,
 ) -> None:
     """Evaluate runs on maps they never trained on (maze, office, 20 procedural test maps), from random
-    starts, beside the wall-follower and random baselines: success, coverage, collisions/km, displacement."""
-    from navga3c.experiments.generalization import generalization
+    starts, beside the wall-follower and random baselines: success, coverage, collisions/km, displacement.
+    With --train, first train (or resume) the study's runs into --root and evaluate all its finished ones."""
+    from navga3c.experiments.generalization import STUDY_PRESETS, generalization, train_study
     from navga3c.ga3c.checkpoint import CheckpointError
+    from navga3c.model.presets import PRESETS
 
+    folders = list(run_dirs or [])
     try:
-        typer.echo(generalization(run_dirs, out))
+        if train:
+            chosen = tuple(presets) if presets else STUDY_PRESETS
+            unknown = sorted(set(chosen) - set(PRESETS))
+            if unknown:
+                raise _fail(f"--preset {', '.join(unknown)}: not a Table I preset ({' '.join(PRESETS)})", 2)
+            with _executor(ray, cpus_per_run) as executor:
+                _, finished = train_study(root, seeds, frames, _parse_sets(set_), chosen, max_runs, executor)
+            folders += finished
+        if not folders:
+            raise _fail("no runs to evaluate: give run folders, or --train", 2)
+        typer.echo(generalization(folders, out))
     except (CheckpointError, FileNotFoundError, ValueError) as err:
         raise _fail(str(err)) from None
     typer.echo(f"wrote {out}")
+
+
+@contextmanager
+def _executor(address: str | None, cpus_per_run: float | None) -> Iterator[Any]:
+    """Runs of an experiment one after another here (None), or in parallel on the Ray cluster at ``address``."""
+    if address is None:
+        yield None
+        return
+    from navga3c.cluster.connect import ClusterError, on_cluster
+    from navga3c.cluster.sweep import cluster_executor
+
+    try:
+        with on_cluster(address):
+            yield cluster_executor(cpus_per_run)
+    except ClusterError as err:
+        raise _fail(str(err)) from None
 
 
 @experiment_app.command("fig4")

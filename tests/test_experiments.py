@@ -1,6 +1,7 @@
 """The experiment pipeline on real (tiny) runs: train, resume-skip, summarise, plot, Fig. 4 pictures."""
 
 import csv
+import json
 import shutil
 from pathlib import Path
 
@@ -11,6 +12,7 @@ from navga3c.experiments.fig4 import fig4
 from navga3c.experiments.plots import finished_runs, plot_figures
 from navga3c.experiments.runs import read_episodes, trained_frames
 from navga3c.experiments.table1 import _mean_and_spread, run_folder, summarize, train_all
+from navga3c.ga3c.config import TrainConfig
 
 TINY = {"image_size": 32, "agents": 2, "robots_per_agent": 2, "predictors": 1, "trainers": 1, "unroll": 10,
         "max_steps": 60}  # fmt: skip
@@ -72,3 +74,18 @@ def test_table_cells_round_the_mean_to_the_place_of_the_spread():
     assert _mean_and_spread(np.array([0.0, 0.1])) == "0.050 ± 0.071"
     assert _mean_and_spread(np.array([40.0, 40.0002])) == "40.0 ± 0.0"
     assert _mean_and_spread(np.array([0.9281])) == "0.928"
+
+
+def test_generalization_study_trains_on_procedural_maps_and_evaluates_held_out(tmp_path: Path):
+    from navga3c.experiments.generalization import RESULT_FILE, HeldOut, generalization, train_study
+
+    root, held_out = tmp_path / "generalization", HeldOut({"maze": 1, "procedural": 1}, max_steps=30)
+    trained, finished = train_study(root, 1, 300, TINY, ("none", "d2"), held_out=held_out)
+    assert trained == 2 and [f.name for f in finished] == ["none-s0", "d2-s0"]
+    config = TrainConfig.load(root / "d2-s0" / "config.yaml")
+    assert config.map == "procedural" and config.random_start and config.sim.randomize.enabled
+    results = json.loads((root / "d2-s0" / RESULT_FILE).read_text())
+    assert set(results) == {"maze", "procedural"} and results["procedural"]["episodes"] == 1
+    assert train_study(root, 1, 300, TINY, ("none", "d2"), held_out=held_out)[0] == 0, "finished runs are skipped"
+    table = generalization(finished, tmp_path / "table.md", held_out)
+    assert "| d2-s0 | procedural (1 test maps) |" in table and "baseline: wall-follower" in table

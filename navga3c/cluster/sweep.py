@@ -18,7 +18,7 @@ from pathlib import Path
 
 import ray
 
-from navga3c.experiments.table1 import PlannedRun, RunExecutor, finish_evaluation, train_run
+from navga3c.experiments.sweep import PlannedRun, RunExecutor, train_run
 
 NODE_FAILURE_RETRIES = 3
 
@@ -39,7 +39,7 @@ def unpack(data: bytes, folder: Path) -> None:
         archive.extractall(folder, filter="data")
 
 
-def _train_and_evaluate(run: PlannedRun, archive: bytes, eval_episodes: int) -> tuple[bool, bytes]:
+def _train_and_evaluate(run: PlannedRun, archive: bytes) -> tuple[bool, bytes]:
     """A Ray task: the run, trained and evaluated in a folder of its node's own; whether it finished, and the
     folder."""
     with tempfile.TemporaryDirectory(prefix="navga3c-run-") as scratch:
@@ -48,7 +48,7 @@ def _train_and_evaluate(run: PlannedRun, archive: bytes, eval_episodes: int) -> 
         run = replace(run, folder=here)
         finished = train_run(run)
         if finished:
-            finish_evaluation(here, eval_episodes, run.config.seed)
+            run.evaluation(here, run.config.seed)
         return finished, pack(here)
 
 
@@ -57,12 +57,12 @@ def cluster_executor(cpus_per_run: float | None = None) -> RunExecutor:
     reserving ``cpus_per_run`` CPUs (default: one per agent process and one for the predictor and trainer)."""
     train_remotely = ray.remote(max_retries=NODE_FAILURE_RETRIES)(_train_and_evaluate)
 
-    def execute(planned: list[PlannedRun], eval_episodes: int) -> int:
+    def execute(planned: list[PlannedRun]) -> int:
         tasks = {}
         for run in planned:
             cpus = cpus_per_run if cpus_per_run is not None else run.config.agents + 1
             task = train_remotely.options(num_cpus=cpus, name=f"navga3c-{run.folder.name}")
-            tasks[task.remote(run, pack(run.folder), eval_episodes)] = run
+            tasks[task.remote(run, pack(run.folder))] = run
             print(f"{run.name}: queued on the cluster ({cpus:g} CPUs)")
         finished = 0
         try:

@@ -6,20 +6,31 @@ most 1,000 steps. Each run (and, as reference rows, the wall-follower and random
 evaluated on each map family; the table gives success rate, coverage, collisions per km and the largest
 displacement per family. Each run's results are written to its folder as ``generalization.json``, the
 baselines' to ``<out folder>/baselines/<name>.json``; what is there already is not driven again.
+
+The study (:func:`train_study`) trains presets × seeds on the procedural training maps with domain
+randomization and random starts (:data:`STUDY_SETTINGS`), one frame budget for all, into
+``experiments/generalization/<preset>-s<seed>/``, resumable like Table I and on a Ray cluster with the
+same executor, and evaluates each finished run on the held-out set.
 """
 
 from __future__ import annotations
 
 import json
 from dataclasses import dataclass, field
+from functools import partial
 from pathlib import Path
 from typing import Any
 
+from navga3c.experiments.sweep import RunExecutor, record_finished, run_folder, train_and_evaluate
+from navga3c.ga3c.config import merged
 from navga3c.ga3c.evaluate import PROCEDURAL, evaluate, evaluate_baseline
 
 SEED = 30_000
 RESULT_FILE = "generalization.json"
 REFERENCE_BASELINES = ("wall-follower", "random")
+STUDY_SETTINGS: dict[str, Any] = {"map": PROCEDURAL, "random_start": True, "sim": {"randomize": {"enabled": True}}}
+# NavGA3C alone, with depth from the LSTM, with both depths, and with both depths and position.
+STUDY_PRESETS = ("none", "d2", "d1d2", "d1d2p")
 COLUMNS = {  # title → (metrics key, format)
     "success": ("success_rate", "{:.0%}"),
     "no collision": ("collision_rate", "{:.0%}"),
@@ -94,3 +105,28 @@ def generalization(run_dirs: list[Path], out: Path, held_out: HeldOut | None = N
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(markdown(rows, held_out))
     return out.read_text()
+
+
+def held_out_evaluation(folder: Path, seed: int, held_out: HeldOut) -> None:
+    """Record a finished study run and evaluate it on the held-out set, once."""
+    record_finished(folder)
+    run_results(folder, held_out)
+
+
+def train_study(
+    root: Path,
+    seeds: int,
+    frames: int,
+    overrides: dict[str, Any],
+    presets: tuple[str, ...] = STUDY_PRESETS,
+    max_runs: int | None = None,
+    executor: RunExecutor | None = None,
+    held_out: HeldOut | None = None,
+) -> tuple[int, list[Path]]:
+    """Train the study's unfinished runs (at most ``max_runs`` now), evaluate the finished ones on the held-out
+    set; the number trained and the finished run folders."""
+    settings = merged(STUDY_SETTINGS, overrides)
+    evaluation = partial(held_out_evaluation, held_out=held_out or HeldOut())
+    trained, _ = train_and_evaluate(root, seeds, frames, settings, presets, evaluation, max_runs, executor)
+    folders = [run_folder(root, preset, seed) for seed in range(seeds) for preset in presets]
+    return trained, [folder for folder in folders if (folder / RESULT_FILE).is_file()]

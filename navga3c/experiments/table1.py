@@ -10,10 +10,8 @@ from __future__ import annotations
 
 import csv
 import math
-import shutil
 import time
-from collections.abc import Callable
-from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -27,13 +25,11 @@ from navga3c.experiments.runs import (
     read_eval,
     read_trained,
     trained_frames,
-    write_trained,
 )
-from navga3c.ga3c.checkpoint import load_checkpoint
+from navga3c.experiments.sweep import RunExecutor, record_finished, run_folder, train_and_evaluate
 from navga3c.ga3c.config import TrainConfig
 from navga3c.ga3c.evaluate import evaluate, evaluate_baseline
-from navga3c.ga3c.run_folder import EVAL_FILE, RANDOM_START_EVAL_FILE, RunFolder
-from navga3c.ga3c.server import GA3C
+from navga3c.ga3c.run_folder import EVAL_FILE, RANDOM_START_EVAL_FILE
 from navga3c.model.aux_tasks import AUX_TASKS
 from navga3c.model.presets import PAPER_NAMES, PRESETS
 
@@ -75,27 +71,6 @@ TABLE_LEGEND = (
 )
 
 
-def run_folder(root: Path, preset: str, seed: int) -> Path:
-    return root / f"{preset}-s{seed}"
-
-
-@dataclass
-class PlannedRun:
-    """One run of an experiment still to be trained (or resumed at ``done`` frames) and evaluated."""
-
-    folder: Path
-    config: TrainConfig
-    done: int
-
-    @property
-    def name(self) -> str:
-        return f"{self.config.model} seed {self.config.seed}"
-
-
-# Trains and evaluates the runs (with that many evaluation episodes); returns how many it finished.
-RunExecutor = Callable[[list[PlannedRun], int], int]
-
-
 def train_all(
     root: Path,
     seeds: int,
@@ -110,65 +85,17 @@ def train_all(
     at most ``max_runs`` runs are trained in this call (a sitting). ``executor`` runs them (default: one
     after another here; :func:`navga3c.cluster.sweep.cluster_executor`: in parallel on a Ray cluster).
     Returns the number trained; when a signal stopped one, nothing else is trained or evaluated."""
-    planned = []
-    for seed in range(seeds):
-        for preset in presets:
-            folder = run_folder(root, preset, seed)
-            done = trained_frames(folder)
-            if done < frames:
-                config = TrainConfig(**{**overrides, "model": preset, "seed": seed, "frames": frames})
-                planned.append(PlannedRun(folder, config, done))
-    planned = planned[:max_runs]
-    finished = (executor or run_here)(planned, eval_episodes)
-    if finished < len(planned):
-        return finished
-    for seed in range(seeds):
-        for preset in presets:
-            folder = run_folder(root, preset, seed)
-            if trained_frames(folder) >= frames:
-                finish_evaluation(folder, eval_episodes, seed)
-    evaluate_baselines(root, eval_episodes, TrainConfig(**overrides))
-    return finished
+    evaluation = partial(evaluate_finished, episodes=eval_episodes)
+    trained, complete = train_and_evaluate(root, seeds, frames, overrides, presets, evaluation, max_runs, executor)
+    if complete:
+        evaluate_baselines(root, eval_episodes, TrainConfig(**overrides))
+    return trained
 
 
-def run_here(planned: list[PlannedRun], eval_episodes: int) -> int:
-    """Train and evaluate the runs one after another on this machine; a signal stops the experiment too."""
-    for finished, run in enumerate(planned):
-        if not train_run(run):
-            return finished
-        finish_evaluation(run.folder, eval_episodes, run.config.seed)
-    return len(planned)
-
-
-def train_run(run: PlannedRun) -> bool:
-    """Train ``run`` to its frame budget; False if a signal stopped it first (it can be resumed)."""
-    if not run.done:
-        _clear_unfinished(run.folder)
-    print(f"{run.name}: {'resuming at ' + str(run.done) if run.done else 'starting'} → {run.config.frames} frames")
-    ga3c = GA3C(run.config, run.folder, resume=run.done > 0)
-    reason = ga3c.run()
-    if ga3c.stats.frames < run.config.frames:
-        print(f"{run.name}: {reason} at {ga3c.stats.frames} frames; run again to resume")
-        return False
-    return True
-
-
-def finish_evaluation(folder: Path, episodes: int, seed: int) -> None:
-    """Record what a finished run trained on and evaluate it, once."""
-    if not read_trained(folder):  # trained here, or continued by ``navga3c train --resume``
-        write_trained(folder, load_checkpoint(RunFolder(folder).checkpoints().latest()))
+def evaluate_finished(folder: Path, seed: int, episodes: int) -> None:
+    """Record what a finished run trained on and evaluate it (:func:`evaluate_run`), once."""
+    record_finished(folder)
     evaluate_run(folder, episodes, seed)
-
-
-def _clear_unfinished(folder: Path) -> None:
-    """Remove the logs of a run that has no checkpoint to resume from (one cut short on another machine),
-    so its fresh start does not append to them."""
-    log, tensorboard = RunFolder(folder).episodes, RunFolder(folder).tensorboard
-    if log.is_file():
-        print(f"{folder}: no checkpoint to resume from; starting again from frame 0")
-        log.unlink()
-    if tensorboard.is_dir():
-        shutil.rmtree(tensorboard)
 
 
 def evaluate_run(folder: Path, episodes: int, seed: int) -> None:

@@ -85,7 +85,8 @@ def scene_xml(world: Map, config: SimConfig) -> str:
   </asset>
   <worldbody>
     <geom name="floor" type="plane" pos="{world.width / 2:.4f} {world.height / 2:.4f} 0"
-          size="{world.width / 2:.4f} {world.height / 2:.4f} {FLOOR_GRID_M}" material="floor" contype="0" conaffinity="0"/>
+          size="{world.width / 2:.4f} {world.height / 2:.4f} {FLOOR_GRID_M}" material="floor"
+          contype="0" conaffinity="0"/>
 {walls}
     <body name="{ROBOT_BODY}">
       <joint name="slide_x" type="slide" axis="1 0 0"/>

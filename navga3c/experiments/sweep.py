@@ -1,0 +1,130 @@
+"""An experiment's runs: which are still to train (presets × seeds in one root folder, one frame budget),
+training them one after another here (or through another executor, such as
+:func:`navga3c.cluster.sweep.cluster_executor`), and recording each finished run once. Runs are resumable
+and finished ones are skipped, so an experiment can be completed across sittings.
+"""
+
+from __future__ import annotations
+
+import shutil
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from navga3c.experiments.runs import read_trained, trained_frames, write_trained
+from navga3c.ga3c.checkpoint import load_checkpoint
+from navga3c.ga3c.config import TrainConfig, merged
+from navga3c.ga3c.run_folder import RunFolder
+from navga3c.ga3c.server import GA3C
+
+Evaluation = Callable[[Path, int], None]  # evaluates a finished run (its folder, its seed)
+
+
+@dataclass
+class PlannedRun:
+    """One run of an experiment still to be trained (or resumed at ``done`` frames), then evaluated."""
+
+    folder: Path
+    config: TrainConfig
+    done: int
+    evaluation: Evaluation
+
+    @property
+    def name(self) -> str:
+        return f"{self.config.model} seed {self.config.seed}"
+
+
+RunExecutor = Callable[[list[PlannedRun]], int]  # trains and evaluates the runs; returns how many it finished
+
+
+def run_folder(root: Path, preset: str, seed: int) -> Path:
+    return root / f"{preset}-s{seed}"
+
+
+def plan_runs(
+    root: Path, seeds: int, frames: int, overrides: dict[str, Any], presets: tuple[str, ...], evaluation: Evaluation
+) -> list[PlannedRun]:
+    """The runs of ``presets`` × ``seeds`` under ``root`` that have not trained ``frames`` yet, seed by seed."""
+    planned = []
+    for seed in range(seeds):
+        for preset in presets:
+            folder = run_folder(root, preset, seed)
+            done = trained_frames(folder)
+            if done < frames:
+                config = TrainConfig(**merged(overrides, {"model": preset, "seed": seed, "frames": frames}))
+                planned.append(PlannedRun(folder, config, done, evaluation))
+    return planned
+
+
+def runs_at_budget(root: Path, seeds: int, frames: int, presets: tuple[str, ...]) -> list[tuple[Path, int]]:
+    """(folder, seed) of every run under ``root`` that has trained ``frames``, seed by seed."""
+    return [
+        (run_folder(root, preset, seed), seed)
+        for seed in range(seeds)
+        for preset in presets
+        if trained_frames(run_folder(root, preset, seed)) >= frames
+    ]
+
+
+def train_and_evaluate(
+    root: Path,
+    seeds: int,
+    frames: int,
+    overrides: dict[str, Any],
+    presets: tuple[str, ...],
+    evaluation: Evaluation,
+    max_runs: int | None = None,
+    executor: RunExecutor | None = None,
+) -> tuple[int, bool]:
+    """Train (or resume) at most ``max_runs`` of the unfinished runs (a sitting) with ``executor`` (default:
+    :func:`run_here`), then evaluate every finished run (each evaluation skips what it has written before).
+    Returns the number trained and whether all of them finished (False: a signal stopped one, and nothing
+    was evaluated)."""
+    planned = plan_runs(root, seeds, frames, overrides, presets, evaluation)[:max_runs]
+    finished = (executor or run_here)(planned)
+    if finished < len(planned):
+        return finished, False
+    for folder, seed in runs_at_budget(root, seeds, frames, presets):
+        evaluation(folder, seed)
+    return finished, True
+
+
+def run_here(planned: list[PlannedRun]) -> int:
+    """Train and evaluate the runs one after another on this machine; a signal stops the experiment too."""
+    for finished, run in enumerate(planned):
+        if not train_run(run):
+            return finished
+        run.evaluation(run.folder, run.config.seed)
+    return len(planned)
+
+
+def train_run(run: PlannedRun) -> bool:
+    """Train ``run`` to its frame budget; False if a signal stopped it first (it can be resumed)."""
+    if not run.done:
+        _clear_unfinished(run.folder)
+    print(f"{run.name}: {'resuming at ' + str(run.done) if run.done else 'starting'} → {run.config.frames} frames")
+    ga3c = GA3C(run.config, run.folder, resume=run.done > 0)
+    reason = ga3c.run()
+    if ga3c.stats.frames < run.config.frames:
+        print(f"{run.name}: {reason} at {ga3c.stats.frames} frames; run again to resume")
+        return False
+    return True
+
+
+def record_finished(folder: Path) -> None:
+    """Write a finished run's ``trained.json`` and ``model.pt`` once (trained here, or continued by
+    ``navga3c train --resume``)."""
+    if not read_trained(folder):
+        write_trained(folder, load_checkpoint(RunFolder(folder).checkpoints().latest()))
+
+
+def _clear_unfinished(folder: Path) -> None:
+    """Remove the logs of a run that has no checkpoint to resume from (one cut short on another machine),
+    so its fresh start does not append to them."""
+    log, tensorboard = RunFolder(folder).episodes, RunFolder(folder).tensorboard
+    if log.is_file():
+        print(f"{folder}: no checkpoint to resume from; starting again from frame 0")
+        log.unlink()
+    if tensorboard.is_dir():
+        shutil.rmtree(tensorboard)
