@@ -21,6 +21,8 @@ CAMERA = "eye"
 # lights) the grid changes no colour, only rounding: 2 m instead of 0.1 m draws 400 times fewer quads and
 # halves the camera's cost on llvmpipe, with images within 1 of 255 in under 0.5% of pixels.
 FLOOR_GRID_M = 2.0
+# For the same reason the walls' faces are drawn as one quad each (``numquads``, MuJoCo's default is 4):
+# 35-60% off an image on mazes and procedural maps.
 
 
 class SimConfig(BaseModel):
@@ -70,7 +72,7 @@ def scene_xml(world: Map, config: SimConfig) -> str:
   <option timestep="{config.physics_timestep}" integrator="implicitfast" gravity="0 0 0"/>
   <statistic extent="{extent:.3f}" center="{world.width / 2:.3f} {world.height / 2:.3f} 0"/>
   <visual>
-    <quality offsamples="0"/>
+    <quality offsamples="0" numquads="1"/>
     <global offwidth="{max(config.image_width, 64)}" offheight="{max(config.image_height, 64)}"/>
     <map znear="{0.01 / extent:.6f}" zfar="{5 * config.max_depth / extent:.6f}"/>
     <headlight ambient="0.45 0.45 0.45" diffuse="0.5 0.5 0.5" specular="0 0 0"/>
