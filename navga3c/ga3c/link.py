@@ -10,9 +10,11 @@ side can hang on a peer that died or a run that is stopping.
 
 from __future__ import annotations
 
+import contextlib
 import multiprocessing as mp
 import queue
 import threading
+import time
 from dataclasses import dataclass
 from multiprocessing.connection import Connection, wait
 from multiprocessing.context import SpawnContext
@@ -124,16 +126,33 @@ def wait_credit(credits: Any | None, stop: Any) -> bool:
     return False
 
 
+class ReplyPipe:
+    """The reading end of an agent's reply pipe, read like a queue (:func:`wait_reply`)."""
+
+    def __init__(self, connection: Connection) -> None:
+        self.connection = connection
+
+    def get(self, timeout: float) -> Prediction:
+        if self.connection.poll(timeout):
+            try:
+                return self.connection.recv()
+            except EOFError:  # the server closed its end: nothing more will come
+                time.sleep(timeout)
+        raise queue.Empty
+
+
 class AgentLink:
     """An agent's end: ask for predictions, hand in rollouts and episode reports.
 
     Everything the agent sends goes through a pipe of its own, so an agent killed in the middle of a message
     breaks only its own pipe (a queue shared by all agents would be left locked or half-written for the
-    others); replies come on a queue of its own. A sender thread, started in the agent process, pickles
-    and writes the messages, so the agent steps its robots while its rollouts drain.
+    others); replies come on a pipe of its own, written by the predictor that made them (an agent has at
+    most one request waiting, so a reply never waits for room in the pipe). A sender thread, started in
+    the agent process, pickles and writes the messages, so the agent steps its robots while its rollouts
+    drain.
     """
 
-    def __init__(self, key: int, outbox: Connection, replies: Any, credits: Any | None) -> None:
+    def __init__(self, key: int, outbox: Connection, replies: ReplyPipe, credits: Any | None) -> None:
         self.key = key
         self._outbox, self._replies, self._credits = outbox, replies, credits
         self._pending: queue.Queue[tuple[str, Any] | None] | None = None
@@ -173,9 +192,10 @@ class AgentLink:
         self._send((EPISODE, report))
 
     def handed_over(self) -> None:
-        """Close the server's copy of the sending end once the agent process has its own, so that the server
-        reads the end of the pipe when the agent dies."""
+        """Close the server's copies of the agent's ends once the agent process has its own, so that the
+        server reads the end of the pipe (and a reply fails at once) when the agent dies."""
         self._outbox.close()
+        self._replies.connection.close()
 
     def close(self) -> None:
         """Let the agent process exit: what is still queued goes within a second or not at all."""
@@ -183,7 +203,7 @@ class AgentLink:
             self._pending.put(None)
             self._sender.join(timeout=1.0)
         self._outbox.close()
-        self._replies.cancel_join_thread()
+        self._replies.connection.close()
 
 
 class Inbox:
@@ -257,12 +277,12 @@ class ServerLink(Inbox):
     def connect(self, key: int) -> AgentLink:
         """A link for a new agent; ``key`` must be unique over the run (a replacement gets a new key)."""
         inbox, outbox = self._ctx.Pipe(duplex=False)
-        self._replies[key] = self._ctx.Queue()
+        reply_reader, self._replies[key] = self._ctx.Pipe(duplex=False)
         if self._capacity:
             self._credits[key] = self._ctx.BoundedSemaphore(self._capacity)
         with self._lock:
             self._inboxes[key] = inbox
-        return AgentLink(key, outbox, self._replies[key], self._credits.get(key))
+        return AgentLink(key, outbox, ReplyPipe(reply_reader), self._credits.get(key))
 
     def disconnect(self, key: int) -> None:
         """Forget an agent: what it sends from now on and replies to requests it left behind are dropped."""
@@ -271,9 +291,9 @@ class ServerLink(Inbox):
             inbox = self._inboxes.pop(key, None)
             if inbox is not None:
                 self._retired.append(inbox)  # closed by the reader, which may be waiting on it
-        reply_queue = self._replies.pop(key, None)
-        if reply_queue is not None:
-            reply_queue.cancel_join_thread()
+        replies = self._replies.pop(key, None)
+        if replies is not None:
+            replies.close()
 
     def _read(self) -> None:
         """The reader thread: sort every agent's messages, drop the pipes of agents that died."""
@@ -298,9 +318,10 @@ class ServerLink(Inbox):
                 self.sort(kind, payload)
 
     def reply(self, key: int, prediction: Prediction) -> None:
-        reply_queue = self._replies.get(key)
-        if reply_queue is not None:
-            reply_queue.put(prediction)
+        replies = self._replies.get(key)
+        if replies is not None:
+            with contextlib.suppress(OSError):  # the agent died, or was disconnected meanwhile
+                replies.send(prediction)
 
     def taken(self, key: int) -> None:
         credits = self._credits.get(key)
@@ -308,7 +329,7 @@ class ServerLink(Inbox):
             credits.release()
 
     def close(self) -> None:
-        """Stop reading (after the agents have stopped) and drop every agent's pipe and reply queue."""
+        """Stop reading (after the agents have stopped) and drop every agent's pipes."""
         self._closed.set()
         self._reader.join(timeout=5 * POLL_SECONDS)
         for key in list(self._replies):

@@ -42,7 +42,7 @@ trainers: 1
 dynamic: false
 adjust_period: 20.0
 frames: 20000000
-time_limit: 6720.0
+time_limit: 4980.0
 unroll: 20
 train_batch: 50
 predict_batch: null
