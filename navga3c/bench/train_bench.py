@@ -124,6 +124,7 @@ def training_run(
         time.sleep(seconds)
         frames1, t1 = ga3c.stats.frames, time.monotonic()
         server1, agents1 = _cpu_seconds([os.getpid()]), _cpu_seconds(agents)
+        server_rss, agent_peaks = _rss_mb(os.getpid()), [_peak_rss_mb(pid) for pid in agents]
         lag = ga3c.stats.summary().get("policy_lag", float("nan"))
         ga3c.request_stop()
         thread.join(timeout=60)
@@ -134,7 +135,28 @@ def training_run(
         "agent_cpu_ms_per_frame": (agents1 - agents0) / frames * 1e3,
         "server_cpu_ms_per_frame": (server1 - server0) / frames * 1e3,
         "policy_lag": lag,
+        "server_rss_mb": server_rss,
+        "agent_peak_rss_mb": max(agent_peaks, default=float("nan")),
     }
+
+
+def _status_mb(pid: int, field: str) -> float:
+    """A memory line of ``/proc/PID/status`` (``VmRSS``, ``VmHWM``: the peak) in MB; NaN if it is gone."""
+    try:
+        for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+            if line.startswith(field + ":"):
+                return int(line.split()[1]) / 1024
+    except OSError:
+        pass
+    return float("nan")
+
+
+def _rss_mb(pid: int) -> float:
+    return _status_mb(pid, "VmRSS")
+
+
+def _peak_rss_mb(pid: int) -> float:
+    return _status_mb(pid, "VmHWM")
 
 
 def bench_train(
@@ -177,6 +199,8 @@ def bench_train(
         "ratio_to_bound": rows[0]["ratio_to_bound"],
         "cpu_cores_busy": rows[0]["cpu_cores_busy"],
         "policy_lag_mean": rows[0]["policy_lag"],
+        "server_rss_mb": rows[0]["server_rss_mb"],
+        "agent_peak_rss_mb": rows[0]["agent_peak_rss_mb"],
         "best_counts": {k: best[k] for k in COUNT_FIELDS},
         "best_train_fps": best["train_fps"],
     }
