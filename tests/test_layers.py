@@ -14,7 +14,8 @@ FORBIDDEN = {  # layer → layers it must not import
     "envs": {"ga3c", "ros", "bench", "experiments", "model", "cluster"},
     "sim": {"envs", "ga3c", "ros", "bench", "experiments", "model", "cluster"},
     "model": {"ga3c", "ros", "bench", "experiments", "cluster"},
-    "experiments": {"cluster"},
+    "experiments": {"cluster", "bench"},
+    "cluster": {"bench"},
 }
 
 
