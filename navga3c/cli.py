@@ -337,6 +337,9 @@ def experiment_table1(
         Path, typer.Option(help="folder for runs.csv, table1.md and claims.md (put into its results.md if it has one)")
     ] = Path("docs"),
     set_: Annotated[list[str] | None, typer.Option("--set", help="config field for every run, KEY=VALUE")] = None,
+    settings: Annotated[
+        str, typer.Option(help="named learning settings of every run: paper (GA3C's RMSProp, summed losses) or default")
+    ] = "paper",
     ray: Annotated[
         str | None, typer.Option(help="run the runs in parallel on the Ray cluster at HOST:PORT, auto, or local")
     ] = None,
@@ -355,8 +358,15 @@ def experiment_table1(
         unknown = sorted(set(chosen) - set(PRESETS))
         if unknown:
             raise _fail(f"--preset {', '.join(unknown)}: not a Table I preset ({' '.join(PRESETS)})", 2)
+        from navga3c.ga3c.config import merged
+        from navga3c.ga3c.config import settings as named_settings
+
+        try:
+            overrides = merged(named_settings(settings), _parse_sets(set_))
+        except ValueError as err:
+            raise _fail(f"--settings: {err}", 2) from None
         with _executor(ray, cpus_per_run) as executor:
-            train_all(root, seeds, frames, eval_episodes, _parse_sets(set_), chosen, max_runs, executor)
+            train_all(root, seeds, frames, eval_episodes, overrides, chosen, max_runs, executor)
     out.mkdir(parents=True, exist_ok=True)
     table, claims = out / "table1.md", out / "claims.md"
     rows = summarize(root, seeds, frames, out / "runs.csv", table, claims)
