@@ -87,8 +87,8 @@ def depth_label(depth: np.ndarray) -> np.ndarray:
 
 def position_label(x: float, y: float, width: float, height: float) -> int:
     """The 16 × 16 grid cell (0..255) of a point in a map of width × height metres."""
-    col = int(np.clip(np.floor(x / width * POSITION_GRID), 0, POSITION_GRID - 1))
-    row = int(np.clip(np.floor((height - y) / height * POSITION_GRID), 0, POSITION_GRID - 1))
+    col = min(max(math.floor(x / width * POSITION_GRID), 0), POSITION_GRID - 1)
+    row = min(max(math.floor((height - y) / height * POSITION_GRID), 0), POSITION_GRID - 1)
     return row * POSITION_GRID + col
 
 
