@@ -10,6 +10,7 @@ import threading
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 from procs import alive, own_descendants
 
@@ -137,3 +138,34 @@ def test_an_address_where_no_cluster_answers_is_one_clear_error():
         capture_output=True, text=True, env={**os.environ, "NO_COLOR": "1"}, timeout=60,
     )  # fmt: skip
     assert result.returncode == 1 and "no Ray head node answers" in result.stderr
+
+
+def test_an_agent_end_flushes_on_a_request_or_a_credit_wait_and_pickles_without_its_queues():
+    import pickle
+
+    from navga3c.bench.train_bench import synthetic_rollout
+    from navga3c.cluster.transport import RayAgentEnd
+    from navga3c.ga3c.agent import zero_state
+    from navga3c.ga3c.link import REQUEST, ROLLOUT
+
+    end = pickle.loads(pickle.dumps(RayAgentEnd(7, capacity=1)))  # as an actor receives it
+    stop = threading.Event()
+    rollout = synthetic_rollout(8, 3, np.random.default_rng(0))
+    assert end.send_rollout(rollout, stop)
+    began = time.monotonic()
+    assert [kind for kind, _ in end.take(0.3)] == [ROLLOUT] and time.monotonic() - began >= 0.25, "waits for more"
+    sender = threading.Thread(target=lambda: end.send_rollout(rollout, stop))  # no credit left: it waits
+    sender.start()
+    began = time.monotonic()
+    assert end.take(5.0) == [] and time.monotonic() - began < 2 and sender.is_alive(), "a credit wait flushes"
+    end.give(None, credits=1)
+    sender.join(timeout=5)
+    assert [kind for kind, _ in end.take(0.3)] == [ROLLOUT]
+    replies = []
+    asker = threading.Thread(target=lambda: replies.append(end.predict({}, zero_state(1), stop)))
+    asker.start()
+    [(kind, (key, _, _))] = end.take(5.0)
+    assert kind == REQUEST and key == 7
+    end.give("the prediction", credits=0)
+    asker.join(timeout=5)
+    assert replies == ["the prediction"]
