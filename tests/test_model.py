@@ -4,7 +4,7 @@ import torch
 
 from navga3c.ga3c.config import TrainConfig
 from navga3c.model.aux_tasks import AUX_TASKS
-from navga3c.model.losses import LossConfig, Targets, navga3c_loss, nstep_returns
+from navga3c.model.losses import LossConfig, Targets, gae_advantages, navga3c_loss, nstep_returns
 from navga3c.model.network import NavGA3CNet
 from navga3c.model.optim import GA3CRMSprop, make_optimizer
 from navga3c.model.presets import PRESETS
@@ -120,6 +120,30 @@ def test_nstep_returns_by_hand():
     # column 0: R2 = 3 + .5·4 = 5, R1 = 2 + .5·5 = 4.5, R0 = 1 + .5·4.5 = 3.25; column 1: R0 = 1 + .5·10 = 6
     torch.testing.assert_close(returns[:, 0], torch.tensor([3.25, 4.5, 5.0]))
     assert returns[0, 1].item() == pytest.approx(6.0)
+
+
+def test_gae_by_hand_and_at_its_limits():
+    rewards = torch.tensor([[1.0, 1.0], [2.0, 7.0], [3.0, 9.0]])
+    mask = torch.tensor([[1.0, 1.0], [1.0, 0.0], [1.0, 0.0]])
+    bootstrap, values = torch.tensor([4.0, 10.0]), torch.tensor([[1.0, 2.0], [0.5, 5.0], [2.0, 5.0]])
+    one = gae_advantages(rewards, values, bootstrap, mask, gamma=0.5, lam=1.0)
+    torch.testing.assert_close(one * mask, (nstep_returns(rewards, bootstrap, mask, 0.5) - values) * mask)
+    td = gae_advantages(rewards, values, bootstrap, mask, gamma=0.5, lam=0.0)
+    # δ: column 0: 1 + .5·.5 − 1 = .25, 2 + .5·2 − .5 = 2.5, 3 + .5·4 − 2 = 3; column 1: 1 + .5·10 − 2 = 4
+    torch.testing.assert_close(td[:, 0], torch.tensor([0.25, 2.5, 3.0]))
+    assert td[0, 1].item() == pytest.approx(4.0)
+    half = gae_advantages(rewards, values, bootstrap, mask, gamma=0.5, lam=0.5)
+    assert half[0, 0].item() == pytest.approx(0.25 + 0.25 * (2.5 + 0.25 * 3.0))
+
+
+def test_gae_lambda_one_is_the_a3c_loss():
+    torch.manual_seed(4)
+    net = NavGA3CNet(SIZE, SIZE, aux=PRESETS["d2p"])
+    out, _ = net(*inputs(), net.initial_state(B))
+    t = targets()
+    a3c, _ = navga3c_loss(out, t, PRESETS["d2p"], LossConfig())
+    gae, _ = navga3c_loss(out, t, PRESETS["d2p"], LossConfig(gae_lambda=0.999999))
+    torch.testing.assert_close(a3c, gae, rtol=1e-4, atol=1e-4)
 
 
 def test_padding_does_not_change_the_loss_or_its_gradients():

@@ -38,6 +38,23 @@ def nstep_returns(rewards: torch.Tensor, bootstrap: torch.Tensor, mask: torch.Te
     return returns
 
 
+def gae_advantages(
+    rewards: torch.Tensor, values: torch.Tensor, bootstrap: torch.Tensor, mask: torch.Tensor, gamma: float, lam: float
+) -> torch.Tensor:
+    """Generalised advantage estimates (Schulman et al. 2016): A_t = δ_t + γλ A_{t+1} with
+    δ_t = r_t + γ V_{t+1} − V_t, V after a rollout's last real step being its bootstrap value. λ = 1 gives
+    the n-step return minus V, λ = 0 the one-step TD error."""
+    advantages = torch.empty_like(rewards)
+    running, next_value = torch.zeros_like(bootstrap), bootstrap
+    for t in reversed(range(rewards.shape[0])):
+        real = mask[t] > 0
+        delta = rewards[t] + gamma * next_value - values[t]
+        running = torch.where(real, delta + gamma * lam * running, torch.zeros_like(running))
+        next_value = torch.where(real, values[t], bootstrap)
+        advantages[t] = running
+    return advantages
+
+
 def _masked_mean(x: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
     return (x * mask).sum() / mask.sum().clamp(min=1)
 
@@ -64,10 +81,14 @@ def navga3c_loss(
 ) -> tuple[torch.Tensor, dict[str, float]]:
     """Total loss and its parts (policy, value, entropy, each auxiliary loss and accuracy) for logging."""
     mask = targets.mask
-    returns = nstep_returns(targets.rewards, targets.bootstrap, mask, config.gamma)
+    if config.gae_lambda == 1.0:  # A3C's n-step returns (the paper's)
+        advantage = nstep_returns(targets.rewards, targets.bootstrap, mask, config.gamma) - out.value
+    else:  # value targets are the λ-returns A + V
+        values = out.value.detach()
+        estimate = gae_advantages(targets.rewards, values, targets.bootstrap, mask, config.gamma, config.gae_lambda)
+        advantage = estimate + values - out.value
     probs = F.softmax(out.logits, dim=-1)
     log_probs = torch.log(probs + config.log_epsilon)
-    advantage = returns - out.value
     chosen = log_probs.gather(-1, targets.actions.unsqueeze(-1)).squeeze(-1)
     reduction = config.reduction
     policy_loss = -_reduce(chosen * advantage.detach(), mask, reduction)

@@ -16,6 +16,9 @@ class LossConfig(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
     gamma: float = Field(0.99, gt=0, le=1, description="discount of the n-step returns")
+    gae_lambda: float = Field(
+        1.0, ge=0, le=1, description="λ of generalised advantage estimation (1: A3C's n-step returns)"
+    )
     entropy_beta: float = Field(0.001, ge=0, description="weight of the entropy bonus")
     value_weight: float = Field(0.5, ge=0, description="weight of the value loss")
     log_epsilon: float = Field(1e-6, gt=0, description="ε of GA3C's log(π + ε)")
