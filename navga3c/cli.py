@@ -403,6 +403,7 @@ def experiment_reward_check(
 def experiment_generalization(
     run_dirs: Annotated[list[Path] | None, typer.Argument(help="trained run folders to evaluate")] = None,
     out: Annotated[Path, typer.Option(help="Markdown table to write")] = Path("docs/generalization.md"),
+    greedy: Annotated[bool, typer.Option(help="runs take their most likely action instead of sampling")] = False,
     train: Annotated[
         bool, typer.Option(help="first train the study: presets × seeds on procedural maps with randomization")
     ] = False,
@@ -424,7 +425,7 @@ def experiment_generalization(
     """Evaluate runs on maps they never trained on (maze, office, 20 procedural test maps), from random
     starts, beside the wall-follower and random baselines: success, coverage, collisions/km, displacement.
     With --train, first train (or resume) the study's runs into --root and evaluate all its finished ones."""
-    from navga3c.experiments.generalization import STUDY_PRESETS, generalization, train_study
+    from navga3c.experiments.generalization import STUDY_PRESETS, HeldOut, generalization, train_study
     from navga3c.ga3c.checkpoint import CheckpointError
     from navga3c.model.presets import PRESETS
 
@@ -440,7 +441,7 @@ def experiment_generalization(
             folders += finished
         if not folders:
             raise _fail("no runs to evaluate: give run folders, or --train", 2)
-        typer.echo(generalization(folders, out))
+        typer.echo(generalization(folders, out, HeldOut(greedy=greedy)))
     except (CheckpointError, FileNotFoundError, ValueError) as err:
         raise _fail(str(err)) from None
     typer.echo(f"wrote {out}")

@@ -58,3 +58,6 @@ def test_generalization_table_over_held_out_maps_with_baselines(run_dir: Path, t
     stamp = (run_dir / "generalization.json").stat().st_mtime_ns
     generalization([run_dir], tmp_path / "docs" / "generalization.md", held_out)
     assert (run_dir / "generalization.json").stat().st_mtime_ns == stamp, "evaluated once"
+    greedy = generalization([run_dir], tmp_path / "docs" / "greedy.md", HeldOut(held_out.families, 30, greedy=True))
+    assert (run_dir / "generalization-greedy.json").is_file() and f"| {run_dir.name} (greedy) | maze |" in greedy
+    assert "the most likely action" in greedy and (run_dir / "generalization.json").stat().st_mtime_ns == stamp

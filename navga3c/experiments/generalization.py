@@ -27,6 +27,7 @@ from navga3c.ga3c.evaluate import PROCEDURAL, evaluate, evaluate_baseline
 
 SEED = 30_000
 RESULT_FILE = "generalization.json"
+GREEDY_RESULT_FILE = "generalization-greedy.json"
 REFERENCE_BASELINES = ("wall-follower", "random")
 STUDY_SETTINGS: dict[str, Any] = {"map": PROCEDURAL, "random_start": True, "sim": {"randomize": {"enabled": True}}}
 # NavGA3C alone, with depth from the LSTM, with both depths, and with both depths and position.
@@ -46,18 +47,24 @@ def _summary(metrics: dict[str, Any]) -> dict[str, Any]:
 
 @dataclass(frozen=True)
 class HeldOut:
-    """The held-out maps (map → episodes; ``procedural``: one episode per test map) and the step limit."""
+    """The held-out maps (map → episodes; ``procedural``: one episode per test map), the step limit, and
+    whether runs take their most likely action instead of sampling one (results kept apart)."""
 
     families: dict[str, int] = field(default_factory=lambda: {"maze": 10, "office": 10, PROCEDURAL: 20})
     max_steps: int = 1000
+    greedy: bool = False
+
+    @property
+    def result_file(self) -> str:
+        return GREEDY_RESULT_FILE if self.greedy else RESULT_FILE
 
 
 def run_results(run_dir: Path, held_out: HeldOut) -> dict[str, dict[str, Any]]:
-    path = run_dir / RESULT_FILE
+    path = run_dir / held_out.result_file
     if not path.is_file():
         results = {
-            family: _summary(evaluate(run_dir, episodes, random_start=True, seed=SEED, map=family,
-                                      max_steps=held_out.max_steps, write=False))
+            family: _summary(evaluate(run_dir, episodes, greedy=held_out.greedy, random_start=True, seed=SEED,
+                                      map=family, max_steps=held_out.max_steps, write=False))
             for family, episodes in held_out.families.items()
         }  # fmt: skip
         path.write_text(json.dumps(results, indent=2))
@@ -90,7 +97,8 @@ def markdown(rows: dict[str, dict[str, dict[str, Any]]], held_out: HeldOut) -> s
             lines.append(f"| {name} | {label} | " + " | ".join(cells) + " |")
     lines.append("")
     lines.append(
-        f"Episodes of at most {held_out.max_steps} steps from random start poses "
+        f"Episodes of at most {held_out.max_steps} steps from random start poses, "
+        f"{'the most likely action' if held_out.greedy else 'actions sampled from the policy'} "
         "(`navga3c experiment generalization`); success: the step limit without a collision and at least 20 "
         "grid cells."
     )
@@ -100,7 +108,8 @@ def markdown(rows: dict[str, dict[str, dict[str, Any]]], held_out: HeldOut) -> s
 def generalization(run_dirs: list[Path], out: Path, held_out: HeldOut | None = None) -> str:
     """Evaluate ``run_dirs`` and the reference baselines on the held-out set; write and return the table."""
     held_out = held_out or HeldOut()
-    rows = {run.name: run_results(run, held_out) for run in run_dirs}
+    suffix = " (greedy)" if held_out.greedy else ""
+    rows = {run.name + suffix: run_results(run, held_out) for run in run_dirs}
     rows |= {f"baseline: {name}": baseline_results(name, out.parent, held_out) for name in REFERENCE_BASELINES}
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(markdown(rows, held_out))
