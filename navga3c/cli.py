@@ -445,6 +445,11 @@ def experiment_generalization(
     except (CheckpointError, FileNotFoundError, ValueError) as err:
         raise _fail(str(err)) from None
     typer.echo(f"wrote {out}")
+    from navga3c.experiments.report import embed_generated
+
+    section = "generalization-greedy" if greedy else "generalization"
+    if embed_generated(out.parent / "results.md", {section: out}):  # [] where there is none
+        typer.echo(f"table put into {out.parent / 'results.md'}")
 
 
 @contextmanager
