@@ -18,7 +18,7 @@ ray = pytest.importorskip("ray", reason="Ray is installed by scripts/setup.sh")
 from ray.cluster_utils import Cluster  # noqa: E402
 
 from navga3c.cluster.agents import ray_agents  # noqa: E402
-from navga3c.cluster.connect import ClusterError, connect  # noqa: E402
+from navga3c.cluster.connect import SYSTEM_CONFIG, ClusterError, connect  # noqa: E402
 from navga3c.cluster.sweep import cluster_executor  # noqa: E402
 from navga3c.experiments.runs import trained_frames  # noqa: E402
 from navga3c.experiments.table1 import run_folder, train_all  # noqa: E402
@@ -41,7 +41,8 @@ def wait_for(condition, seconds: float) -> bool:
 @pytest.fixture(scope="module")
 def cluster():
     before = own_descendants()
-    cluster = Cluster(initialize_head=True, head_node_args={**NODE, "num_cpus": 0, "include_dashboard": False})
+    head = {**NODE, "num_cpus": 0, "include_dashboard": False, "_system_config": SYSTEM_CONFIG}
+    cluster = Cluster(initialize_head=True, head_node_args=head)
     for _ in range(2):
         cluster.add_node(**NODE)
     ray.init(address=cluster.address)

@@ -45,14 +45,17 @@ class AgentActor:
             self._error = traceback.format_exc()
             self._end.close()
 
-    def collect(self, timeout: float) -> list[Message]:
+    def collect(self, timeout: float, prediction: Prediction | None = None, credits: int = 0) -> list[Message]:
+        """Hand the agent its prediction and credits, then take what it sends (see RayAgentEnd.take)."""
+        self._end.give(prediction, credits)
         messages = self._end.take(timeout)
         if self._error is not None and not messages:
             raise AgentFailed(self._error)
         return messages
 
-    def deliver(self, prediction: Prediction | None, credits: int) -> None:
-        self._end.give(prediction, credits)
+    def deliver(self, credits: int) -> None:
+        """Hand the agent rollout credits while a ``collect`` waits."""
+        self._end.give(None, credits)
 
     def where(self) -> tuple[str, int]:
         """The id of the Ray node this actor runs on, and its process id there."""

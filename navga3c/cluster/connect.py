@@ -10,6 +10,12 @@ import ray
 
 LOCAL = "local"
 ANSWER_SECONDS = 5.0
+# Objects up to this size go back to their owner inside the task's reply instead of through the object
+# stores: an agent's observations (170 kB a tick at 8 robots) and its rollouts (up to 3.4 MB) then
+# take one message to the driver, not a store, a transfer between nodes and a read. A cluster started
+# with ``ray start`` gets it from ``RAY_max_direct_call_object_size`` on every node (docs/cluster.md).
+INLINE_OBJECT_BYTES = 8 * 2**20
+SYSTEM_CONFIG = {"max_direct_call_object_size": INLINE_OBJECT_BYTES}
 
 
 class ClusterError(RuntimeError):
@@ -34,7 +40,7 @@ def connect(address: str) -> None:
     if ray.is_initialized():
         return
     if address == LOCAL:
-        ray.init(include_dashboard=False, configure_logging=False)
+        ray.init(include_dashboard=False, configure_logging=False, _system_config=SYSTEM_CONFIG)
     else:
         ray.init(address=address, configure_logging=False)
 

@@ -1,10 +1,10 @@
 """The agent ↔ server traffic over Ray, behind the same two ends as the local pipes (:mod:`navga3c.ga3c.link`).
 
-An agent actor keeps what its agent sends in an outbox; the driver keeps one ``collect`` call in flight per
-agent, which returns the outbox's messages as soon as the agent has asked for a prediction (or waits for
-a rollout credit), so one tick of an agent's robots costs one round trip carrying their observations
-(uint8 arrays, through Ray's object store) and one small ``deliver`` call carrying the prediction. At most
-one request and ``rollout_capacity`` rollouts per agent are in flight, so the object store cannot fill up.
+An agent actor keeps what its agent sends in an outbox; the driver's ``collect`` call returns the outbox's
+messages as soon as the agent has asked for a prediction (or waits for a rollout credit), and the next
+call carries the prediction back, so one tick of an agent's robots costs one call: their observations
+(uint8 arrays) one way, the prediction the other. At most one request and ``rollout_capacity`` rollouts
+per agent are in flight, so the object store cannot fill up.
 """
 
 from __future__ import annotations
@@ -99,16 +99,23 @@ class RayAgentEnd:
 
 
 class RayServerTransport(Inbox):
-    """The driver's end: a pump thread keeps one ``collect`` call in flight per agent actor and sorts what
-    comes back; a call that fails marks its agent dead (an actor or a node that died) for the launcher's
-    handle to report."""
+    """The driver's end. At most one ``collect`` call is in flight per agent actor; a pump thread, woken
+    by each call's completion, sorts what comes back. When an agent's request is among it, the next call
+    waits for the prediction and carries it (one call per tick); otherwise the agent waits for a rollout
+    credit, or had nothing to send, and the next call goes at once. Credits ride on the next call, or go
+    at once by ``deliver`` to an agent that may be waiting for one. A call that fails marks its agent dead
+    (an actor or a node that died) for the launcher's handle to report."""
 
     def __init__(self, rollout_capacity: int = 0) -> None:
         super().__init__()
         self._capacity = rollout_capacity
         self._actors: dict[int, Any] = {}
         self._calls: dict[Any, int] = {}  # collect call in flight → agent key
+        self._awaiting: set[int] = set()  # agents whose request is with the predictors (no call in flight)
+        self._credit_waits: set[int] = set()  # agents whose last call came back without a request
+        self._credits: dict[int, int] = {}  # rollouts taken, not yet told to their agent
         self._dead: dict[int, str] = {}
+        self._done: queue.Queue[Any] = queue.Queue()  # calls that have come back, in that order
         self._lock = threading.Lock()
         self._closed = threading.Event()
         self._pump = threading.Thread(target=self._run, name="ray-pump", daemon=True)
@@ -121,12 +128,23 @@ class RayServerTransport(Inbox):
         """Start collecting from agent ``key``'s actor."""
         with self._lock:
             self._actors[key] = actor
-            self._calls[actor.collect.remote(POLL_SECONDS)] = key
+            self._call(key, None)
+
+    def _call(self, key: int, prediction: Prediction | None) -> None:
+        """The next ``collect`` of agent ``key`` (holding the lock), with its prediction and credits."""
+        actor = self._actors.get(key)
+        if actor is not None:
+            call = actor.collect.remote(POLL_SECONDS, prediction, self._credits.pop(key, 0))
+            self._calls[call] = key
+            call.future().add_done_callback(lambda _, call=call: self._done.put(call))  # wakes the pump
 
     def disconnect(self, key: int) -> None:
         with self._lock:
             self._actors.pop(key, None)
             self._dead.pop(key, None)
+            self._credits.pop(key, None)
+            self._awaiting.discard(key)
+            self._credit_waits.discard(key)
             self._calls = {call: k for call, k in self._calls.items() if k != key}
 
     def dead(self, key: int) -> str | None:
@@ -135,14 +153,10 @@ class RayServerTransport(Inbox):
 
     def _run(self) -> None:
         while not self._closed.is_set():
-            with self._lock:
-                calls = list(self._calls)
-            if not calls:
-                self._closed.wait(POLL_SECONDS)
+            try:
+                self._collected(self._done.get(timeout=POLL_SECONDS))
+            except queue.Empty:
                 continue
-            ready, _ = ray.wait(calls, num_returns=1, timeout=POLL_SECONDS)
-            for call in ready:
-                self._collected(call)
 
     def _collected(self, call: Any) -> None:
         with self._lock:
@@ -156,22 +170,32 @@ class RayServerTransport(Inbox):
                 if key in self._actors:
                     self._dead[key] = f"{type(error).__name__}: {' '.join(str(error).split())[:300]}"
             return
+        asked = any(kind == REQUEST for kind, _ in messages)
+        with self._lock:  # before the request reaches a predictor, whose reply must find the agent waiting
+            if asked:
+                self._awaiting.add(key)
+                self._credit_waits.discard(key)
+            else:
+                self._credit_waits.add(key)
+                self._call(key, None)
         for kind, payload in messages:
             self.sort(kind, payload)
-        with self._lock:
-            actor = self._actors.get(key)
-            if actor is not None:
-                self._calls[actor.collect.remote(POLL_SECONDS)] = key
 
     def reply(self, key: int, prediction: Prediction) -> None:
-        actor = self._actors.get(key)
-        if actor is not None:
-            actor.deliver.remote(prediction, 0)
+        with self._lock:
+            if key in self._awaiting:
+                self._awaiting.discard(key)
+                self._call(key, prediction)
 
     def taken(self, key: int) -> None:
-        actor = self._actors.get(key)
-        if actor is not None:
-            actor.deliver.remote(None, 1)
+        with self._lock:
+            actor = self._actors.get(key)
+            if actor is None:
+                return
+            if key in self._credit_waits:  # it may be blocked on this credit: tell it now
+                actor.deliver.remote(1)
+            else:
+                self._credits[key] = self._credits.get(key, 0) + 1
 
     def close(self) -> None:
         self._closed.set()
