@@ -318,6 +318,14 @@ experiment_app = typer.Typer(help="The paper's experiments: Table I models, Fig.
 app.add_typer(experiment_app, name="experiment")
 RootOption = Annotated[Path, typer.Option(help="folder of the experiment's run folders")]
 SeedsOption = Annotated[int, typer.Option(help="seeds per preset")]
+MaxRunsOption = Annotated[int | None, typer.Option(help="train at most this many runs now (one sitting)")]
+SetOption = Annotated[list[str] | None, typer.Option("--set", help="config field for every run, KEY=VALUE")]
+RayOption = Annotated[
+    str | None, typer.Option(help="train the runs in parallel on the Ray cluster at HOST:PORT, auto, or local")
+]
+CpusPerRunOption = Annotated[
+    float | None, typer.Option(help="CPUs each run reserves on its node with --ray [agents + 1]")
+]
 
 
 @experiment_app.command("table1")
@@ -325,7 +333,7 @@ def experiment_table1(
     root: RootOption = Path("experiments/table1"),
     seeds: SeedsOption = 3,
     frames: Annotated[int, typer.Option(help="frame budget of every run (docs/results.md)")] = 750_000,
-    max_runs: Annotated[int | None, typer.Option(help="train at most this many runs now (one sitting)")] = None,
+    max_runs: MaxRunsOption = None,
     presets: Annotated[
         list[str] | None, typer.Option("--preset", help="train only these presets now (repeatable) [all eight]")
     ] = None,
@@ -336,16 +344,12 @@ def experiment_table1(
     out: Annotated[
         Path, typer.Option(help="folder for runs.csv, table1.md and claims.md (put into its results.md if it has one)")
     ] = Path("docs"),
-    set_: Annotated[list[str] | None, typer.Option("--set", help="config field for every run, KEY=VALUE")] = None,
+    set_: SetOption = None,
     settings: Annotated[
         str, typer.Option(help="named learning settings of every run: paper (GA3C's RMSProp, summed losses) or default")
     ] = "paper",
-    ray: Annotated[
-        str | None, typer.Option(help="run the runs in parallel on the Ray cluster at HOST:PORT, auto, or local")
-    ] = None,
-    cpus_per_run: Annotated[
-        float | None, typer.Option(help="CPUs each run reserves on its node with --ray [agents + 1]")
-    ] = None,
+    ray: RayOption = None,
+    cpus_per_run: CpusPerRunOption = None,
 ) -> None:
     """Train all eight Table I presets × seeds (resuming unfinished runs, skipping finished ones), then
     write docs/runs.csv, the summary table docs/table1.md and the paper's statements checked, docs/claims.md."""
@@ -354,10 +358,7 @@ def experiment_table1(
     from navga3c.model.presets import PRESETS
 
     if not summary_only:
-        chosen = tuple(presets) if presets else tuple(PRESETS)
-        unknown = sorted(set(chosen) - set(PRESETS))
-        if unknown:
-            raise _fail(f"--preset {', '.join(unknown)}: not a Table I preset ({' '.join(PRESETS)})", 2)
+        chosen = _chosen_presets(presets, tuple(PRESETS))
         from navga3c.ga3c.config import merged
         from navga3c.ga3c.config import settings as named_settings
 
@@ -413,29 +414,21 @@ def experiment_generalization(
     presets: Annotated[
         list[str] | None, typer.Option("--preset", help="study presets (repeatable) [none d2 d1d2 d1d2p]")
     ] = None,
-    max_runs: Annotated[int | None, typer.Option(help="train at most this many runs now (one sitting)")] = None,
-    set_: Annotated[list[str] | None, typer.Option("--set", help="config field for every run, KEY=VALUE")] = None,
-    ray: Annotated[
-        str | None, typer.Option(help="train the runs in parallel on the Ray cluster at HOST:PORT, auto, or local")
-    ] = None,
-    cpus_per_run: Annotated[
-        float | None, typer.Option(help="CPUs each run reserves on its node with --ray [agents + 1]")
-    ] = None,
+    max_runs: MaxRunsOption = None,
+    set_: SetOption = None,
+    ray: RayOption = None,
+    cpus_per_run: CpusPerRunOption = None,
 ) -> None:
     """Evaluate runs on maps they never trained on (maze, office, 20 procedural test maps), from random
     starts, beside the wall-follower and random baselines: success, coverage, collisions/km, displacement.
     With --train, first train (or resume) the study's runs into --root and evaluate all its finished ones."""
     from navga3c.experiments.generalization import STUDY_PRESETS, HeldOut, generalization, train_study
     from navga3c.ga3c.checkpoint import CheckpointError
-    from navga3c.model.presets import PRESETS
 
     folders = list(run_dirs or [])
     try:
         if train:
-            chosen = tuple(presets) if presets else STUDY_PRESETS
-            unknown = sorted(set(chosen) - set(PRESETS))
-            if unknown:
-                raise _fail(f"--preset {', '.join(unknown)}: not a Table I preset ({' '.join(PRESETS)})", 2)
+            chosen = _chosen_presets(presets, STUDY_PRESETS)
             with _executor(ray, cpus_per_run) as executor:
                 _, finished = train_study(root, seeds, frames, _parse_sets(set_), chosen, max_runs, executor)
             folders += finished
@@ -450,6 +443,17 @@ def experiment_generalization(
     section = "generalization-greedy" if greedy else "generalization"
     if embed_generated(out.parent / "results.md", {section: out}):  # [] where there is none
         typer.echo(f"table put into {out.parent / 'results.md'}")
+
+
+def _chosen_presets(presets: list[str] | None, default: tuple[str, ...]) -> tuple[str, ...]:
+    """The --preset values (or ``default``), each checked to be a Table I preset."""
+    from navga3c.model.presets import PRESETS
+
+    chosen = tuple(presets) if presets else default
+    unknown = sorted(set(chosen) - set(PRESETS))
+    if unknown:
+        raise _fail(f"--preset {', '.join(unknown)}: not a Table I preset ({' '.join(PRESETS)})", 2)
+    return chosen
 
 
 @contextmanager

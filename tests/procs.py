@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import os
+import time
+from collections.abc import Callable
 from pathlib import Path
 
 
@@ -50,3 +52,13 @@ def _is_resource_tracker(pid: int) -> bool:
 def own_descendants() -> set[int]:
     """Living processes below this one, less multiprocessing's resource tracker (it lives as long as we do)."""
     return {pid for pid in alive(descendants(os.getpid())) if not _is_resource_tracker(pid)}
+
+
+def wait_for(condition: Callable[[], bool], seconds: float) -> bool:
+    """Whether ``condition()`` becomes true within ``seconds`` (checked every 0.1 s)."""
+    deadline = time.monotonic() + seconds
+    while time.monotonic() < deadline:
+        if condition():
+            return True
+        time.sleep(0.1)
+    return False

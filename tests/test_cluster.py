@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from procs import alive, own_descendants
+from procs import alive, own_descendants, wait_for
 
 ray = pytest.importorskip("ray", reason="Ray is installed by scripts/setup.sh")
 from ray.cluster_utils import Cluster  # noqa: E402
@@ -27,15 +27,6 @@ from navga3c.ga3c.server import GA3C  # noqa: E402
 
 NODE = {"num_cpus": 2, "object_store_memory": 80 * 2**20}
 SMALL = {"image_size": 32, "agents": 2, "robots_per_agent": 2, "log_every": 1.0, "unroll": 10}
-
-
-def wait_for(condition, seconds: float) -> bool:
-    deadline = time.monotonic() + seconds
-    while time.monotonic() < deadline:
-        if condition():
-            return True
-        time.sleep(0.2)
-    return False
 
 
 @pytest.fixture(scope="module")

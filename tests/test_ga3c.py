@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 import torch
 import yaml
-from procs import alive, descendants, own_descendants
+from procs import alive, descendants, own_descendants, wait_for
 
 from navga3c.bench.train_bench import synthetic_rollout
 from navga3c.ga3c.checkpoint import CheckpointError, Checkpoints, load_checkpoint
@@ -34,15 +34,6 @@ SMALL = {
     "log_every": 1.0,
     "unroll": 10,
 }
-
-
-def wait_for(condition, seconds: float) -> bool:
-    deadline = time.monotonic() + seconds
-    while time.monotonic() < deadline:
-        if condition():
-            return True
-        time.sleep(0.1)
-    return False
 
 
 def test_trains_checkpoints_resumes_and_leaves_no_process(tmp_path: Path):
