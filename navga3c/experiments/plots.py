@@ -1,6 +1,7 @@
 """``navga3c plot``: the paper's Fig. 5 from run folders — (a) single-task models against NavGA3C,
-(b) two-task models against NavGA3C, and all eight — reward and distance per episode against episodes
-and against frames, smoothed, the mean over seeds with a band of one standard deviation.
+(b) two-task models against NavGA3C, and all eight — reward and grid cells covered per episode (distance
+for runs logged before the navigation metrics) against episodes and against frames, smoothed, the mean
+over seeds with a band of one standard deviation.
 """
 
 from __future__ import annotations
@@ -23,7 +24,11 @@ FIGURES = {
     "fig5b": ["none", "d1d2", "d1p", "d2p"],
     "all": list(PRESETS),
 }
-METRICS = {"reward": "reward per episode", "distance": "distance per episode (m)"}
+METRICS = {
+    "reward": "reward per episode",
+    "coverage": "grid cells covered per episode",
+    "distance": "distance per episode (m)",
+}
 
 
 def smooth(values: np.ndarray, window: int) -> np.ndarray:
@@ -76,8 +81,8 @@ def finished_runs(roots: Sequence[Path], seeds: int, window: int) -> dict[str, l
 
 
 def plot_figures(roots: Sequence[Path], seeds: int, out_dir: Path, window: int = 50) -> list[Path]:
-    """Write one PNG per figure (2 × 2 panels: reward and distance against episodes and frames) from the
-    finished runs of each preset in the first of ``roots`` that has them."""
+    """Write one PNG per figure (2 × 2 panels: reward and coverage, or distance where a run has no coverage,
+    against episodes and frames) from the finished runs of each preset in the first of ``roots`` that has them."""
     out_dir.mkdir(parents=True, exist_ok=True)
     runs = finished_runs(roots, seeds, window)
     written = []
@@ -88,7 +93,8 @@ def plot_figures(roots: Sequence[Path], seeds: int, out_dir: Path, window: int =
         fig, axes = plt.subplots(2, 2, figsize=(13, 8))
         top = max(r.frames[-1] for p in present for r in runs[p])
         grid = np.linspace(0, top, 300)
-        for row, metric in enumerate(METRICS):
+        covered = all(not np.isnan(r.coverage).all() for p in present for r in runs[p])
+        for row, metric in enumerate(("reward", "coverage" if covered else "distance")):
             for preset in present:
                 label = PAPER_NAMES[preset]
                 episodes = _by_episodes(runs[preset], metric, window)

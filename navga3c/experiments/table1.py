@@ -49,7 +49,8 @@ def eval_fields() -> tuple[str, ...]:
 def table_columns() -> dict[str, str]:
     """docs/runs.csv column → its title in the Markdown table (one accuracy column per auxiliary task)."""
     return {
-        "final_reward": "final R", "final_distance": "final m", "auc_reward": "AUC R", "auc_distance": "AUC m",
+        "final_reward": "final R", "final_distance": "final m", "final_coverage": "final cells",
+        "auc_reward": "AUC R", "auc_distance": "AUC m",
         "early_auc_reward": "early AUC R", "early_auc_distance": "early AUC m",
         "eval_mean_distance": "eval m", "eval_collision_rate": "eval crash",
         "eval_mean_max_displacement_m": "eval disp m", "eval_mean_coverage_cells": "eval cells",
@@ -62,9 +63,9 @@ def table_columns() -> dict[str, str]:
 
 
 TABLE_LEGEND = (
-    "R: reward, m: metres per episode; final: last 10% of the budget; AUC: mean over the budget, early: over its "
-    "first third. eval: new episodes from the start pose; crash: share ending in a wall; disp: largest distance "
-    "from the start; cells: grid cells visited; crash/km: collisions per km of path; success: the step limit "
+    "R: reward, m: metres, cells: grid cells covered, each per episode; final: last 10% of the budget; AUC: mean "
+    "over the budget, early: over its first third. eval: new episodes from the start pose; crash: share ending "
+    "in a wall; disp: largest distance from the start; crash/km: collisions per km of path; success: the step limit "
     f"without a collision and at least {SUCCESS_CELLS} cells; D1/D2 acc: depth cells right; P top-1: position "
     "cell right; P cells: mean grid distance of the guess; elsewhere: episodes from random start poses. "
     "Baselines: scripted policies evaluated the same way (navga3c eval --baseline)."
@@ -158,6 +159,7 @@ def run_row(folder: Path, preset: str, seed: int, budget: int) -> dict[str, Any]
     row: dict[str, Any] = {"preset": preset, "seed": seed, "frames": trained_frames(folder), "episodes": len(episodes)}
     row["final_reward"] = float(np.mean(episodes.reward[final])) if final.any() else float("nan")
     row["final_distance"] = float(np.mean(episodes.distance[final])) if final.any() else float("nan")
+    row["final_coverage"] = float(np.mean(episodes.coverage[final])) if final.any() else float("nan")
     row["auc_reward"] = _auc(episodes.frames, episodes.reward, budget)
     row["early_auc_reward"] = _auc(episodes.frames, episodes.reward, EARLY_FRACTION * budget)
     row["auc_distance"] = _auc(episodes.frames, episodes.distance, budget)
