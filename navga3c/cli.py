@@ -403,14 +403,20 @@ def experiment_reward_check(
 @experiment_app.command("generalization")
 def experiment_generalization(
     run_dirs: Annotated[list[Path] | None, typer.Argument(help="trained run folders to evaluate")] = None,
-    out: Annotated[Path, typer.Option(help="Markdown table to write")] = Path("docs/generalization.md"),
+    out: Annotated[Path, typer.Option(help="Markdown table of the given runs")] = Path("docs/generalization.md"),
     greedy: Annotated[bool, typer.Option(help="runs take their most likely action instead of sampling")] = False,
     train: Annotated[
         bool, typer.Option(help="first train the study: presets × seeds on procedural maps with randomization")
     ] = False,
-    root: RootOption = Path("experiments/generalization"),
+    summary_only: Annotated[
+        bool, typer.Option(help="only summarise the study's finished runs (runs.csv, table, figure)")
+    ] = False,
+    summary: Annotated[
+        Path, typer.Option(help="folder for the study's runs.csv rows, generalization-study.md and figure")
+    ] = Path("docs"),
+    root: RootOption = Path("experiments/generalization-study"),
     seeds: SeedsOption = 3,
-    frames: Annotated[int, typer.Option(help="frame budget of every study run")] = 3_000_000,
+    frames: Annotated[int, typer.Option(help="frame budget of every study run (docs/results.md)")] = 1_500_000,
     presets: Annotated[
         list[str] | None, typer.Option("--preset", help="study presets (repeatable) [none d2 d1d2 d1d2p]")
     ] = None,
@@ -421,28 +427,30 @@ def experiment_generalization(
 ) -> None:
     """Evaluate runs on maps they never trained on (maze, office, 20 procedural test maps), from random
     starts, beside the wall-follower and random baselines: success, coverage, collisions/km, displacement.
-    With --train, first train (or resume) the study's runs into --root and evaluate all its finished ones."""
-    from navga3c.experiments.generalization import STUDY_PRESETS, HeldOut, generalization, train_study
+    With --train, first train (or resume) the study's runs into --root, evaluate its finished ones and
+    summarise the study (mean ± s.d. per preset and map family, each preset against NavGA3C, a figure)."""
+    from navga3c.experiments.generalization import STUDY_PRESETS, HeldOut, generalization, summarize_study, train_study
+    from navga3c.experiments.report import embed_generated
     from navga3c.ga3c.checkpoint import CheckpointError
 
-    folders = list(run_dirs or [])
+    chosen = _chosen_presets(presets, STUDY_PRESETS)
     try:
-        if train:
-            chosen = _chosen_presets(presets, STUDY_PRESETS)
+        if train and not summary_only:
             with _executor(ray, cpus_per_run) as executor:
-                _, finished = train_study(root, seeds, frames, _parse_sets(set_), chosen, max_runs, executor)
-            folders += finished
-        if not folders:
-            raise _fail("no runs to evaluate: give run folders, or --train", 2)
-        typer.echo(generalization(folders, out, HeldOut(greedy=greedy)))
+                train_study(root, seeds, frames, _parse_sets(set_), chosen, max_runs, executor)
+        if train or summary_only:
+            rows = summarize_study(root, seeds, frames, chosen, summary)
+            typer.echo(f"{len(rows)} study runs summarised in {summary}: runs.csv, generalization-study.md, figures")
+        if run_dirs:
+            typer.echo(generalization(list(run_dirs), out, HeldOut(greedy=greedy)))
+            typer.echo(f"wrote {out}")
+            section = "generalization-greedy" if greedy else "generalization"
+            if embed_generated(out.parent / "results.md", {section: out}):  # [] where there is none
+                typer.echo(f"table put into {out.parent / 'results.md'}")
+        elif not (train or summary_only):
+            raise _fail("no runs to evaluate: give run folders, --train or --summary-only", 2)
     except (CheckpointError, FileNotFoundError, ValueError) as err:
         raise _fail(str(err)) from None
-    typer.echo(f"wrote {out}")
-    from navga3c.experiments.report import embed_generated
-
-    section = "generalization-greedy" if greedy else "generalization"
-    if embed_generated(out.parent / "results.md", {section: out}):  # [] where there is none
-        typer.echo(f"table put into {out.parent / 'results.md'}")
 
 
 def _chosen_presets(presets: list[str] | None, default: tuple[str, ...]) -> tuple[str, ...]:

@@ -3,7 +3,9 @@ and the generated tables kept in step inside docs/results.md."""
 
 from pathlib import Path
 
-from navga3c.experiments.claims import CLAIMS, EARLY, EFFECTIVE, FINAL, write_claims
+import numpy as np
+
+from navga3c.experiments.claims import CLAIMS, EARLY, EFFECTIVE, FINAL, compared, write_claims
 from navga3c.experiments.report import embed_generated
 from navga3c.model.presets import PRESETS
 
@@ -45,6 +47,15 @@ def test_claims_agree_contradict_or_cannot_tell(tmp_path: Path):
     assert verdict_of(path, CLAIMS[5].text) == "not yet run"
     write_claims(rows(paper_order, spread=1.0, seeds=1), path)
     assert verdict_of(path, CLAIMS[0].text) == "one seed only"
+
+
+def test_a_comparison_where_less_is_better_agrees_with_a_lower_mean():
+    fewer, more = np.array([2.0, 3.0, 4.0]), np.array([20.0, 30.0, 40.0])
+    cells = compared(fewer, more, lower_is_better=True)
+    assert cells == ["3.0 ± 1.0 (n=3)", "30.0 ± 10.0 (n=3)", "-27.0 ± 5.8", "agrees"]
+    assert compared(more, fewer, lower_is_better=True)[-1] == "contradicts"
+    assert compared(fewer, more)[-1] == "contradicts"
+    assert compared(np.array([0.5, 0.9]), np.array([0.6, 0.7]), decimals=2)[-1] == "within the spread"
 
 
 def test_generated_sections_of_a_document_follow_their_files(tmp_path: Path):

@@ -76,16 +76,47 @@ def test_table_cells_round_the_mean_to_the_place_of_the_spread():
     assert _mean_and_spread(np.array([0.9281])) == "0.928"
 
 
-def test_generalization_study_trains_on_procedural_maps_and_evaluates_held_out(tmp_path: Path):
-    from navga3c.experiments.generalization import RESULT_FILE, HeldOut, generalization, train_study
+def test_generalization_study_trains_on_procedural_maps_evaluates_held_out_and_summarises(tmp_path: Path):
+    from navga3c.experiments.generalization import RESULT_FILE, HeldOut, generalization, summarize_study, train_study
 
     root, held_out = tmp_path / "generalization", HeldOut({"maze": 1, "procedural": 1}, max_steps=30)
-    trained, finished = train_study(root, 1, 300, TINY, ("none", "d2"), held_out=held_out)
-    assert trained == 2 and [f.name for f in finished] == ["none-s0", "d2-s0"]
+    trained, finished = train_study(root, 2, 300, TINY, ("none", "d2"), held_out=held_out)
+    assert trained == 4 and [f.name for f in finished] == ["none-s0", "d2-s0", "none-s1", "d2-s1"]
     config = TrainConfig.load(root / "d2-s0" / "config.yaml")
     assert config.map == "procedural" and config.random_start and config.sim.randomize.enabled
     results = json.loads((root / "d2-s0" / RESULT_FILE).read_text())
     assert set(results) == {"maze", "procedural"} and results["procedural"]["episodes"] == 1
-    assert train_study(root, 1, 300, TINY, ("none", "d2"), held_out=held_out)[0] == 0, "finished runs are skipped"
+    assert train_study(root, 2, 300, TINY, ("none", "d2"), held_out=held_out)[0] == 0, "finished runs are skipped"
     table = generalization(finished, tmp_path / "table.md", held_out)
     assert "| d2-s0 | procedural (1 test maps) |" in table and "baseline: wall-follower" in table
+
+    docs = tmp_path / "docs"
+    docs.mkdir()
+    (docs / "results.md").write_text("<!-- generated: generalization-study -->\n<!-- end: generalization-study -->\n")
+    rows = summarize_study(root, 2, 300, ("none", "d2"), docs, held_out)
+    assert [(r["preset"], r["seed"]) for r in rows] == [("none", 0), ("d2", 0), ("none", 1), ("d2", 1)]
+    assert all(0 <= r["maze_success_rate"] <= 1 and r["procedural_collisions_per_km"] >= 0 for r in rows)
+    study = (docs / "generalization-study.md").read_text()
+    assert "| NavGA3C | 2 |" in study and "| NavGA3C+D2 | 2 |" in study and "| baseline: wall-follower | – |" in study
+    assert "| NavGA3C+D2 better than NavGA3C, collisions/km | procedural |" in study
+    assert study in (docs / "results.md").read_text()
+    assert Image.open(docs / "figures" / "generalization.png").size[0] > 800
+    with (docs / "runs.csv").open() as f:
+        assert {r["study"] for r in csv.DictReader(f)} == {"generalization"}
+
+
+def test_runs_csv_keeps_each_study_s_rows(tmp_path: Path):
+    from navga3c.experiments.runs import write_study_rows
+
+    path = tmp_path / "runs.csv"
+    path.write_text("preset,seed,auc_reward\nnone,0,1.5\n")  # written before the study column: Table I's
+    write_study_rows(path, "generalization", [{"preset": "d2", "seed": 0, "maze_success_rate": 0.5}], ())
+    write_study_rows(path, "generalization", [{"preset": "d2", "seed": 1, "maze_success_rate": 0.7}], ())
+    with path.open() as f:
+        rows = list(csv.DictReader(f))
+    studies = [(r["study"], r["preset"], r["seed"]) for r in rows]
+    assert studies == [("table1", "none", "0"), ("generalization", "d2", "1")]
+    assert rows[0]["maze_success_rate"] == "" and rows[1]["auc_reward"] == "" and rows[0]["auc_reward"] == "1.5"
+    write_study_rows(path, "table1", [], ("preset", "seed", "auc_reward"))
+    with path.open() as f:
+        assert [r["study"] for r in csv.DictReader(f)] == ["generalization"]

@@ -103,8 +103,28 @@ def _summary(verdicts: list[str]) -> str:
     return f"**partly** ({agree} of {len(verdicts)} agree, {against} against)"
 
 
-def _with_spread(value: str, spread: float) -> str:
-    return value if math.isnan(spread) else f"{value} ± {spread:.1f}"
+def _with_spread(value: str, spread: float, decimals: int = 1) -> str:
+    return value if math.isnan(spread) else f"{value} ± {spread:.{decimals}f}"
+
+
+def compared(
+    first: np.ndarray, second: np.ndarray, kind: str = "higher", decimals: int = 1, lower_is_better: bool = False
+) -> list[str]:
+    """The cells of one comparison of two models' values over seeds: each mean ± s.d. (n), the difference
+    of the means ± its standard error, and the verdict (:func:`_verdict`; "one seed only" without a spread).
+    ``lower_is_better``: "higher" means better, so a lower mean agrees (collisions per km)."""
+    spreads = [v.std(ddof=1) if len(v) > 1 else math.nan for v in (first, second)]
+    means = (float(first.mean()), float(second.mean()))
+    difference = means[0] - means[1]
+    error = math.sqrt(sum(s**2 / len(v) for s, v in zip(spreads, (first, second), strict=True)))
+    scale = max(abs(m) for m in means)
+    better = -difference if lower_is_better else difference
+    verdict = "one seed only" if math.isnan(error) else _verdict(kind, better, error, scale)
+    described = [
+        f"{_with_spread(f'{v.mean():.{decimals}f}', s, decimals)} (n={len(v)})"
+        for v, s in zip((first, second), spreads, strict=True)
+    ]
+    return [*described, _with_spread(f"{difference:+.{decimals}f}", error, decimals), verdict]
 
 
 def write_claims(rows: list[dict[str, Any]], path: Path) -> None:
@@ -130,17 +150,8 @@ def write_claims(rows: list[dict[str, Any]], path: Path) -> None:
                 verdicts.append("not yet run")
                 cells.append([name, "–", "–", "–", "not yet run"])
                 continue
-            spreads = [v.std(ddof=1) if len(v) > 1 else math.nan for v in values]
-            means = (float(values[0].mean()), float(values[1].mean()))
-            difference = means[0] - means[1]
-            error = math.sqrt(sum(s**2 / len(v) for s, v in zip(spreads, values, strict=True)))
-            scale = max(abs(m) for m in means)
-            verdict = "one seed only" if math.isnan(error) else _verdict(comparison.kind, difference, error, scale)
-            verdicts.append(verdict)
-            described = [
-                f"{_with_spread(f'{v.mean():.1f}', s)} (n={len(v)})" for v, s in zip(values, spreads, strict=True)
-            ]
-            cells.append([name, *described, _with_spread(f"{difference:+.1f}", error), verdict])
+            cells.append([name, *compared(*values, comparison.kind)])
+            verdicts.append(cells[-1][-1])
         for i, cell in enumerate(cells):
             first = f"{claim.text} — {_summary(verdicts)}" if i == 0 else ""
             lines.append(f"| {first} | " + " | ".join(cell) + " |")

@@ -10,7 +10,10 @@ baselines' to ``<out folder>/baselines/<name>.json``; what is there already is n
 The study (:func:`train_study`) trains presets × seeds on the procedural training maps with domain
 randomization and random starts (:data:`STUDY_SETTINGS`), one frame budget for all, into
 ``experiments/generalization/<preset>-s<seed>/``, resumable like Table I and on a Ray cluster with the
-same executor, and evaluates each finished run on the held-out set.
+same executor, and evaluates each finished run on the held-out set. :func:`summarize_study` puts the study's
+finished runs into ``runs.csv`` (study ``generalization``), a table of mean ± s.d. over seeds per preset and
+map family, each preset compared with NavGA3C by the statement checks' two-standard-error rule
+(:func:`navga3c.experiments.claims.compared`), and a figure.
 """
 
 from __future__ import annotations
@@ -21,10 +24,17 @@ from functools import partial
 from pathlib import Path
 from typing import Any
 
-from navga3c.experiments.sweep import RunExecutor, record_finished, run_folder, train_and_evaluate
+import numpy as np
+
+from navga3c.experiments.claims import compared
+from navga3c.experiments.report import embed_generated
+from navga3c.experiments.runs import read_episodes, read_trained, write_study_rows
+from navga3c.experiments.sweep import RunExecutor, record_finished, run_folder, runs_at_budget, train_and_evaluate
 from navga3c.ga3c.config import merged
 from navga3c.ga3c.evaluate import PROCEDURAL, evaluate, evaluate_baseline
+from navga3c.model.presets import PAPER_NAMES
 
+STUDY = "generalization"  # the study's rows in runs.csv
 SEED = 30_000
 RESULT_FILE = "generalization.json"
 GREEDY_RESULT_FILE = "generalization-greedy.json"
@@ -139,3 +149,99 @@ def train_study(
     trained, _ = train_and_evaluate(root, seeds, frames, settings, presets, evaluation, max_runs, executor)
     folders = [run_folder(root, preset, seed) for seed in range(seeds) for preset in presets]
     return trained, [folder for folder in folders if (folder / RESULT_FILE).is_file()]
+
+
+# The study's table: metrics key → (title, better when higher, decimals).
+STUDY_METRICS = {
+    "success_rate": ("success", True, 2),
+    "collisions_per_km": ("collisions/km", False, 1),
+    "mean_coverage_cells": ("cells", True, 1),
+}
+
+
+def study_rows(root: Path, seeds: int, frames: int, presets: tuple[str, ...]) -> list[dict[str, Any]]:
+    """One row per study run that has trained ``frames`` and been evaluated on the held-out set: its
+    training counts and, per map family, the held-out metrics (``<family>_<metric>``)."""
+    rows = []
+    for folder, seed in runs_at_budget(root, seeds, frames, presets):
+        path = folder / RESULT_FILE
+        if not path.is_file():
+            continue
+        trained = read_trained(folder)
+        row: dict[str, Any] = {"preset": folder.name.rsplit("-s", 1)[0], "seed": seed,
+                               "frames": trained.get("frames"), "episodes": len(read_episodes(folder)),
+                               "hours": trained.get("seconds", float("nan")) / 3600}  # fmt: skip
+        for family, metrics in json.loads(path.read_text()).items():
+            row |= {f"{family}_{key}": metrics[key] for key in STUDY_METRICS}
+        rows.append(row)
+    return rows
+
+
+def _values(rows: list[dict[str, Any]], preset: str, column: str) -> np.ndarray:
+    return np.array([row[column] for row in rows if row["preset"] == preset], dtype=float)
+
+
+def study_markdown(
+    rows: list[dict[str, Any]], presets: tuple[str, ...], baselines: dict[str, dict[str, dict[str, Any]]],
+    held_out: HeldOut, frames: int,
+) -> str:  # fmt: skip
+    """The study's table (mean ± s.d. over seeds per preset and family, the baselines as reference rows)
+    and every preset against NavGA3C per family and metric."""
+    families = list(held_out.families)
+    header = [f"{family} {title}" for family in families for title, _, _ in STUDY_METRICS.values()]
+    lines = ["| model | runs | " + " | ".join(header) + " |", "|---|---|" + "---:|" * len(header)]
+    for preset in presets:
+        count = len(_values(rows, preset, "seed"))
+        if not count:
+            continue
+        cells = []
+        for family in families:
+            for key, (_, _, decimals) in STUDY_METRICS.items():
+                values = _values(rows, preset, f"{family}_{key}")
+                spread = f" ± {values.std(ddof=1):.{decimals}f}" if len(values) > 1 else ""
+                cells.append(f"{values.mean():.{decimals}f}{spread}")
+        lines.append(f"| {PAPER_NAMES[preset]} | {count} | " + " | ".join(cells) + " |")
+    for name, results in baselines.items():
+        cells = [f"{results[f][key]:.{d}f}" for f in families for key, (_, _, d) in STUDY_METRICS.items()]
+        lines.append(f"| baseline: {name} | – | " + " | ".join(cells) + " |")
+    hours = sum(row["hours"] for row in rows)
+    lines += ["", f"{len(rows)} finished runs of {frames:,} frames; {hours:.1f} hours of training in all. "
+              f"Held-out episodes of at most {held_out.max_steps} steps from random start poses, actions sampled; "
+              "success: the step limit without a collision and at least 20 grid cells.", ""]  # fmt: skip
+    lines += ["| comparison | maps | first | second | difference ± s.e. | verdict |", "|---|---|---|---|---|---|"]
+    for preset in presets:
+        if preset == "none" or not len(_values(rows, preset, "seed")) or not len(_values(rows, "none", "seed")):
+            continue
+        for family in families:
+            for key, (title, higher, decimals) in STUDY_METRICS.items():
+                if key == "mean_coverage_cells":
+                    continue
+                first, second = _values(rows, preset, f"{family}_{key}"), _values(rows, "none", f"{family}_{key}")
+                cells = compared(first, second, decimals=decimals, lower_is_better=not higher)
+                name = f"{PAPER_NAMES[preset]} better than NavGA3C, {title}"
+                lines.append(f"| {name} | {family} | " + " | ".join(cells) + " |")
+    lines += ["", "Better: a higher success rate, fewer collisions per km. A comparison agrees when the difference "
+              "of the means is more than two standard errors in the stated direction, contradicts when it is that "
+              "far the other way; `within the spread` means the seeds cannot tell."]  # fmt: skip
+    return "\n".join(lines) + "\n"
+
+
+def summarize_study(
+    root: Path, seeds: int, frames: int, presets: tuple[str, ...], out: Path, held_out: HeldOut | None = None
+) -> list[dict[str, Any]]:
+    """Write the study's rows into ``out/runs.csv``, its table and comparisons to ``out/generalization-study.md``
+    (and into ``out/results.md`` where it has the section) and its figure to ``out/figures/generalization.png``;
+    the baselines are evaluated once into ``root/baselines/``. Returns the rows."""
+    from navga3c.experiments.plots import plot_study
+
+    held_out = held_out or HeldOut()
+    rows = study_rows(root, seeds, frames, presets)
+    baselines = {name: baseline_results(name, root, held_out) for name in REFERENCE_BASELINES}
+    columns = [f"{family}_{key}" for family in held_out.families for key in STUDY_METRICS]
+    write_study_rows(out / "runs.csv", STUDY, rows, ("preset", "seed", "frames", "episodes", "hours", *columns))
+    table = out / "generalization-study.md"
+    table.write_text(study_markdown(rows, presets, baselines, held_out, frames))
+    if rows:
+        plot_study(rows, presets, list(held_out.families), baselines, out / "figures" / "generalization.png")
+    embed_generated(out / "results.md", {"generalization-study": table})
+    return rows

@@ -155,3 +155,42 @@ def plot_runs(run_dirs: Sequence[Path], out: Path, window: int = 50) -> Path:
     fig.savefig(out, dpi=110)
     plt.close(fig)
     return out
+
+
+STUDY_PANELS = {"success_rate": "success rate", "collisions_per_km": "collisions per km (log)"}
+
+
+def plot_study(
+    rows: list[dict], presets: Sequence[str], families: list[str], baselines: dict[str, dict[str, dict]], out: Path
+) -> Path:
+    """The generalization study: success rate and collisions per km per map family, a bar per preset (mean
+    over seeds, the s.d. as an error bar, each seed a dot) and the baselines' bars in grey."""
+    present = [p for p in presets if any(r["preset"] == p for r in rows)]
+    bars = [*present, *baselines]
+    width = 0.8 / len(bars)
+    fig, axes = plt.subplots(1, len(STUDY_PANELS), figsize=(13, 4.5))
+    for ax, (key, label) in zip(axes, STUDY_PANELS.items(), strict=True):
+        for i, bar in enumerate(bars):
+            x = np.arange(len(families)) + (i - (len(bars) - 1) / 2) * width
+            if bar in baselines:
+                values = [baselines[bar][family][key] for family in families]
+                ax.bar(x, values, width, color=str(0.55 + 0.2 * (i - len(present))), label=f"baseline: {bar}")
+                continue
+            seeds = [np.array([r[f"{f}_{key}"] for r in rows if r["preset"] == bar], dtype=float) for f in families]
+            spread = [v.std(ddof=1) if len(v) > 1 else 0.0 for v in seeds]
+            ax.bar(x, [v.mean() for v in seeds], width, yerr=spread, capsize=3,
+                           label=f"{PAPER_NAMES[bar]} (n={len(seeds[0])})")  # fmt: skip
+            for xi, values in zip(x, seeds, strict=True):
+                ax.plot(np.full(len(values), xi), values, "k.", ms=4, alpha=0.7)
+        ax.set_xticks(np.arange(len(families)), families)
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3, axis="y")
+        if key == "collisions_per_km":
+            ax.set_yscale("symlog", linthresh=1.0)
+    axes[0].legend(fontsize=8)
+    fig.suptitle("driving maps never trained on: mean ± s.d. over seeds, dots: seeds")
+    fig.tight_layout()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out

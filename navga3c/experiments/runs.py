@@ -88,6 +88,27 @@ def write_trained(run_dir: Path, payload: dict) -> None:
     )
 
 
+def write_study_rows(csv_path: Path, study: str, rows: list[dict], empty_fields: tuple[str, ...]) -> None:
+    """Put ``rows`` (one per finished run) into ``csv_path`` as the rows of ``study``, keeping the other studies'
+    rows; the columns are the union of all rows' (``study`` first), blank where a study has no such column.
+    ``empty_fields`` are this study's columns when it has no finished run yet. Rows of a file written before
+    the ``study`` column were Table I's."""
+    kept: list[dict] = []
+    if csv_path.is_file():
+        with csv_path.open(newline="") as f:
+            kept = [{"study": row.pop("study", None) or "table1", **row} for row in csv.DictReader(f)]
+        kept = [row for row in kept if row["study"] != study]
+    rows = [{"study": study, **row} for row in rows]
+    fields = ["study"]
+    for row in [*kept, *rows] or [dict.fromkeys(("study", *empty_fields))]:
+        fields += [key for key in row if key not in fields]
+    csv_path.parent.mkdir(parents=True, exist_ok=True)
+    with csv_path.open("w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=fields, restval="")
+        writer.writeheader()
+        writer.writerows(sorted([*kept, *rows], key=lambda row: row["study"] != "table1"))  # Table I first
+
+
 def read_eval(run_dir: Path, name: str = EVAL_FILE) -> dict | None:
     path = run_dir / name
     return json.loads(path.read_text()) if path.is_file() else None

@@ -8,7 +8,6 @@ same way into ``<root>/baselines/<name>/`` and shown as reference rows.
 
 from __future__ import annotations
 
-import csv
 import math
 import time
 from functools import partial
@@ -25,6 +24,7 @@ from navga3c.experiments.runs import (
     read_eval,
     read_trained,
     trained_frames,
+    write_study_rows,
 )
 from navga3c.experiments.sweep import RunExecutor, record_finished, run_folder, train_and_evaluate
 from navga3c.ga3c.config import TrainConfig
@@ -33,6 +33,7 @@ from navga3c.ga3c.run_folder import EVAL_FILE, RANDOM_START_EVAL_FILE
 from navga3c.model.aux_tasks import AUX_TASKS
 from navga3c.model.presets import PAPER_NAMES, PRESETS
 
+STUDY = "table1"  # this experiment's rows in runs.csv
 FINAL_FRACTION = 0.1  # "final" = mean over the episodes of the last 10% of the budget
 EARLY_FRACTION = 1 / 3  # "early AUC" = mean over the first third (the paper: "faster at first")
 RANDOM_START_FIELDS = ("mean_distance", "collision_rate", "success_rate", "position_accuracy")
@@ -197,12 +198,7 @@ def summarize(
         if trained_frames(run_folder(root, preset, seed)) >= budget
     ]
     columns = table_columns()
-    csv_path.parent.mkdir(parents=True, exist_ok=True)
-    with csv_path.open("w", newline="") as f:
-        fields = ("preset", "seed", "frames", "episodes", "hours", *columns)  # when no run is finished
-        writer = csv.DictWriter(f, fieldnames=list(rows[0]) if rows else list(fields))
-        writer.writeheader()
-        writer.writerows(rows)
+    write_study_rows(csv_path, STUDY, rows, ("preset", "seed", "frames", "episodes", "hours", *columns))
     lines = [
         "| model | runs | " + " | ".join(columns.values()) + " |",
         "|---|---|" + "---|" * len(columns),
