@@ -218,7 +218,7 @@ def _train_on_ray(config: TrainConfig, folder: Path, resume: bool, address: str,
     from navga3c.ga3c.server import GA3C
 
     with on_cluster(address):
-        transport, launcher = ray_agents(config.robots_per_agent, agent_cpus)
+        transport, launcher = ray_agents(config.rollout_credits, agent_cpus)
         return GA3C(config, folder, resume=resume, transport=transport, launcher=launcher).run()
 
 

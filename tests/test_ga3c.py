@@ -23,7 +23,7 @@ from navga3c.ga3c.config import TrainConfig, merged, settings
 from navga3c.ga3c.link import ServerLink
 from navga3c.ga3c.server import GA3C, CountAdjuster, Counts, TrainingError, resolve_device
 from navga3c.ga3c.stats import Stats
-from navga3c.ga3c.workers import NonFiniteLoss, SharedModel, Trainer, collate
+from navga3c.ga3c.workers import NonFiniteLoss, SharedModel, Trainer, Worker, collate
 
 SMALL = {
     "image_size": 32,
@@ -187,6 +187,21 @@ def _rollout(config: TrainConfig, length: int):
     rollout = synthetic_rollout(config.image_size, length, np.random.default_rng(0))
     rollout.rewards[:] = 1.0
     return rollout
+
+
+def test_worker_threads_flush_denormal_floats_and_leave_other_threads_alone():
+    tiny = torch.tensor([1e-39])  # below float32's smallest normal number
+
+    class Probe(Worker):
+        def step(self) -> None:
+            self.seen = float(tiny * 1.0)
+            self.stop_event.set()
+
+    probe = Probe("probe", lambda name, error: None)
+    probe.start()
+    probe.join(timeout=10)
+    assert probe.seen == 0.0, "a predictor or trainer thread computes denormals as zero"
+    assert float(tiny * 1.0) > 0.0, "the calling thread's floating-point mode is not changed"
 
 
 def test_collate_pads_and_masks_short_rollouts():

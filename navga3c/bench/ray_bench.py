@@ -65,7 +65,7 @@ def compare(config: TrainConfig, seconds: float, warmup: float, rounds: int) -> 
     rows = []
     for index in range(rounds):
         for mode in ("pipes", "ray"):
-            agents_on = (lambda: ray_agents(config.robots_per_agent)) if mode == "ray" else None
+            agents_on = (lambda: ray_agents(config.rollout_credits)) if mode == "ray" else None
             result = training_run(config, seconds, warmup, agents_on)
             rows.append({"round": index, "agents": mode, **{k: float(v) for k, v in result.items()}})
             print(f"round {index} {mode}: {result['train_fps']:.0f} frames/s")
@@ -80,7 +80,7 @@ def memory() -> dict[str, float]:
 def long_run(config: TrainConfig, cluster: Cluster, minutes: float, out: Path) -> dict[str, Any]:
     """``minutes`` of training on the cluster, a worker node removed halfway (and added back once training
     goes on), then an evaluation of the run."""
-    transport, launcher = ray_agents(config.robots_per_agent)
+    transport, launcher = ray_agents(config.rollout_credits)
     run = config.model_copy(update={"time_limit": minutes * 60, "frames": 10**12})
     ga3c = GA3C(run, out, transport=transport, launcher=launcher)
     thread = threading.Thread(target=ga3c.run)

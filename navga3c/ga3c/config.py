@@ -82,6 +82,9 @@ class TrainConfig(BaseModel):
 
     agents: int = Field(3, ge=1, le=64, description="agent processes")
     robots_per_agent: int = Field(8, ge=1, le=64, description="robots (environments) each agent process drives")
+    queued_rollouts: int | None = Field(
+        None, ge=1, description="most rollouts of one agent waiting for the trainers (default: its robots)"
+    )
     predictors: int = Field(1, ge=1, le=16, description="predictor threads")
     trainers: int = Field(1, ge=1, le=16, description="trainer threads")
     dynamic: bool = Field(False, description="GA3C's dynamic adjustment of the three counts")
@@ -142,6 +145,11 @@ class TrainConfig(BaseModel):
     @property
     def max_predict_batch(self) -> int:
         return self.predict_batch or self.agents
+
+    @property
+    def rollout_credits(self) -> int:
+        """Rollouts an agent may have waiting for the trainers (its credits, docs/training.md)."""
+        return self.queued_rollouts or self.robots_per_agent
 
     def save(self, path: Path) -> None:
         path.write_text(yaml.safe_dump(self.model_dump(), sort_keys=False))

@@ -114,7 +114,7 @@ class GA3C:
         self.stats = Stats(**counters)
         ctx = mp.get_context("spawn")
         # One waiting rollout per robot: when the trainers fall behind, agents wait instead of the policy lag growing.
-        self.link = transport or ServerLink(ctx, rollout_capacity=config.robots_per_agent)
+        self.link = transport or ServerLink(ctx, rollout_capacity=config.rollout_credits)
         self.launcher = launcher or ProcessLauncher(ctx)
         self.tasks = tasks_of(config.aux)
         self.agents: list[AgentHandle] = []

@@ -4,6 +4,10 @@ Predictors take one request, drain the queue up to the largest batch, run one fo
 gradients and reply. Trainers concatenate rollouts until they hold ``train_batch`` frames, pad them to
 one length with a mask, recompute the forward pass with the current weights and step RMSProp.
 
+Both run with denormal floats flushed to zero: RMSProp's mean squares of weights whose gradients have
+stopped decay through the denormal range, where every operation on them is tens of times slower, and
+training slowed down as a run went on (benchmarks/NOTES.md).
+
 Several trainers collect and collate in parallel; the forward, backward and optimiser step run under
 one lock, since PyTorch's autograd refuses weights changed in place by another thread's step. Predictors
 do not take the lock: they read the weights as they are (GA3C's policy lag, measured in ``Stats``).
@@ -57,6 +61,7 @@ class Worker(threading.Thread):
 
     def run(self) -> None:
         try:
+            torch.set_flush_denormal(True)  # this thread's floating-point mode (the CPU's, per thread)
             while not self.stop_event.is_set():
                 self.step()
         except BaseException as err:  # reported to the server, which stops the run with the message
