@@ -219,6 +219,10 @@ def test_bad_config_values_are_refused():
         TrainConfig(agents=0)
     with pytest.raises(ValueError, match="image_size"):
         TrainConfig(image_size=8)
+    with pytest.raises(ValueError, match="queued_rollouts"):
+        TrainConfig(queued_rollouts=0)
+    assert TrainConfig(robots_per_agent=5).rollout_credits == 5, "one waiting rollout per robot unless set"
+    assert TrainConfig(robots_per_agent=5, queued_rollouts=2).rollout_credits == 2
     if not torch.cuda.is_available():
         with pytest.raises(ValueError, match="CUDA is not available"):
             resolve_device("cuda")
