@@ -61,6 +61,12 @@ def main() -> None:
     payload = load_checkpoint(args.checkpoint)
     config = TrainConfig(**upgraded(payload["config"]))  # a checkpoint of an earlier version too
     states = [s for state in payload["optimizer"]["state"].values() for s in state.values() if torch.is_tensor(s)]
+    # counted before any flushing: with denormals flushed, comparisons read them as zero
+    counts = {
+        "optimizer_state_denormals": denormals(states),
+        "optimizer_state_numbers": sum(t.numel() for t in states),
+        "weight_denormals": denormals(list(payload["model"].values())),
+    }
     rows = []
     for name, weights in (("fresh weights", None), ("checkpoint", payload)):
         for flush in (False, True):
@@ -69,9 +75,7 @@ def main() -> None:
     summary = {
         "checkpoint": str(args.checkpoint),
         "frames": payload["frames"],
-        "optimizer_state_denormals": denormals(states),
-        "optimizer_state_numbers": sum(t.numel() for t in states),
-        "weight_denormals": denormals(list(payload["model"].values())),
+        **counts,
         "checkpoint_slowdown_kept": rows[2]["ms_per_update"] / rows[0]["ms_per_update"],
         "checkpoint_slowdown_flushed": rows[3]["ms_per_update"] / rows[1]["ms_per_update"],
     }
