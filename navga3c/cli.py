@@ -63,10 +63,10 @@ def bench_env(
 def bench_train(
     model: Annotated[str, typer.Option(help="Table I preset")] = "d2p",
     image_size: Annotated[int, typer.Option(help="square camera image side")] = 84,
-    agents: Annotated[int, typer.Option(help="agent processes")] = 3,
+    agents: Annotated[int, typer.Option(help="agent processes")] = 2,
     predictors: Annotated[int, typer.Option(help="predictor threads")] = 1,
     trainers: Annotated[int, typer.Option(help="trainer threads")] = 1,
-    robots: Annotated[int, typer.Option(help="robots per agent process")] = 8,
+    robots: Annotated[int, typer.Option(help="robots per agent process")] = 12,
     seconds: Annotated[float, typer.Option(help="measured seconds of each training run")] = 60.0,
     warmup: Annotated[float, typer.Option(help="seconds of each training run before measuring")] = 20.0,
     try_counts: Annotated[
@@ -166,7 +166,7 @@ def train(
     ] = None,
     ray_agent_cpus: Annotated[float, typer.Option(help="CPUs each agent actor reserves on its node")] = 1.0,
 ) -> None:
-    """Train NavGA3C with GA3C (default: the paper's best model d2p; 3 agents of 8 robots, 1 predictor, 1 trainer).
+    """Train NavGA3C with GA3C (default: the paper's best model d2p; 2 agents of 12 robots, 1 predictor, 1 trainer).
 
     Every field of the config (docs/training.md) can be set with --set KEY=VALUE, nested ones as
     --set reward.kind=path or --set loss.entropy_beta=0.01."""

@@ -2,9 +2,9 @@
 
 From the paper (§II-C): training batch 50; RMSProp without momentum, learning rate 0.0005. The paper ran
 3 agents (one robot each), 2 predictors and 2 trainers; on this project's 2-core reference machine the
-default is 3 agent processes of 8 robots each, 1 predictor and 1 trainer, the fastest counts that
-``navga3c bench train`` found (benchmarks/NOTES.md); ``--robots 1 --predictors 2 --trainers 2`` gives the
-paper's. Not in the paper (our choices): unroll length 20, discount 0.99, entropy weight 0.001,
+default is 2 agent processes of 12 robots each, 1 predictor and 1 trainer, the fastest counts that
+``navga3c bench train`` found (benchmarks/NOTES.md); ``--agents 3 --robots 1 --predictors 2 --trainers 2``
+gives the paper's. Not in the paper (our choices): unroll length 20, discount 0.99, entropy weight 0.001,
 value-loss weight 0.5, RMSProp decay 0.99 and ε 0.1 (GA3C's values, in PyTorch's RMSprop: see
 :mod:`navga3c.model.optim` for GA3C's own form), gradient-norm clip 40, image 84 × 84,
 control period 0.1 s and episode limit 2,000 steps, 40 m (env defaults). ``train_batch`` counts frames, as
@@ -80,8 +80,8 @@ class TrainConfig(BaseModel):
     sim: SimConfig = Field(default_factory=SimConfig, description="simulator, camera and lidar (size: image_size)")
     reward: RewardConfig = Field(default_factory=RewardConfig, description="terms and weights of the reward")
 
-    agents: int = Field(3, ge=1, le=64, description="agent processes")
-    robots_per_agent: int = Field(8, ge=1, le=64, description="robots (environments) each agent process drives")
+    agents: int = Field(2, ge=1, le=64, description="agent processes")
+    robots_per_agent: int = Field(12, ge=1, le=64, description="robots (environments) each agent process drives")
     queued_rollouts: int | None = Field(
         None, ge=1, description="most rollouts of one agent waiting for the trainers (default: its robots)"
     )
