@@ -46,7 +46,7 @@ def cluster():
 def test_agents_train_on_worker_nodes_and_a_lost_node_is_replaced(cluster, tmp_path: Path):
     workers = {node.node_id: node for node in cluster.worker_nodes}
     config = TrainConfig(model="d2", frames=10**9, time_limit=120, **SMALL)
-    transport, launcher = ray_agents(config.robots_per_agent)
+    transport, launcher = ray_agents(config.rollout_credits)
     ga3c = GA3C(config, tmp_path / "run", transport=transport, launcher=launcher)
     thread = threading.Thread(target=ga3c.run)
     thread.start()
@@ -102,7 +102,7 @@ from navga3c.ga3c.config import TrainConfig
 from navga3c.ga3c.server import GA3C
 ray.init(address={cluster.address!r})
 config = TrainConfig(model="none", frames=10**9, **{SMALL!r})
-transport, launcher = ray_agents(config.robots_per_agent)
+transport, launcher = ray_agents(config.rollout_credits)
 ga3c = GA3C(config, Path({str(tmp_path / "run")!r}), transport=transport, launcher=launcher)
 threading.Thread(target=ga3c.run, daemon=True).start()
 while ga3c.stats.updates < 1:
