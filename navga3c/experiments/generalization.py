@@ -9,7 +9,7 @@ baselines' to ``<out folder>/baselines/<name>.json``; what is there already is n
 
 The study (:func:`train_study`) trains presets × seeds on the procedural training maps with domain
 randomization and random starts (:data:`STUDY_SETTINGS`), one frame budget for all, into
-``experiments/generalization/<preset>-s<seed>/``, resumable like Table I and on a Ray cluster with the
+``experiments/generalization-study/<preset>-s<seed>/``, resumable like Table I and on a Ray cluster with the
 same executor, and evaluates each finished run on the held-out set. :func:`summarize_study` puts the study's
 finished runs into ``runs.csv`` (study ``generalization``), a table of mean ± s.d. over seeds per preset and
 map family, each preset compared with NavGA3C by the statement checks' two-standard-error rule

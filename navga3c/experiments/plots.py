@@ -169,7 +169,7 @@ def plot_study(
     bars = [*present, *baselines]
     width = 0.8 / len(bars)
     fig, axes = plt.subplots(1, len(STUDY_PANELS), figsize=(13, 4.5))
-    for ax, (key, label) in zip(axes, STUDY_PANELS.items(), strict=True):
+    for ax, (key, title) in zip(axes, STUDY_PANELS.items(), strict=True):
         for i, bar in enumerate(bars):
             x = np.arange(len(families)) + (i - (len(bars) - 1) / 2) * width
             if bar in baselines:
@@ -178,18 +178,22 @@ def plot_study(
                 continue
             seeds = [np.array([r[f"{f}_{key}"] for r in rows if r["preset"] == bar], dtype=float) for f in families]
             spread = [v.std(ddof=1) if len(v) > 1 else 0.0 for v in seeds]
-            ax.bar(x, [v.mean() for v in seeds], width, yerr=spread, capsize=3,
-                           label=f"{PAPER_NAMES[bar]} (n={len(seeds[0])})")  # fmt: skip
+            label = f"{PAPER_NAMES[bar]} (n={len(seeds[0])})"
+            ax.bar(x, [v.mean() for v in seeds], width, yerr=spread, capsize=3, label=label)
             for xi, values in zip(x, seeds, strict=True):
                 ax.plot(np.full(len(values), xi), values, "k.", ms=4, alpha=0.7)
         ax.set_xticks(np.arange(len(families)), families)
-        ax.set_ylabel(label)
+        ax.set_ylabel(title)
         ax.grid(alpha=0.3, axis="y")
         if key == "collisions_per_km":
             ax.set_yscale("symlog", linthresh=1.0)
-    axes[0].legend(fontsize=8)
+            ax.set_ylim(bottom=0)
+        else:
+            ax.set_ylim(0, 1.05)
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=len(labels), fontsize=8, frameon=False)
     fig.suptitle("driving maps never trained on: mean ± s.d. over seeds, dots: seeds")
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0.06, 1, 1))
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, dpi=110)
     plt.close(fig)
