@@ -17,7 +17,6 @@ from where it stopped; the episodes running at the stop are lost); ``this`` trai
 from __future__ import annotations
 
 import argparse
-import contextlib
 import json
 import os
 import subprocess
@@ -30,22 +29,13 @@ from pathlib import Path
 import numpy as np
 import psutil
 
-from navga3c.bench.report import report
+from navga3c.bench.report import processes_rss_mb, report
 from navga3c.experiments.plots import plot_runs, smooth
 from navga3c.experiments.runs import read_episodes, read_seconds
 
 WINDOW = 50
 MEMORY_PERIOD = 30.0
 REPO = Path(__file__).resolve().parents[1]
-
-
-def tree_rss_mb(process: psutil.Process) -> float:
-    """Resident memory of ``process`` and all its descendants, in MB."""
-    total = 0
-    for member in [process, *process.children(recursive=True)]:
-        with contextlib.suppress(psutil.NoSuchProcess):
-            total += member.memory_info().rss
-    return total / 2**20
 
 
 def train(cwd: Path, run_dir: Path, minutes: float, extra: list[str], resume: bool = False) -> None:
@@ -63,7 +53,12 @@ def train(cwd: Path, run_dir: Path, minutes: float, extra: list[str], resume: bo
             child.wait(timeout=MEMORY_PERIOD)
             break
         except subprocess.TimeoutExpired:
-            samples.append((offset + (time.monotonic() - start) / 60, tree_rss_mb(process)))
+            samples.append(
+                (
+                    offset + (time.monotonic() - start) / 60,
+                    processes_rss_mb([process, *process.children(recursive=True)]),
+                )
+            )
             memory_file.write_text(json.dumps(samples))
     if child.returncode:
         raise subprocess.CalledProcessError(child.returncode, command)

@@ -19,6 +19,7 @@ import psutil
 import ray
 from ray.cluster_utils import Cluster
 
+from navga3c.bench.report import processes_rss_mb
 from navga3c.bench.train_bench import training_run
 from navga3c.cluster.agents import ray_agents
 from navga3c.cluster.connect import SYSTEM_CONFIG
@@ -51,13 +52,7 @@ def object_store_mib() -> float:
 
 def ray_rss_mb() -> float:
     """Resident memory of this process's descendants (the cluster's processes and the agent actors)."""
-    total = 0
-    for child in psutil.Process().children(recursive=True):
-        try:
-            total += child.memory_info().rss
-        except psutil.NoSuchProcess:
-            continue
-    return total / 2**20
+    return processes_rss_mb(psutil.Process().children(recursive=True))
 
 
 def compare(config: TrainConfig, seconds: float, warmup: float, rounds: int) -> list[dict[str, Any]]:

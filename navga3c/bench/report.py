@@ -2,19 +2,31 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import platform
 import time
+from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
+import psutil
 from rich.console import Console
 from rich.table import Table
 
 
 def machine() -> dict[str, Any]:
     return {"cpu_cores": os.cpu_count(), "platform": platform.platform(), "python": platform.python_version()}
+
+
+def processes_rss_mb(processes: Iterable[psutil.Process]) -> float:
+    """Summed resident memory of ``processes`` in MB (those that have ended count 0)."""
+    total = 0
+    for process in processes:
+        with contextlib.suppress(psutil.NoSuchProcess):
+            total += process.memory_info().rss
+    return total / 2**20
 
 
 def report(title: str, rows: list[dict[str, Any]], summary: dict[str, Any], json_path: Path | None) -> None:
