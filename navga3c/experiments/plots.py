@@ -15,6 +15,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from navga3c.envs.metrics import SUCCESS_CELLS  # noqa: E402
 from navga3c.experiments.runs import Episodes, read_episodes, read_trained  # noqa: E402
 from navga3c.experiments.table1 import run_folder  # noqa: E402
 from navga3c.model.presets import PAPER_NAMES, PRESETS  # noqa: E402
@@ -157,18 +158,23 @@ def plot_runs(run_dirs: Sequence[Path], out: Path, window: int = 50) -> Path:
     return out
 
 
-STUDY_PANELS = {"success_rate": "success rate", "collisions_per_km": "collisions per km (log)"}
+STUDY_PANELS = {
+    "success_rate": "success rate",
+    "collisions_per_km": "collisions per km (log)",
+    "mean_coverage_cells": "grid cells covered",
+}
 
 
 def plot_study(
     rows: list[dict], presets: Sequence[str], families: list[str], baselines: dict[str, dict[str, dict]], out: Path
 ) -> Path:
-    """The generalization study: success rate and collisions per km per map family, a bar per preset (mean
-    over seeds, the s.d. as an error bar, each seed a dot) and the baselines' bars in grey."""
+    """The generalization study: success rate, collisions per km and grid cells covered per map family, a bar
+    per preset (mean over seeds, the s.d. as an error bar, each seed a dot) and the baselines' bars in grey.
+    The cells panel marks the success threshold: few collisions with few cells is circling in place."""
     present = [p for p in presets if any(r["preset"] == p for r in rows)]
     bars = [*present, *baselines]
     width = 0.8 / len(bars)
-    fig, axes = plt.subplots(1, len(STUDY_PANELS), figsize=(13, 4.5))
+    fig, axes = plt.subplots(1, len(STUDY_PANELS), figsize=(16, 4.5))
     for ax, (key, title) in zip(axes, STUDY_PANELS.items(), strict=True):
         for i, bar in enumerate(bars):
             x = np.arange(len(families)) + (i - (len(bars) - 1) / 2) * width
@@ -188,6 +194,11 @@ def plot_study(
         if key == "collisions_per_km":
             ax.set_yscale("symlog", linthresh=1.0)
             ax.set_ylim(bottom=0)
+        elif key == "mean_coverage_cells":
+            ax.axhline(SUCCESS_CELLS, color="k", ls="--", lw=1)
+            ax.set_ylim(0, max(ax.get_ylim()[1], 1.15 * SUCCESS_CELLS))
+            ax.text(0.99, SUCCESS_CELLS, f"success needs {SUCCESS_CELLS}", ha="right", va="bottom", fontsize=8,
+                    transform=ax.get_yaxis_transform())  # fmt: skip
         else:
             ax.set_ylim(0, 1.05)
     handles, labels = axes[0].get_legend_handles_labels()
