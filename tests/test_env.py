@@ -293,6 +293,10 @@ def test_domain_randomization_is_seeded_switchable_and_changes_what_the_camera_s
     quiet = views({"enabled": True, "image_noise": 0, "wall_colour": 0, "floor_tint": 0, "light": 0,
                    "camera_height": 0, "camera_pitch_deg": 0, "fov_deg": 0}, range(2))  # fmt: skip
     assert all(np.array_equal(rgb, nominal[0][0]) for rgb, _ in quiet), "every kind can be switched off"
+    noise_only = views({"enabled": True, "image_noise": 3, "wall_colour": 0, "floor_tint": 0, "light": 0,
+                        "camera_height": 0, "camera_pitch_deg": 0, "fov_deg": 0}, range(1))  # fmt: skip
+    difference = noise_only[0][0].astype(float) - nominal[0][0]
+    assert abs(difference.mean()) < 0.2 and 2.8 < difference.std() < 3.2, "unbiased noise of the stated s.d."
     fleet = RobotFleet(2, "corridor", image_size=32, sim={"randomize": {"enabled": True}})
     assert fleet.envs[0].sim.model is not fleet.envs[1].sim.model, "each robot randomizes a model of its own"
     fleet.close()

@@ -83,7 +83,11 @@ class Randomizer:
         model.cam_fovy[:] = nominal.cam_fovy + rng.uniform(-1, 1) * config.fov_deg
 
     def noisy(self, rgb: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        """``rgb`` plus Gaussian noise, rounded and clipped to 0..255 (float32 draws: half the cost of float64)."""
         if self.config.image_noise == 0:
             return rgb
-        noise = rng.normal(0.0, self.config.image_noise, rgb.shape)
-        return np.clip(rgb + noise, 0, 255).astype(np.uint8)
+        noisy = rng.standard_normal(rgb.shape, dtype=np.float32)
+        noisy *= self.config.image_noise
+        noisy += 0.5  # the cast to uint8 truncates: this rounds
+        noisy += rgb
+        return np.clip(noisy, 0, 255, out=noisy).astype(np.uint8)
