@@ -290,11 +290,11 @@ def test_domain_randomization_is_seeded_switchable_and_changes_what_the_camera_s
     assert all(np.array_equal(a[0], b[0]) for a, b in zip(randomized, views({"enabled": True}, range(3)), strict=True))
     assert len({tuple(fovy) for _, fovy in randomized}) == 3, "the field of view changes with the seed"
     assert all(np.abs(rgb.astype(int) - nominal[0][0]).mean() > 2 for rgb, _ in randomized)
-    quiet = views({"enabled": True, "image_noise": 0, "wall_colour": 0, "floor_tint": 0, "light": 0,
-                   "camera_height": 0, "camera_pitch_deg": 0, "fov_deg": 0}, range(2))  # fmt: skip
+    all_but_noise_off = {"enabled": True, "wall_colour": 0, "floor_tint": 0, "light": 0,
+                         "camera_height": 0, "camera_pitch_deg": 0, "fov_deg": 0}  # fmt: skip
+    quiet = views(all_but_noise_off | {"image_noise": 0}, range(2))
     assert all(np.array_equal(rgb, nominal[0][0]) for rgb, _ in quiet), "every kind can be switched off"
-    noise_only = views({"enabled": True, "image_noise": 3, "wall_colour": 0, "floor_tint": 0, "light": 0,
-                        "camera_height": 0, "camera_pitch_deg": 0, "fov_deg": 0}, range(1))  # fmt: skip
+    noise_only = views(all_but_noise_off | {"image_noise": 3}, range(1))
     difference = noise_only[0][0].astype(float) - nominal[0][0]
     assert abs(difference.mean()) < 0.2 and 2.8 < difference.std() < 3.2, "unbiased noise of the stated s.d."
     fleet = RobotFleet(2, "corridor", image_size=32, sim={"randomize": {"enabled": True}})
