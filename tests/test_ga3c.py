@@ -17,7 +17,7 @@ import torch
 import yaml
 from procs import alive, descendants, own_descendants, wait_for
 
-from navga3c.bench.train_bench import synthetic_rollout
+from navga3c.bench.train_bench import synthetic_rollout, training_run
 from navga3c.ga3c.checkpoint import CheckpointError, Checkpoints, load_checkpoint
 from navga3c.ga3c.config import TrainConfig, merged, settings
 from navga3c.ga3c.link import ServerLink
@@ -267,3 +267,11 @@ def test_counts_change_while_training(tmp_path: Path):
         assert ga3c.counts == Counts(1, 1, 1) and not alive(set(old[1:]))
         updates = ga3c.stats.updates
         assert wait_for(lambda: ga3c.stats.updates > updates, 30), "training goes on with one of each"
+
+
+def test_the_training_benchmark_splits_the_servers_cpu_into_its_threads():
+    result = training_run(TrainConfig(model="d2", **SMALL), seconds=4.0, warmup=4.0)
+    assert result["train_fps"] > 0
+    parts = result["predictor_cpu_ms_per_frame"], result["trainer_cpu_ms_per_frame"]
+    assert all(part > 0 for part in parts), result
+    assert sum(parts) <= result["server_cpu_ms_per_frame"], "the threads are part of the server process"

@@ -4,7 +4,9 @@ In one run it measures (a) the environment alone, one process per core, each dri
 ``robots_per_agent`` robots as a training agent does; (b) the network alone:
 prediction ms per frame at the batch sizes the predictors see and training ms per frame at the
 trainers' batch; (c) the bound ``frames/s ≤ cores / (env ms + prediction ms + training ms)``; (d) full
-NavGA3C training for a fixed time at the given counts and at each extra set of counts to try.
+NavGA3C training for a fixed time at the given counts and at each extra set of counts to try, with the
+CPU time per frame of its agents, predictor threads and trainer threads in the run, to set beside what
+(a) and (b) measured alone.
 
 ``compare`` benchmarks another commit of the project first, in the same sitting: a git worktree of it,
 its own ``navga3c bench train`` at its default counts run with this interpreter, so that a speed-up is a
@@ -92,15 +94,25 @@ def training_ms_per_frame(config: TrainConfig, repeats: int = 20) -> tuple[float
     return (time.perf_counter() - start) / repeats / frames * 1e3, frames
 
 
-def _cpu_seconds(pids: list[int]) -> float:
+def _cpu_seconds(stat_files: list[Path]) -> float:
+    """User + system CPU seconds of the processes or threads whose ``/proc`` stat files these are (0 when gone)."""
     total = 0.0
-    for pid in pids:
+    for stat_file in stat_files:
         try:
-            fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+            fields = stat_file.read_text().rsplit(")", 1)[1].split()
         except OSError:
             continue
         total += (int(fields[11]) + int(fields[12])) / CLOCK_TICKS  # utime + stime
     return total
+
+
+def _processes(pids: list[int]) -> list[Path]:
+    return [Path(f"/proc/{pid}/stat") for pid in pids]
+
+
+def _threads(workers: list[threading.Thread]) -> list[Path]:
+    """The stat files of threads of this process."""
+    return [Path(f"/proc/{os.getpid()}/task/{worker.native_id}/stat") for worker in workers]
 
 
 Agents = Callable[[], tuple[ServerTransport, AgentLauncher]]  # where a run's agents go (default: local processes)
@@ -110,7 +122,8 @@ def training_run(
     config: TrainConfig, seconds: float, warmup: float, agents_on: Agents | None = None
 ) -> dict[str, float]:
     """Train for ``warmup + seconds``; frames/s, CPU cores busy and policy lag over the last ``seconds``
-    (the CPU time of agents on this machine only)."""
+    (the CPU time of agents on this machine only), and the server's CPU time per frame split into its
+    predictor threads, its trainer threads and the rest (the link's reader, the run loop)."""
     with tempfile.TemporaryDirectory() as folder:
         transport, launcher = agents_on() if agents_on is not None else (None, None)
         budget = {"time_limit": warmup + seconds + 30, "frames": 10**12}
@@ -119,21 +132,29 @@ def training_run(
         thread.start()
         time.sleep(warmup)
         agents = [a.pid for a in ga3c.agents]  # type: ignore[attr-defined]
+        measured = {
+            "server": _processes([os.getpid()]),
+            "agents": _processes(agents),
+            "predictors": _threads(ga3c.predictors),
+            "trainers": _threads(ga3c.trainers),
+        }
         frames0, t0 = ga3c.stats.frames, time.monotonic()
-        server0, agents0 = _cpu_seconds([os.getpid()]), _cpu_seconds(agents)
+        cpu0 = {part: _cpu_seconds(files) for part, files in measured.items()}
         time.sleep(seconds)
         frames1, t1 = ga3c.stats.frames, time.monotonic()
-        server1, agents1 = _cpu_seconds([os.getpid()]), _cpu_seconds(agents)
+        cpu = {part: _cpu_seconds(files) - cpu0[part] for part, files in measured.items()}
         server_rss, agent_peaks = _rss_mb(os.getpid()), [_peak_rss_mb(pid) for pid in agents]
         lag = ga3c.stats.summary().get("policy_lag", float("nan"))
         ga3c.request_stop()
         thread.join(timeout=60)
-    frames = max(frames1 - frames0, 1)
+    ms_per_frame = 1e3 / max(frames1 - frames0, 1)
     return {
         "train_fps": (frames1 - frames0) / (t1 - t0),
-        "cpu_cores_busy": (server1 - server0 + agents1 - agents0) / (t1 - t0),
-        "agent_cpu_ms_per_frame": (agents1 - agents0) / frames * 1e3,
-        "server_cpu_ms_per_frame": (server1 - server0) / frames * 1e3,
+        "cpu_cores_busy": (cpu["server"] + cpu["agents"]) / (t1 - t0),
+        "agent_cpu_ms_per_frame": cpu["agents"] * ms_per_frame,
+        "server_cpu_ms_per_frame": cpu["server"] * ms_per_frame,
+        "predictor_cpu_ms_per_frame": cpu["predictors"] * ms_per_frame,
+        "trainer_cpu_ms_per_frame": cpu["trainers"] * ms_per_frame,
         "policy_lag": lag,
         "server_rss_mb": server_rss,
         "agent_peak_rss_mb": max(agent_peaks, default=float("nan")),
