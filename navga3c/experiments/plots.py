@@ -161,7 +161,7 @@ def plot_runs(run_dirs: Sequence[Path], out: Path, window: int = 50) -> Path:
 STUDY_PANELS = {
     "success_rate": "success rate",
     "collisions_per_km": "collisions per km (log)",
-    "mean_coverage_cells": "grid cells covered",
+    "mean_coverage_cells": f"grid cells covered (dashed: the {SUCCESS_CELLS} success needs)",
 }
 
 
@@ -197,8 +197,6 @@ def plot_study(
         elif key == "mean_coverage_cells":
             ax.axhline(SUCCESS_CELLS, color="k", ls="--", lw=1)
             ax.set_ylim(0, max(ax.get_ylim()[1], 1.15 * SUCCESS_CELLS))
-            ax.text(0.99, SUCCESS_CELLS, f"success needs {SUCCESS_CELLS}", ha="right", va="bottom", fontsize=8,
-                    transform=ax.get_yaxis_transform())  # fmt: skip
         else:
             ax.set_ylim(0, 1.05)
     handles, labels = axes[0].get_legend_handles_labels()
