@@ -35,9 +35,10 @@ def test_training_over_ros_multimaster_trains_and_leaves_no_process(tmp_path: Pa
     thread.start()
     while thread.is_alive():
         running = descendants(os.getpid()) - before
-        for pid in running - set(commands):
+        for pid in running:  # read again each time: between fork and exec a child shows its parent's command
             with contextlib.suppress(OSError):  # a process that ended in between
-                commands[pid] = Path(f"/proc/{pid}/cmdline").read_bytes().replace(b"\0", b" ").decode()
+                command = Path(f"/proc/{pid}/cmdline").read_bytes().replace(b"\0", b" ").decode()
+                commands[pid] = command or commands.get(pid, "")  # an ended process's cmdline is empty
         for name in most:
             most[name] = max(most[name], sum(name in commands.get(pid, "") for pid in alive(running)))
         time.sleep(0.3)
