@@ -120,3 +120,23 @@ def test_runs_csv_keeps_each_study_s_rows(tmp_path: Path):
     write_study_rows(path, "table1", [], ("preset", "seed", "auc_reward"))
     with path.open() as f:
         assert [r["study"] for r in csv.DictReader(f)] == ["generalization"]
+
+
+def test_study_compares_each_preset_with_navga3c_and_with_the_preset_before_it():
+    from navga3c.experiments.generalization import STUDY_PRESETS, HeldOut, comparison_pairs, study_markdown
+
+    assert comparison_pairs(STUDY_PRESETS) == [
+        ("d2", "none"), ("d1d2", "none"), ("d1d2p", "none"), ("d1d2", "d2"), ("d1d2p", "d1d2"),
+    ]  # fmt: skip
+    success = {"none": 0.0, "d2": 0.3, "d1d2": 0.6, "d1d2p": 0.2}  # d1d2p below d1d2 by far more than the spread
+    rows = [
+        {"preset": preset, "seed": seed, "hours": 0.5, "maze_success_rate": rate + 0.01 * seed,
+         "maze_collisions_per_km": 20.0 + seed, "maze_mean_coverage_cells": 25.0}
+        for seed in range(3) for preset, rate in success.items()
+    ]  # fmt: skip
+    table = study_markdown(rows, STUDY_PRESETS, {}, HeldOut({"maze": 1}), 1000)
+    verdicts = {line.split(" | ")[0][2:]: line.split(" | ")[-1][:-2] for line in table.splitlines() if "better" in line}
+    assert verdicts["NavGA3C+D1D2 better than NavGA3C+D2, success"] == "agrees"
+    assert verdicts["NavGA3C+D1D2P better than NavGA3C+D1D2, success"] == "contradicts"
+    assert verdicts["NavGA3C+D1D2P better than NavGA3C+D1D2, collisions/km"] == "within the spread"
+    assert "NavGA3C+D1D2P better than NavGA3C+D2, success" not in verdicts

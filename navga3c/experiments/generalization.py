@@ -12,8 +12,8 @@ randomization and random starts (:data:`STUDY_SETTINGS`), one frame budget for a
 ``experiments/generalization-study/<preset>-s<seed>/``, resumable like Table I and on a Ray cluster with the
 same executor, and evaluates each finished run on the held-out set. :func:`summarize_study` puts the study's
 finished runs into ``runs.csv`` (study ``generalization``), a table of mean ± s.d. over seeds per preset and
-map family, each preset compared with NavGA3C by the statement checks' two-standard-error rule
-(:func:`navga3c.experiments.claims.compared`), and a figure.
+map family, each preset compared with NavGA3C and with the preset before it by the statement checks'
+two-standard-error rule (:func:`navga3c.experiments.claims.compared`), and a figure.
 """
 
 from __future__ import annotations
@@ -21,6 +21,7 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass, field
 from functools import partial
+from itertools import pairwise
 from pathlib import Path
 from typing import Any
 
@@ -181,12 +182,19 @@ def _values(rows: list[dict[str, Any]], preset: str, column: str) -> np.ndarray:
     return np.array([row[column] for row in rows if row["preset"] == preset], dtype=float)
 
 
+def comparison_pairs(presets: tuple[str, ...]) -> list[tuple[str, str]]:
+    """Each preset against NavGA3C, then each against the preset listed before it (what one more
+    auxiliary task adds: D1D2 against D2, D1D2P against D1D2)."""
+    pairs = [(preset, "none") for preset in presets if preset != "none"]
+    return pairs + [(later, earlier) for earlier, later in pairwise(presets) if earlier != "none"]
+
+
 def study_markdown(
     rows: list[dict[str, Any]], presets: tuple[str, ...], baselines: dict[str, dict[str, dict[str, Any]]],
     held_out: HeldOut, frames: int,
 ) -> str:  # fmt: skip
     """The study's table (mean ± s.d. over seeds per preset and family, the baselines as reference rows)
-    and every preset against NavGA3C per family and metric."""
+    and the comparisons of :func:`comparison_pairs` per family and metric."""
     families = list(held_out.families)
     header = [f"{family} {title}" for family in families for title, _, _ in STUDY_METRICS.values()]
     lines = ["| model | runs | " + " | ".join(header) + " |", "|---|---|" + "---:|" * len(header)]
@@ -209,16 +217,16 @@ def study_markdown(
               f"Held-out episodes of at most {held_out.max_steps} steps from random start poses, actions sampled; "
               "success: the step limit without a collision and at least 20 grid cells.", ""]  # fmt: skip
     lines += ["| comparison | maps | first | second | difference ± s.e. | verdict |", "|---|---|---|---|---|---|"]
-    for preset in presets:
-        if preset == "none" or not len(_values(rows, preset, "seed")) or not len(_values(rows, "none", "seed")):
+    for preset, other in comparison_pairs(presets):
+        if not len(_values(rows, preset, "seed")) or not len(_values(rows, other, "seed")):
             continue
         for family in families:
             for key, (title, higher, decimals) in STUDY_METRICS.items():
                 if key == "mean_coverage_cells":
                     continue
-                first, second = _values(rows, preset, f"{family}_{key}"), _values(rows, "none", f"{family}_{key}")
+                first, second = _values(rows, preset, f"{family}_{key}"), _values(rows, other, f"{family}_{key}")
                 cells = compared(first, second, decimals=decimals, lower_is_better=not higher)
-                name = f"{PAPER_NAMES[preset]} better than NavGA3C, {title}"
+                name = f"{PAPER_NAMES[preset]} better than {PAPER_NAMES[other]}, {title}"
                 lines.append(f"| {name} | {family} | " + " | ".join(cells) + " |")
     lines += ["", "Better: a higher success rate, fewer collisions per km. A comparison agrees when the difference "
               "of the means is more than two standard errors in the stated direction, contradicts when it is that "
