@@ -229,7 +229,13 @@ def eval_(
     baseline: Annotated[
         str | None, typer.Option(help="drive a scripted baseline instead: random, spin, straight, wall-follower")
     ] = None,
-    map: Annotated[str | None, typer.Option(help="map name or .yaml path (default: the run's, or corridor)")] = None,
+    map: Annotated[
+        str | None,
+        typer.Option(
+            help="map name or .yaml path, procedural (episode i on test map i) or validation (on validation map i); "
+            "default: the run's, or corridor"
+        ),
+    ] = None,
     max_steps: Annotated[int | None, typer.Option(help="episode step limit (default: the run's, or 2000)")] = None,
     random_start: Annotated[bool | None, typer.Option(help="random start poses (default: as in training)")] = None,
     out: Annotated[Path | None, typer.Option(help="folder for a baseline's eval.json and trajectories")] = None,
@@ -286,7 +292,7 @@ app.add_typer(maps_app, name="maps")
 
 @maps_app.command("generate")
 def maps_generate(
-    seed: Annotated[int, typer.Option(help="map seed (0-999 are the held-out test maps)")],
+    seed: Annotated[int, typer.Option(help="map seed (0-999: the test maps, 1000-1999: the validation maps)")],
     out: Annotated[Path | None, typer.Option(help="map file to write (default: print it)")] = None,
     set_: Annotated[
         list[str] | None, typer.Option("--set", help="generator setting KEY=VALUE (docs/maps.md), e.g. max_size_m=12")
@@ -384,17 +390,17 @@ def experiment_reward_check(
     map: MapOption = "corridor",
     out: Annotated[Path, typer.Option(help="Markdown table to write")] = Path("docs/reward-check.md"),
 ) -> None:
-    """What every baseline (and the given runs) earn under the novelty and the path reward, beside path,
-    displacement, coverage, collisions per km and success: the table of docs/training.md."""
+    """What every baseline (and the given runs) earn under each reward, beside path, displacement, coverage,
+    collisions per km and success, and what the scripted exploits earn: the tables of docs/training.md."""
     from navga3c.experiments.report import embed_generated
     from navga3c.experiments.reward_check import markdown, reward_check
 
     try:
-        rows = reward_check(run_dirs or [], episodes, map)
+        rows, exploits = reward_check(run_dirs or [], episodes, map)
     except (FileNotFoundError, ValueError) as err:
         raise _fail(str(err)) from None
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(markdown(rows, episodes, map))
+    out.write_text(markdown(rows, exploits, episodes, map))
     typer.echo(out.read_text())
     if embed_generated(out.parent / "training.md", {"reward-check": out}):
         typer.echo(f"table put into {out.parent / 'training.md'}")

@@ -18,14 +18,20 @@ ray = pytest.importorskip("ray", reason="Ray is installed by scripts/setup.sh")
 from ray.cluster_utils import Cluster  # noqa: E402
 
 from navga3c.cluster.agents import ray_agents  # noqa: E402
-from navga3c.cluster.connect import SYSTEM_CONFIG, ClusterError, connect  # noqa: E402
+from navga3c.cluster.connect import (  # noqa: E402
+    LOOPBACK,
+    SYSTEM_CONFIG,
+    ClusterError,
+    connect,
+    pin_node_address_to_loopback,
+)
 from navga3c.cluster.sweep import cluster_executor  # noqa: E402
 from navga3c.experiments.runs import trained_frames  # noqa: E402
 from navga3c.experiments.table1 import run_folder, train_all  # noqa: E402
 from navga3c.ga3c.config import TrainConfig  # noqa: E402
 from navga3c.ga3c.server import GA3C  # noqa: E402
 
-NODE = {"num_cpus": 2, "object_store_memory": 80 * 2**20}
+NODE = {"num_cpus": 2, "object_store_memory": 80 * 2**20, "node_ip_address": LOOPBACK}
 SMALL = {"image_size": 32, "agents": 2, "robots_per_agent": 2, "log_every": 1.0, "unroll": 10}
 
 
@@ -36,6 +42,7 @@ def cluster():
     cluster = Cluster(initialize_head=True, head_node_args=head)
     for _ in range(2):
         cluster.add_node(**NODE)
+    pin_node_address_to_loopback()
     ray.init(address=cluster.address)
     yield cluster
     ray.shutdown()
@@ -99,7 +106,9 @@ import ray
 from pathlib import Path
 from navga3c.cluster.agents import ray_agents
 from navga3c.ga3c.config import TrainConfig
+from navga3c.cluster.connect import pin_node_address_to_loopback
 from navga3c.ga3c.server import GA3C
+pin_node_address_to_loopback()
 ray.init(address={cluster.address!r})
 config = TrainConfig(model="none", frames=10**9, **{SMALL!r})
 transport, launcher = ray_agents(config.rollout_credits)

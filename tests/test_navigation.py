@@ -9,9 +9,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from conftest import room_yaml
+
 from navga3c.envs.metrics import EpisodeTrack, is_success, summarize, track_of
 from navga3c.envs.nav_env import CorridorEnv
-from navga3c.envs.signals import NoveltyMemory, RewardConfig
+from navga3c.envs.signals import CoverageMemory, NoveltyMemory, RewardConfig
+from navga3c.experiments.exploits import exploit_rows
 from navga3c.ga3c.evaluate import evaluate_baseline, read_trajectories, trajectories_path
 
 STEPS = 600  # 12 m of driving: enough for the wall-follower to pass corners, short enough for a test
@@ -26,12 +29,12 @@ def baselines(tmp_path_factory: pytest.TempPathFactory) -> dict[tuple[str, str],
             name, root / f"{name}-{kind}", episodes=2, max_steps=STEPS, reward=RewardConfig(kind=kind)
         )
         for name in ("random", "spin", "straight", "wall-follower")
-        for kind in ("novelty", "path")
+        for kind in ("coverage", "path")
     }
 
 
-def test_circling_pays_under_the_path_reward_but_not_under_novelty(baselines):
-    spin, follower = baselines["spin", "novelty"], baselines["wall-follower", "novelty"]
+def test_circling_pays_under_the_path_reward_but_not_under_coverage(baselines):
+    spin, follower = baselines["spin", "coverage"], baselines["wall-follower", "coverage"]
     assert spin["collision_rate"] == 0 and follower["collision_rate"] == 0, "both drive the whole episode"
     assert spin["mean_reward"] <= 0.1 * follower["mean_reward"]
     old_spin, old_follower = baselines["spin", "path"], baselines["wall-follower", "path"]
@@ -43,10 +46,19 @@ def test_circling_pays_under_the_path_reward_but_not_under_novelty(baselines):
 
 def test_random_and_straight_crash_and_reach_little(baselines):
     for name in ("random", "straight"):
-        metrics = baselines[name, "novelty"]
+        metrics = baselines[name, "coverage"]
         assert metrics["collision_rate"] == 1 and metrics["success_rate"] == 0
         assert metrics["collisions_per_km"] > 100
-    assert baselines["random", "novelty"]["mean_reward"] < 0.5 * baselines["wall-follower", "novelty"]["mean_reward"]
+    assert baselines["random", "coverage"]["mean_reward"] < 0.5 * baselines["wall-follower", "coverage"]["mean_reward"]
+
+
+def test_the_coverage_reward_pays_no_lane_change_no_weaving_and_no_drifting_loops():
+    """The scripted exploits on the corridor's west leg, against the cell rule they beat."""
+    coverage, cells = exploit_rows(RewardConfig(), 150.0), exploit_rows(RewardConfig(kind="novelty"), 150.0)
+    assert coverage["shuttle pass 2 / pass 1"] <= 0.25 < 0.9 <= cells["shuttle pass 2 / pass 1"], "a lane 0.3 m over"
+    assert coverage["shuttle pass 3 / pass 1"] <= 0.05, "a third lane adds no floor"
+    assert coverage["zig-zag / stretch"] <= 1.15 < 1.3 <= cells["zig-zag / stretch"], "weaving: no more than its floor"
+    assert coverage["loop-drift / reference"] <= 0.05
 
 
 def test_metrics_recomputed_from_the_trajectories_equal_the_written_ones(tmp_path: Path):
@@ -60,7 +72,7 @@ def test_metrics_recomputed_from_the_trajectories_equal_the_written_ones(tmp_pat
     for episode, trajectory in zip(on_disk["per_episode"], poses, strict=True):
         assert len(trajectory) == episode["steps"] + 1, "one pose per step and the start"
         xy = [(x, y) for x, y, _ in trajectory]
-        track = track_of(xy, episode["collided"], episode["map_width_m"], episode["map_height_m"])
+        track = track_of(xy, episode["collided"])
         assert track.metrics() == {k: episode[k] for k in track.metrics()}
         recomputed.append(track.metrics())
     again = summarize(recomputed, on_disk["max_steps"])
@@ -76,12 +88,12 @@ def test_procedural_evaluation_drives_each_episode_on_its_own_held_out_map():
 
 
 def test_episode_track_measures_displacement_coverage_and_success():
-    track = EpisodeTrack(10.0, 10.0, 1.0, 1.0)
+    track = EpisodeTrack(1.0, 1.0)
     for x in np.linspace(1.1, 5.0, 40):
         track.advance(float(x), 1.0)
     track.advance(1.0, 1.0)  # straight back to the start: the path grows, the largest displacement does not
     assert track.path_m == pytest.approx(8.0) and track.max_displacement_m == pytest.approx(4.0)
-    assert track.coverage_cells == 8, "x from 1 to 5 m crosses columns 1..8 of 0.625 m"
+    assert track.coverage_cells == 9, "x from 1 to 5 m crosses columns 2..10 of 0.5 m"
     episode = track.metrics()
     assert not is_success(episode, max_steps=41) and is_success(episode, max_steps=41, min_cells=8)
     assert not is_success({**episode, "collided": True}, max_steps=41, min_cells=8)
@@ -94,21 +106,52 @@ def test_a_cell_is_new_ground_for_a_while_after_its_first_entry_or_again_after_i
     once = NoveltyMemory(cell=0.5, fresh=2, memory=0)
     once.reset(0.1, 0.1)  # the start cell is new ground for its first steps too
     visits = [once.visit(x, 0.1) for x in (0.2, 0.3, 0.6, 0.7, 0.8, 0.2, 0.7)]
-    assert visits == [True, False, True, True, False, False, False]
+    assert visits == [1, 0, 1, 1, 0, 0, 0]
     forgetting = NoveltyMemory(cell=0.5, fresh=1, memory=2)
     forgetting.reset(0.1, 0.1)
-    assert [forgetting.visit(x, 0.1) for x in (0.6, 0.6, 0.6, 0.1, 0.6)] == [True, False, False, True, False]
+    assert [forgetting.visit(x, 0.1) for x in (0.6, 0.6, 0.6, 0.1, 0.6)] == [1, 0, 0, 1, 0]
 
 
-def test_novelty_reward_in_the_environment(room_map: Path):
+def test_coverage_pays_new_floor_in_full_in_the_open_and_by_its_width_in_a_corridor():
+    open_floor = np.ones((50, 50), bool)
+    memory = CoverageMemory(radius=0.75, resolution=0.025)
+    memory.reset(5.0, 5.0, open_floor, 0.4)
+    shares = [memory.visit(5.0 + 0.02 * k, 5.0) for k in range(1, 101)]
+    assert np.allclose(shares, 1.0), "every step into the open is all new ground"
+    assert sum(memory.visit(5.0 + 0.02 * k, 5.0) for k in range(99, -1, -1)) == 0, "driving back pays nothing"
+    corridor = np.zeros((50, 50), bool)
+    corridor[20:23, :] = True  # rows 20-22: a 1.2 m corridor along x, y from 10.8 to 12.0 m
+    memory.reset(2.0, 11.4, corridor, 0.4)
+    shares = [memory.visit(2.0 + 0.02 * k, 11.4) for k in range(1, 101)]
+    assert np.mean(shares) == pytest.approx(1.2 / 1.5, rel=0.02), "the corridor's width over the disc's"
+    memory.visit(3.0, 11.4)
+    assert [memory.visit(3.0, 11.4 + d) for d in (0.1, 0.2, 0.0)] == [0, 0, 0], "another lane, into the wall: nothing"
+
+
+def test_coverage_reward_in_the_environment(room_map: Path):
     env = CorridorEnv(room_map, image_size=16, max_steps=400)
     env.reset(seed=0, options={"pose": (6.1, 6.1, 0.0)})
     straight = [env.step(10)[1] for _ in range(60)]  # 1.2 m east through an open room: new ground all along
-    assert min(straight) > 0 and sum(straight) == pytest.approx(60 * RewardConfig().progress_weight, rel=0.05)
-    spinning = [env.step(0)[1] for _ in range(200)]  # circling on the spot: its few cells go stale
-    config = RewardConfig()
-    assert sum(spinning[-150:]) == 0 and sum(spinning) <= 4 * config.novelty_fresh * config.progress_weight
+    assert min(straight[5:]) > 0.09 and sum(straight) == pytest.approx(60 * RewardConfig().progress_weight, rel=0.05)
+    spinning = [env.step(0)[1] for _ in range(200)]  # circling on the spot: the first loop's new ground, then nothing
+    assert sum(spinning[-140:]) == 0 and sum(spinning[:60]) <= 0.5 * sum(straight)
     env.close()
+
+
+def test_success_and_coverage_mean_the_same_ground_on_maps_of_any_size(tmp_path: Path):
+    """The same 6 m drive covers the same cells and succeeds alike in a 12 m and a 24 m room."""
+    results = []
+    for cells in (30, 60):
+        path = tmp_path / f"room-{cells}.yaml"
+        path.write_text(room_yaml(cells, cells))
+        env = CorridorEnv(path, image_size=16, max_steps=300)
+        env.reset(seed=0, options={"pose": (2.0, 2.0, 0.0)})
+        for _ in range(300):
+            *_, info = env.step(10)
+        env.close()
+        episode = {k: info[k] for k in ("coverage_cells", "path_m")} | {"collided": False, "steps": 300}
+        results.append((episode["coverage_cells"], is_success(episode, 300), is_success(episode, 300, min_cells=12)))
+    assert results[0] == results[1] == (12, False, True), "about 6 m east from x = 2: columns 4..15 of 0.5 m"
 
 
 def test_unknown_baseline_or_map_names_what_is_allowed(tmp_path: Path):

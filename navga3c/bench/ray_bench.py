@@ -22,7 +22,7 @@ from ray.cluster_utils import Cluster
 from navga3c.bench.report import processes_rss_mb
 from navga3c.bench.train_bench import training_run
 from navga3c.cluster.agents import ray_agents
-from navga3c.cluster.connect import SYSTEM_CONFIG
+from navga3c.cluster.connect import LOOPBACK, SYSTEM_CONFIG, pin_node_address_to_loopback
 from navga3c.ga3c.config import TrainConfig
 from navga3c.ga3c.evaluate import evaluate
 from navga3c.ga3c.run_folder import RunFolder
@@ -33,11 +33,12 @@ SAMPLE_SECONDS = 1.0
 
 
 def local_cluster(cpus_per_worker: int) -> Cluster:
-    node = {"object_store_memory": NODE_OBJECT_STORE}
+    node = {"object_store_memory": NODE_OBJECT_STORE, "node_ip_address": LOOPBACK}
     head = {**node, "num_cpus": 0, "include_dashboard": False, "_system_config": SYSTEM_CONFIG}
     cluster = Cluster(initialize_head=True, head_node_args=head)
     for _ in range(2):
         cluster.add_node(**node, num_cpus=cpus_per_worker)
+    pin_node_address_to_loopback()
     ray.init(address=cluster.address)
     return cluster
 

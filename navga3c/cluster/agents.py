@@ -4,14 +4,17 @@ watches them by (the Protocols of :mod:`navga3c.ga3c.launch`).
 Each actor reserves ``agent_cpus`` CPUs of a node (default 1: an agent steps its robots in one thread) and
 runs the same agent loop as a local agent process, in a thread of its own, with a
 :class:`~navga3c.cluster.transport.RayAgentEnd`. The actors belong to the driver's job, so they end with
-it however it ends; the server replaces one that dies (its node too) through this launcher, and Ray
-places the replacement on a node with CPUs free, or as soon as one joins.
+it however it ends; the server ends one whose loop failed (giving its CPUs back) and replaces it, or one
+that died with its node, through this launcher, and Ray places the replacement on a node with CPUs
+free, or as soon as one joins; one that no node takes within ``PLACEMENT_SECONDS`` ends the run with a
+message naming the resources it waited for.
 """
 
 from __future__ import annotations
 
 import os
 import threading
+import time
 import traceback
 from typing import Any
 
@@ -22,6 +25,7 @@ from navga3c.ga3c.agent import AgentSpec, drive
 from navga3c.ga3c.link import Prediction
 
 STOP_SECONDS = 5.0
+PLACEMENT_SECONDS = 120.0  # an agent actor not placed on a node by then ends the run
 
 
 class AgentFailed(RuntimeError):
@@ -70,9 +74,11 @@ RemoteAgent = ray.remote(AgentActor)
 
 
 class RayAgentHandle:
-    def __init__(self, key: int, actor: Any, transport: RayServerTransport) -> None:
-        self.key, self.actor, self._transport = key, actor, transport
+    def __init__(self, key: int, actor: Any, transport: RayServerTransport, resources: dict[str, float]) -> None:
+        self.key, self.actor, self._transport, self.resources = key, actor, transport, resources
         self._stopped: Any = None
+        self._placement: Any = actor.where.remote()  # ready once the actor runs on a node (then None)
+        self._started = time.monotonic()
 
     def alive(self) -> bool:
         return self._transport.dead(self.key) is None
@@ -90,6 +96,21 @@ class RayAgentHandle:
         ready, _ = ray.wait([self._stopped], timeout=timeout)
         ray.kill(self.actor, no_restart=True)
         return bool(ready)
+
+    def end(self) -> None:
+        ray.kill(self.actor, no_restart=True)
+
+    def problem(self) -> str | None:
+        if self._placement is None or time.monotonic() - self._started < PLACEMENT_SECONDS:
+            return None
+        if ray.wait([self._placement], timeout=0)[0]:
+            self._placement = None
+            return None
+        free = {k: v for k, v in ray.available_resources().items() if not k.startswith("node:")}
+        return (
+            f"agent {self.key} (Ray actor {self.actor._actor_id.hex()[:12]}) waited {PLACEMENT_SECONDS:.0f} s for "
+            f"a node with {self.resources} free; the cluster has {free} free"
+        )
 
     def where(self) -> tuple[str, int]:
         """The node id and process id of the actor (waiting until it is placed)."""
@@ -115,7 +136,7 @@ class RayLauncher:
             num_cpus=self.agent_cpus, max_concurrency=4, max_restarts=0, name=f"navga3c-agent-{spec.key}"
         ).remote(spec, link)
         self.transport.attach(spec.key, actor)
-        return RayAgentHandle(spec.key, actor, self.transport)
+        return RayAgentHandle(spec.key, actor, self.transport, {"CPU": self.agent_cpus})
 
 
 def ray_agents(rollout_capacity: int, agent_cpus: float = 1.0) -> tuple[RayServerTransport, RayLauncher]:

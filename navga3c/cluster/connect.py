@@ -1,15 +1,33 @@
-"""Joining a Ray cluster: ``local`` starts one on this machine, ``HOST:PORT`` (or ``auto``) joins a running one."""
+"""Joining a Ray cluster: ``local`` starts one on this machine, ``HOST:PORT`` (or ``auto``) joins a running one.
+
+Loopback: Ray rewrites a loopback address (``127.0.0.1``, ``localhost``) into the machine's network
+address before it connects, and registers the driver under that address too, so a head that really
+listens on loopback (``Cluster(head_node_args={"node_ip_address": "127.0.0.1"})``) is never found and
+``ray.init`` retries for minutes. :func:`connect` pins this process's node address to 127.0.0.1 whenever
+the cluster is on loopback (``local`` included, which then binds every port it opens to 127.0.0.1), joins a
+loopback head with this machine's Ray token where there is one (as ``ray.init()`` joins a cluster it finds
+on this machine by itself; ``RAY_AUTH_MODE`` overrides), and
+gives up on joining a running cluster after ``JOIN_SECONDS`` with one line naming the address wherever
+Ray would retry on (a port that is no Ray head's, a head that asks for a token).
+"""
 
 from __future__ import annotations
 
+import ipaddress
 import socket
+import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
+from typing import Any
 
 import ray
+from ray._private import ray_constants
+from ray._private.authentication.authentication_token_setup import maybe_enable_token_auth_if_token_available
 
 LOCAL = "local"
+LOOPBACK = "127.0.0.1"
 ANSWER_SECONDS = 5.0
+JOIN_SECONDS = 25.0
 # Objects up to this size go back to their owner inside the task's reply instead of through the object
 # stores: an agent's observations (170 kB a tick at 8 robots) and its rollouts (up to 3.4 MB) then
 # take one message to the driver, not a store, a transfer between nodes and a read. A cluster started
@@ -19,30 +37,94 @@ SYSTEM_CONFIG = {"max_direct_call_object_size": INLINE_OBJECT_BYTES}
 
 
 class ClusterError(RuntimeError):
-    """No Ray cluster answers at the address given; the message names it."""
+    """No Ray cluster answers at the address given, or it does not let this driver join; the message names it."""
 
 
-def _check_answers(address: str) -> None:
-    """Fail at once, naming ``address``, when nothing listens there (Ray itself retries for a minute)."""
+def is_loopback(host: str) -> bool:
+    """Whether ``host`` names this machine's loopback interface."""
+    if host == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host.strip("[]")).is_loopback
+    except ValueError:
+        return False
+
+
+def pin_node_address_to_loopback() -> None:
+    """Make Ray take 127.0.0.1 as this process's node address (instead of the network address it would
+    resolve a loopback address to); for drivers of clusters whose nodes all run on loopback.
+
+    Ray offers no argument for this: ``_node_ip_address="127.0.0.1"`` is resolved the same way. Its
+    switch for one-machine clusters (``RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER=0``, read at import) is what makes
+    its address lookup answer with loopback; it is set here on the imported constant, for this process."""
+    ray_constants.ENABLE_RAY_CLUSTER = False
+
+
+def _split(address: str) -> tuple[str, int]:
     host, _, port = address.rpartition(":")
     if not host or not port.isdigit():
         raise ClusterError(f"--ray {address!r}: expected HOST:PORT of a Ray head node (ray start --head), or local")
+    return host, int(port)
+
+
+def _check_answers(host: str, port: int, address: str) -> None:
+    """Fail at once, naming ``address``, when nothing listens there (Ray itself retries for a minute)."""
     try:
-        socket.create_connection((host, int(port)), timeout=ANSWER_SECONDS).close()
+        socket.create_connection((host.strip("[]"), port), timeout=ANSWER_SECONDS).close()
     except OSError as error:
         raise ClusterError(f"--ray {address}: no Ray head node answers there ({error.strerror or error})") from error
 
 
+def _init_within(seconds: float, given: str, **kwargs: Any) -> None:
+    """``ray.init(**kwargs)``, or :class:`ClusterError` naming the ``given`` address if it has not joined
+    within ``seconds``."""
+    failure: list[BaseException] = []
+
+    def join() -> None:
+        try:
+            ray.init(**kwargs)
+        except BaseException as error:  # handed to the caller's thread
+            failure.append(error)
+
+    thread = threading.Thread(target=join, name="ray-init", daemon=True)
+    thread.start()
+    thread.join(seconds)
+    if thread.is_alive():
+        raise ClusterError(
+            f"--ray {given}: the server there did not let this driver join within {seconds:.0f} s "
+            "(not a Ray head of this Ray version, or one that asks for a token: docs/cluster.md)"
+        )
+    if failure:
+        error = failure[0]
+        why = " ".join(str(error).split())[:300]
+        raise ClusterError(
+            f"--ray {given}: {type(error).__name__}: {why} (a head that asks for a token needs the same "
+            "RAY_AUTH_MODE and token here: docs/cluster.md)"
+        ) from error
+
+
 def connect(address: str) -> None:
-    """Connect this process to the cluster at ``address`` (once; later calls do nothing)."""
-    if address not in (LOCAL, "auto"):
-        _check_answers(address)
+    """Connect this process to the cluster at ``address`` (once; later calls do nothing): ``local`` starts a
+    cluster of its own on 127.0.0.1, ``auto`` joins the one ``ray start`` left on this machine."""
     if ray.is_initialized():
         return
-    if address == LOCAL:
-        ray.init(include_dashboard=False, configure_logging=False, _system_config=SYSTEM_CONFIG)
-    else:
-        ray.init(address=address, configure_logging=False)
+    if address == LOCAL:  # a cluster of its own, even while another runs on this machine
+        pin_node_address_to_loopback()
+        ray.init(
+            address=LOCAL,
+            _node_ip_address=LOOPBACK,
+            include_dashboard=False,
+            configure_logging=False,
+            _system_config=SYSTEM_CONFIG,
+        )
+        return
+    if address != "auto":
+        host, port = _split(address)
+        _check_answers(host, port, address)
+        if is_loopback(host):  # a head on this machine: joined as Ray joins one it finds by itself
+            pin_node_address_to_loopback()
+            maybe_enable_token_auth_if_token_available(warn_if_disabled=False)
+    _init_within(JOIN_SECONDS, address, address=address, configure_logging=False)
 
 
 @contextmanager

@@ -6,13 +6,14 @@ corridors. So every episode is described by:
 
 - ``path_m``: metres driven (the sum of the straight-line steps between consecutive poses);
 - ``max_displacement_m``: the largest straight-line distance from the start pose reached;
-- ``coverage_cells``: distinct cells of the 16 × 16 position grid (the P task's) visited, start included;
+- ``coverage_cells``: distinct cells of a fixed ``COVERAGE_CELL`` = 0.5 m grid visited, start included:
+  the same ground on every map, whatever its size (the 16 × 16 grid is the P task's alone);
 - ``collided``: whether the episode ended on a wall; ``steps``: steps taken.
 
 Over several episodes: ``collisions_per_km`` (collisions per km of path) and ``success_rate``, the share
-of episodes that reach the step limit without a collision **and** visit at least ``SUCCESS_CELLS`` cells.
-On the default corridor (10 × 10 m, cells of 0.625 m) 20 cells are about 12.5 m of corridor driven
-without turning back; a robot spinning in place visits 1–4.
+of episodes that reach the step limit without a collision **and** visit at least ``SUCCESS_CELLS`` = 20
+cells, about 10 m of corridor driven into new ground on any map (a 1,000-step episode drives 20 m); a
+robot spinning in place visits 1–4.
 
 :class:`EpisodeTrack` computes them step by step; fed a recorded trajectory (``eval-trajectories.csv``)
 it gives the same numbers, which is how anyone can recompute them.
@@ -24,24 +25,27 @@ import math
 from collections.abc import Iterable, Sequence
 from typing import Any
 
-from navga3c.envs.signals import position_label
-
+COVERAGE_CELL = 0.5
 SUCCESS_CELLS = 20
 EPISODE_METRICS = ("path_m", "max_displacement_m", "coverage_cells", "collided", "steps")
 
 
-class EpisodeTrack:
-    """The trajectory of one episode in a ``width`` × ``height`` map and its navigation metrics."""
+def coverage_cell(x: float, y: float) -> tuple[int, int]:
+    """The cell of the coverage grid (``COVERAGE_CELL`` metres, from the map's origin) that (x, y) lies in."""
+    return math.floor(x / COVERAGE_CELL), math.floor(y / COVERAGE_CELL)
 
-    def __init__(self, width: float, height: float, x: float, y: float) -> None:
-        self.width, self.height = width, height
+
+class EpisodeTrack:
+    """The trajectory of one episode starting at (x, y) and its navigation metrics."""
+
+    def __init__(self, x: float, y: float) -> None:
         self.start = (x, y)
         self.points = [(x, y)]  # every position of the episode, the start first
         self.path_m = 0.0
         self.max_displacement_m = 0.0
         self.steps = 0
         self.collided = False
-        self.cells = {position_label(x, y, width, height)}
+        self.cells = {coverage_cell(x, y)}
 
     def advance(self, x: float, y: float, collided: bool = False) -> float:
         """Record the pose after a step; returns the metres moved in it."""
@@ -53,7 +57,7 @@ class EpisodeTrack:
         self.collided = self.collided or collided
         displacement = math.hypot(x - self.start[0], y - self.start[1])
         self.max_displacement_m = max(self.max_displacement_m, displacement)
-        self.cells.add(position_label(x, y, self.width, self.height))
+        self.cells.add(coverage_cell(x, y))
         return moved
 
     @property
@@ -70,9 +74,9 @@ class EpisodeTrack:
         }
 
 
-def track_of(poses: Sequence[tuple[float, float]], collided: bool, width: float, height: float) -> EpisodeTrack:
+def track_of(poses: Sequence[tuple[float, float]], collided: bool) -> EpisodeTrack:
     """The track of a recorded trajectory (start pose first), as the environment computed it."""
-    track = EpisodeTrack(width, height, *poses[0])
+    track = EpisodeTrack(*poses[0])
     for i, (x, y) in enumerate(poses[1:], start=1):
         track.advance(x, y, collided and i == len(poses) - 1)
     return track

@@ -32,10 +32,10 @@ import numpy as np
 
 from navga3c.envs.metrics import EpisodeTrack
 from navga3c.envs.signals import (
-    NoveltyMemory,
     RewardConfig,
     depth_label,
     position_label,
+    progress_memory,
     reward_bounds,
     step_reward,
 )
@@ -130,9 +130,10 @@ class NavEnvBase(gym.Env, ABC):
         self.action_space = gym.spaces.Discrete(NUM_ACTIONS)
         self._nominal_step = FORWARD_SPEED * self.sim_config.control_period
         self._start_cells = self._clear_cells()
+        self._free = self.world.free_mask()
         self._map_picture: np.ndarray | None = None
-        self._novelty = NoveltyMemory.of(self.reward_config)
-        self._track = EpisodeTrack(self.world.width, self.world.height, 0.0, 0.0)
+        self._progress = progress_memory(self.reward_config)
+        self._track = EpisodeTrack(0.0, 0.0)
         self._last: Sensed | None = None
 
     # -- what a concrete environment provides ------------------------------------------------------
@@ -177,11 +178,12 @@ class NavEnvBase(gym.Env, ABC):
             self.world = self.maps.draw(self.np_random)
             self._load(self.world)
             self._start_cells, self._map_picture, self._episodes_on_map = self._clear_cells(), None, 0
+            self._free = self.world.free_mask()
         self._episodes_on_map += 1
         sensed = self._place(self._start_pose(options))
         x, y = float(sensed.pose[0]), float(sensed.pose[1])
-        self._track = EpisodeTrack(self.world.width, self.world.height, x, y)
-        self._novelty.reset(x, y)
+        self._track = EpisodeTrack(x, y)
+        self._progress.reset(x, y, self._free, self.world.cell_size)
         self._last = sensed
         return self._observation(sensed, 0.0, None), self._info(sensed)
 
@@ -207,7 +209,7 @@ class NavEnvBase(gym.Env, ABC):
         reward = step_reward(
             moved,
             self._nominal_step,
-            self._novelty.visit(x, y),
+            self._progress.visit(x, y),
             sensed.ranges,
             sensed.collided,
             self.sim_config.robot_radius,

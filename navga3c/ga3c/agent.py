@@ -35,8 +35,9 @@ def zero_state(robots: int) -> State:
 
 @dataclass
 class AgentSpec:
-    """What an agent process is to do: its key in the run, its seed (robot i: seed + i), the run's config
-    and the auxiliary tasks whose labels its rollouts carry."""
+    """What an agent process is to do: its key in the run, its seed (its sampler's and robots' streams are
+    spawned from it: :func:`robot_streams`), the run's config and the auxiliary tasks whose labels its
+    rollouts carry."""
 
     key: int
     seed: int
@@ -61,6 +62,11 @@ class AgentSpec:
             reward=config.reward,
             map_every=config.map_every,
         )
+
+
+def robot_streams(seed: int, robots: int) -> list[int]:
+    """Independent seeds, from one: the action sampler's first, then each robot's environment's."""
+    return [int(child.generate_state(1)[0]) for child in np.random.SeedSequence(seed).spawn(robots + 1)]
 
 
 def sample_actions(probs: np.ndarray, rng: np.random.Generator) -> np.ndarray:
@@ -171,8 +177,12 @@ class Agent:
         self, fleet: Fleet, seed: int, first: int, unroll: int, tasks: list[AuxTask], link: AgentTransport, stop: Any
     ) -> None:
         self.fleet, self.unroll, self.link, self.stop = fleet, unroll, link, stop
-        self.rng = np.random.default_rng(seed)
-        self.robots = [_Robot(env, first + i, seed + i, unroll, tasks) for i, env in enumerate(fleet.envs)]
+        sampler, *robot_seeds = robot_streams(seed, len(fleet.envs))
+        self.rng = np.random.default_rng(sampler)
+        self.robots = [
+            _Robot(env, first + i, robot_seed, unroll, tasks)
+            for i, (env, robot_seed) in enumerate(zip(fleet.envs, robot_seeds, strict=True))
+        ]
         self.state = zero_state(len(self.robots))
 
     def run(self) -> None:

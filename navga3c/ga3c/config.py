@@ -5,9 +5,16 @@ From the paper (§II-C): training batch 50; RMSProp without momentum, learning r
 default is 2 agent processes of 12 robots each, 1 predictor and 1 trainer, the fastest counts that
 ``navga3c bench train`` found (benchmarks/NOTES.md); ``--agents 3 --robots 1 --predictors 2 --trainers 2``
 gives the paper's. Not in the paper (our choices): unroll length 20, discount 0.99, entropy weight 0.001,
-value-loss weight 0.5, RMSProp decay 0.99 and ε 0.1 (GA3C's values, in PyTorch's RMSprop: see
-:mod:`navga3c.model.optim` for GA3C's own form), gradient-norm clip 40, image 84 × 84,
-control period 0.1 s and episode limit 2,000 steps, 40 m (env defaults). ``train_batch`` counts frames, as
+value-loss weight 0.5, log(π + ε) with ε 1e-6, PyTorch's RMSprop with decay 0.99 and ε 1e-5, losses
+averaged over the batch, gradient-norm clip 40, image 84 × 84, control period 0.1 s and episode limit
+2,000 steps, 40 m (env defaults).
+
+``--settings paper`` is GA3C's algorithm as the paper ran it: TensorFlow's RMSProp (decay 0.99, ε 0.1 inside
+the root: :mod:`navga3c.model.optim`) on losses summed over the batch, log(max(π, ε)) with ε 1e-6, no
+gradient clipping (GA3C's USE_GRAD_CLIP is off), lr 0.0005 and batches of at least 50 frames (the paper's).
+Where it departs from GA3C's Config.py, for settings the paper does not give: unroll 20 steps (GA3C: 5;
+two LSTMs need longer rollouts), entropy weight 0.001 (GA3C: 0.01), and rewards not clipped (GA3C clips to
+±1, which would halve the collision penalty). ``train_batch`` counts frames, as
 GA3C's TRAINING_MIN_BATCH_SIZE does: a trainer concatenates whole rollouts until it holds at least 50.
 ``reward`` holds the task's reward (:class:`navga3c.envs.signals.RewardConfig`), saved with the run.
 """
@@ -29,11 +36,11 @@ from navga3c.sim.scene import SimConfig
 # Named groups of learning settings; a run's config.yaml records the values, not the name.
 SETTINGS: dict[str, dict[str, Any]] = {
     "default": {},
-    # GA3C as the paper ran it: TensorFlow's RMSProp (ε inside the root, mean square from 1) on losses
-    # summed over the batch, lr 0.0005, batches of at least 50 frames.
+    # GA3C as the paper ran it (the module docstring says where it departs from GA3C's Config.py).
     "paper": {
         "optimizer": "ga3c-rmsprop",
-        "loss": {"reduction": "sum"},
+        "loss": {"reduction": "sum", "log_floor": "max"},
+        "grad_clip": None,
         "lr": 5e-4,
         "rmsprop_alpha": 0.99,
         "rmsprop_eps": 0.1,
@@ -101,7 +108,7 @@ class TrainConfig(BaseModel):
     lr: float = Field(5e-4, gt=0, description="learning rate")
     rmsprop_alpha: float = Field(0.99, gt=0, lt=1, description="RMSProp decay of the mean square")
     rmsprop_eps: float = Field(1e-5, gt=0, description="RMSProp ε (GA3C's 0.1 in the paper settings)")
-    grad_clip: float = Field(40.0, gt=0, description="largest gradient norm")
+    grad_clip: float | None = Field(40.0, gt=0, description="largest gradient norm (None: no clipping, as GA3C)")
 
     seed: int = Field(0, description="random seed")
     device: str = Field("cpu", description="torch device: cpu, cuda, cuda:1")
@@ -109,6 +116,9 @@ class TrainConfig(BaseModel):
     checkpoint_every: float = Field(300.0, gt=0, description="seconds between checkpoints")
     keep_checkpoints: int = Field(3, ge=1, description="checkpoints kept")
     log_every: float = Field(10.0, gt=0, description="seconds between TensorBoard points")
+    stall_seconds: float | None = Field(
+        300.0, gt=0, description="end the run (with a checkpoint) when no frame was trained for this long (None: never)"
+    )
 
     @field_validator("model")
     @classmethod

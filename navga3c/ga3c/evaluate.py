@@ -31,7 +31,7 @@ from navga3c.ga3c.run_folder import EVAL_FILE, RANDOM_POLICY_EVAL_FILE, RunFolde
 from navga3c.model.network import LSTMState, NavGA3CNet
 from navga3c.prediction_view import prediction_frame
 from navga3c.sim.maps import Map
-from navga3c.sim.procedural import TEST_SEEDS, generate
+from navga3c.sim.procedural import TEST_SEEDS, VALIDATION_SEEDS, generate
 from navga3c.sim.randomization import RandomizationConfig
 
 EVAL_ROBOTS = 10  # episodes driven at once, as one fleet
@@ -278,15 +278,18 @@ def read_trajectories(path: Path) -> list[list[tuple[float, float, float]]]:
 
 
 PROCEDURAL = "procedural"  # the map argument for held-out procedural maps: episode i on test map i
+VALIDATION = "validation"  # episode i on validation map i (seed 1000 + i): the maps choices are made on
+GENERATED_SETS = {PROCEDURAL: ("test", TEST_SEEDS), VALIDATION: ("validation", VALIDATION_SEEDS)}
 
 
 def map_blocks(map: str | Map, episodes: int) -> list[tuple[str | Map, int]]:
-    """The maps an evaluation drives and how many episodes on each: ``procedural`` is one episode on each of
-    the first ``episodes`` held-out test maps (seeds 0, 1, ...), any other map all episodes."""
-    if map == PROCEDURAL:
-        if episodes > len(TEST_SEEDS):
-            raise ValueError(f"--map procedural has {len(TEST_SEEDS)} test maps; asked for {episodes} episodes")
-        return [(generate(seed), 1) for seed in TEST_SEEDS[:episodes]]
+    """The maps an evaluation drives and how many episodes on each: ``procedural`` (``validation``) is one
+    episode on each of the first ``episodes`` test (validation) maps, any other map all episodes."""
+    if isinstance(map, str) and map in GENERATED_SETS:
+        name, seeds = GENERATED_SETS[map]
+        if episodes > len(seeds):
+            raise ValueError(f"--map {map} has {len(seeds)} {name} maps; asked for {episodes} episodes")
+        return [(generate(seed), 1) for seed in seeds[:episodes]]
     return [(map, episodes)]
 
 

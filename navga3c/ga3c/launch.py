@@ -29,6 +29,12 @@ class AgentHandle(Protocol):
     def join(self, timeout: float) -> bool:
         """Wait up to ``timeout`` for it to end; True if it has, else it is killed (it is ours)."""
 
+    def end(self) -> None:
+        """End a failed agent now (it is ours): its process, or its actor and the CPUs it holds, is gone."""
+
+    def problem(self) -> str | None:
+        """Why it cannot start (say, nowhere to place it for too long), or None."""
+
     def describe(self) -> str:
         """Who it is and how it ended, for the log."""
 
@@ -61,6 +67,12 @@ class ProcessHandle:
             self.process.join(timeout=timeout)
             return False
         return True
+
+    def end(self) -> None:
+        self.join(timeout=1.0)
+
+    def problem(self) -> str | None:
+        return None
 
     def describe(self) -> str:
         return f"agent {self.key} (pid {self.process.pid}) exited with code {self.process.exitcode}"

@@ -1,9 +1,12 @@
 """The GA3C server: wires agents, predictors and trainers around the shared model, supervises them,
 logs, checkpoints and stops cleanly (paper Fig. 2 and §II-C; GA3C's Server and ThreadDynamicAdjustment).
 
-Faults: an agent process that dies is reported and replaced while training goes on; SIGINT or SIGTERM
-stops every worker within seconds, writes a final checkpoint and leaves no process behind; a NaN loss
-stops the run with :class:`TrainingError` before the weights change, so the last checkpoint stays good.
+Faults: an agent process that dies (or whose loop fails) is reported, ended and replaced while training
+goes on; SIGINT or SIGTERM stops every worker within seconds, writes a final checkpoint and leaves no
+process behind; a NaN loss stops the run with :class:`TrainingError` before the weights change, so the
+last checkpoint stays good. A run that trains no frame for ``stall_seconds`` (the watchdog), or whose
+agent cannot be started (:meth:`AgentHandle.problem`), ends with a checkpoint and a :class:`TrainingError`
+that says what it last saw.
 """
 
 from __future__ import annotations
@@ -42,6 +45,11 @@ class TrainingError(RuntimeError):
     """Training cannot go on (a NaN loss, a crashed predictor or trainer); the message says why."""
 
 
+class Stalled(TrainingError):
+    """Training stopped making progress (no frames for too long, an agent that cannot start); the weights are
+    good, so the run ends with a checkpoint."""
+
+
 def resolve_device(name: str) -> torch.device:
     device = torch.device(name)
     if device.type == "cuda" and not torch.cuda.is_available():
@@ -75,6 +83,30 @@ class CountAdjuster:
         changed = copy.copy(counts)
         setattr(changed, kind, min(max(value, 1), MAX_COUNTS[kind]))
         return changed
+
+
+class Watchdog:
+    """Notices a run that trains nothing: no new frame for ``seconds`` (None: never)."""
+
+    def __init__(self, stats: Stats, seconds: float | None, now: float) -> None:
+        self.stats, self.seconds = stats, seconds
+        self._since, self._frames = now, stats.frames
+        self._predictions, self._rollouts = stats.predictions, stats.rollouts
+
+    def silence(self, now: float) -> str | None:
+        """What was seen since the last trained frame, once that is ``seconds`` ago; else None."""
+        stats = self.stats
+        if stats.frames != self._frames:
+            self._since, self._frames = now, stats.frames
+            self._predictions, self._rollouts = stats.predictions, stats.rollouts
+            return None
+        if self.seconds is None or now - self._since < self.seconds:
+            return None
+        return (
+            f"no frame trained for {now - self._since:.0f} s (stall_seconds {self.seconds:g}): "
+            f"{stats.predictions - self._predictions} predictions and {stats.rollouts - self._rollouts} "
+            f"rollouts taken by the trainers in that time, {stats.frames} frames trained in all"
+        )
 
 
 class GA3C:
@@ -132,7 +164,7 @@ class GA3C:
     def _start_agent(self) -> AgentHandle:
         key = self._next_key
         self._next_key += 1
-        seed = self.config.seed * 100_003 + key * self.config.robots_per_agent  # robot i: seed + i
+        seed = self.config.seed * 100_003 + key  # an agent's streams are spawned from it
         return self.launcher.start(AgentSpec(key, seed, self.config, self.tasks), self.link.connect(key))
 
     def _stop_agents(self, handles: list[AgentHandle]) -> None:
@@ -192,6 +224,7 @@ class GA3C:
 
     def _replace_agent(self, i: int, handle: AgentHandle, log: RunLog) -> None:
         log.console.print(f"[red]{handle.describe()}; starting a replacement[/red]")
+        handle.end()
         self.link.disconnect(handle.key)
         now = time.monotonic()
         self._restart_times = [t for t in self._restart_times if now - t < RESTART_WINDOW] + [now]
@@ -245,9 +278,13 @@ class GA3C:
             else {}
         )
         failed = True
+        stalled: Stalled | None = None
         try:
             self.set_counts(Counts(config.agents, config.predictors, config.trainers))
-            reason = self._supervise(log)
+            try:
+                reason = self._supervise(log)
+            except Stalled as error:
+                stalled, reason = error, f"stopped: {error}"
             failed = False
         finally:
             self._stop_agents(self.agents)
@@ -262,6 +299,8 @@ class GA3C:
             log.close()
             for s, handler in previous.items():
                 signal.signal(s, handler)
+        if stalled is not None:
+            raise stalled
         return reason
 
     def _supervise(self, log: RunLog) -> str:
@@ -272,6 +311,7 @@ class GA3C:
         started = time.monotonic()
         last_point = last_checkpoint = last_adjust = started
         adjust_frames = self.stats.frames
+        watchdog = Watchdog(self.stats, config.stall_seconds, started)
         while True:
             time.sleep(LOOP_SECONDS)
             for report in self.link.episodes():
@@ -284,6 +324,7 @@ class GA3C:
             if reason is not None:  # before replacing agents: a signal to the group may have ended them too
                 return reason
             self._replace_dead_agents(log)
+            self._check_progress(watchdog, now)
             if now - last_point >= config.log_every:
                 rates = self.stats.rates()
                 log.write_point(rates, self.stats.summary())
@@ -297,6 +338,17 @@ class GA3C:
                 self.set_counts(adjuster.next_counts(fps, self.counts))
                 log.console.print(f"dynamic adjustment: {fps:.0f} fps, now {self.counts}")
                 last_adjust, adjust_frames = now, self.stats.frames
+
+    def _check_progress(self, watchdog: Watchdog, now: float) -> None:
+        """Raise :class:`Stalled` when an agent cannot start or no frame was trained for too long."""
+        with self._workers_lock:
+            problems = [p for p in (handle.problem() for handle in self.agents) if p is not None]
+            alive = sum(handle.alive() for handle in self.agents)
+        if problems:
+            raise Stalled("; ".join(problems))
+        silence = watchdog.silence(now)
+        if silence is not None:
+            raise Stalled(f"{silence}; {alive} of {len(self.agents)} agents alive")
 
     def _stop_condition(self, elapsed: float) -> str | None:
         config = self.config

@@ -39,6 +39,7 @@ class Stats:
     def __init__(self, frames: int = 0, updates: int = 0, episodes: int = 0, seconds: float = 0.0) -> None:
         self._lock = threading.Lock()
         self.frames, self.updates, self.episodes, self.predictions = frames, updates, episodes, 0
+        self.rollouts = 0  # rollouts the trainers took, this sitting
         self.agent_restarts = 0  # agents (or their nodes) that died and were replaced, this sitting
         self.seconds_before = seconds  # wall-clock time of earlier sittings of a resumed run
         self.started = time.monotonic()
@@ -54,6 +55,10 @@ class Stats:
     def add_predictions(self, count: int) -> None:
         with self._lock:
             self.predictions += count
+
+    def add_rollout(self) -> None:
+        with self._lock:
+            self.rollouts += 1
 
     def add_update(self, frames: int, losses: dict[str, float], lag: float) -> None:
         with self._lock:

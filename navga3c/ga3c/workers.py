@@ -182,7 +182,8 @@ class Trainer(Worker):
     ) -> None:
         super().__init__(name, on_error)
         self.shared, self.link, self.stats = shared, link, stats
-        self.train_batch, self.grad_clip = config.train_batch, config.grad_clip
+        self.train_batch = config.train_batch
+        self.grad_clip = float("inf") if config.grad_clip is None else config.grad_clip  # inf: the norm, unclipped
         self.loss_config = config.loss
 
     def step(self) -> None:
@@ -193,6 +194,7 @@ class Trainer(Worker):
             if self.stop_event.is_set():
                 return
             if rollout is not None:
+                self.stats.add_rollout()
                 rollouts.append(rollout)
                 frames += len(rollout)
         batch = collate(rollouts, self.shared.device)

@@ -1,4 +1,5 @@
-"""A3C losses with GA3C's log(π + ε) and the supervised auxiliary cross-entropies scaled by β (paper §II-A).
+"""A3C losses with log π kept finite by ε (GA3C's log(max(π, ε)), or log(π + ε)) and the supervised
+auxiliary cross-entropies scaled by β (paper §II-A).
 
 All tensors are time-major (T, B); ``mask`` is 1 on real steps and 0 on the padding of short rollouts.
 Every term is a mean over real steps (``reduction="mean"``) or, as GA3C has it, a sum (``"sum"``); an
@@ -88,7 +89,8 @@ def navga3c_loss(
         estimate = gae_advantages(targets.rewards, values, targets.bootstrap, mask, config.gamma, config.gae_lambda)
         advantage = estimate + values - out.value
     probs = F.softmax(out.logits, dim=-1)
-    log_probs = torch.log(probs + config.log_epsilon)
+    floored = probs.clamp(min=config.log_epsilon) if config.log_floor == "max" else probs + config.log_epsilon
+    log_probs = torch.log(floored)
     chosen = log_probs.gather(-1, targets.actions.unsqueeze(-1)).squeeze(-1)
     reduction = config.reduction
     policy_loss = -_reduce(chosen * advantage.detach(), mask, reduction)

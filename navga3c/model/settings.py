@@ -21,5 +21,8 @@ class LossConfig(BaseModel):
     )
     entropy_beta: float = Field(0.001, ge=0, description="weight of the entropy bonus")
     value_weight: float = Field(0.5, ge=0, description="weight of the value loss")
-    log_epsilon: float = Field(1e-6, gt=0, description="ε of GA3C's log(π + ε)")
+    log_epsilon: float = Field(1e-6, gt=0, description="ε that keeps log π finite (see log_floor)")
+    log_floor: Literal["add", "max"] = Field(
+        "add", description="log(π + ε) (add), or GA3C's log(max(π, ε)) (max), in the policy and entropy terms"
+    )
     reduction: Literal["mean", "sum"] = Field("mean", description="each term averaged or summed (GA3C) over steps")

@@ -29,13 +29,15 @@ from nav_msgs.msg import Odometry
 from sensor_msgs.msg import Image, LaserScan, Range
 
 from navga3c.envs.nav_env import ACTIONS, FORWARD_SPEED, NUM_ACTIONS, observation
-from navga3c.envs.signals import NoveltyMemory, RewardConfig, step_reward
+from navga3c.envs.signals import RewardConfig, progress_memory, step_reward
 from navga3c.ros import RosError
 from navga3c.ros.env import contact
 from navga3c.ros.interface import Topics, image_array, odom_pose_velocity, scan_ranges, twist_msg
 from navga3c.ros.master import init_process_node
 from navga3c.ros.sync import SensorSync, lockstep_publisher
 from navga3c.sim.scene import SimConfig
+
+DRIVE_AREA_M = 60.0  # the coverage reward's ground around the start when no map is known (beyond: its edge)
 
 Policy = Callable[[dict[str, np.ndarray], Any], tuple[int, Any]]
 
@@ -131,8 +133,9 @@ class Driver:
             messages = self._act(0.0, 0.0, period)
             obs = self._observation(messages, 0.0, None)
             pose, _ = odom_pose_velocity(messages[t.odom])
-            novelty = NoveltyMemory.of(trained.reward)
-            novelty.reset(pose[0], pose[1])
+            progress = progress_memory(trained.reward)  # no map here: a square of ground around the start
+            ox, oy = pose[0] - DRIVE_AREA_M / 2, pose[1] - DRIVE_AREA_M / 2
+            progress.reset(pose[0] - ox, pose[1] - oy, np.ones((1, 1), bool), DRIVE_AREA_M)
             for _ in range(steps):
                 action, state = trained.policy(obs, state)
                 if not 0 <= int(action) < NUM_ACTIONS:
@@ -144,10 +147,10 @@ class Driver:
                 moved = math.hypot(pose[0] - before[0], pose[1] - before[1])
                 ranges = scan_ranges(messages[t.scan])
                 collided = contact(messages, t, ranges, self.sim.robot_radius)
-                new_ground = novelty.visit(pose[0], pose[1])
                 reward = step_reward(
-                    moved, nominal, new_ground, ranges, collided, self.sim.robot_radius, trained.reward
-                )
+                    moved, nominal, progress.visit(pose[0] - ox, pose[1] - oy), ranges, collided, self.sim.robot_radius,
+                    trained.reward,
+                )  # fmt: skip
                 rewards.append(reward)
                 distance += moved
                 obs = self._observation(messages, reward, action)

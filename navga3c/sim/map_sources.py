@@ -3,8 +3,8 @@
 :class:`MapSource` reads a map argument (``--map``, ``TrainConfig.map``):
 
 - a shipped map name or a map file: that map, always;
-- ``procedural``: procedural maps (:mod:`navga3c.sim.procedural`) of training seeds, 1000 and up, drawn
-  at random (the held-out test seeds 0–999 never are);
+- ``procedural``: procedural maps (:mod:`navga3c.sim.procedural`) of training seeds, 2000 and up, drawn
+  at random (the test seeds 0–999 and the validation seeds 1000–1999 never are);
 - a folder of ``.yaml`` maps, or a comma-separated list of maps: one of them at random.
 
 Every map of a folder or list is loaded when the source is made, so a bad file is one clear error before
@@ -18,10 +18,10 @@ from pathlib import Path
 import numpy as np
 
 from navga3c.sim.maps import Map, MapError, load_map
-from navga3c.sim.procedural import TEST_SEEDS, generate
+from navga3c.sim.procedural import VALIDATION_SEEDS, generate
 
 PROCEDURAL = "procedural"
-FIRST_TRAINING_SEED = TEST_SEEDS.stop  # 1000
+FIRST_TRAINING_SEED = VALIDATION_SEEDS.stop  # 2000: after the test and the validation seeds
 TRAINING_SEEDS = 10**9  # training draws seeds from FIRST_TRAINING_SEED to FIRST_TRAINING_SEED + TRAINING_SEEDS
 
 

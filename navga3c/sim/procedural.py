@@ -13,8 +13,9 @@ A map is carved out of solid wall along a random graph on a coarse lattice:
 
 The start is a random free cell whose eight neighbours are free, facing the longest free run. Every free
 cell is reachable from it (:func:`reachable`, checked for each map generated). The same seed and
-settings give the same map. Seeds 0–999 are kept for held-out test maps (:data:`TEST_SEEDS`); training
-draws its maps from seeds of 1000 on.
+settings give the same map. Seeds 0–999 are the held-out test maps (:data:`TEST_SEEDS`, used once, for
+the tables), 1000–1999 the validation maps (:data:`VALIDATION_SEEDS`, for every choice: best run,
+checkpoint, settings); training draws its maps from seeds of 2000 on, so the three sets are disjoint.
 """
 
 from __future__ import annotations
@@ -27,7 +28,8 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from navga3c.sim.maps import FREE, Map, MapError, parse_map
 
-TEST_SEEDS = range(0, 1000)  # held-out maps: never generated for training
+TEST_SEEDS = range(0, 1000)  # held-out test maps: never generated for training or for choosing
+VALIDATION_SEEDS = range(1000, 2000)  # maps to choose on: never generated for training
 CELL_SIZE = 0.4
 WALL_CELLS = 2  # the thinnest wall between two corridors
 PALETTE = "ABCDEFGHJKLMNPQRSTUWXYZ"  # wall characters (no '.', no start arrows)
