@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from procs import alive, own_descendants, wait_for
+from procs import alive, descendants, own_descendants, wait_for
 
 ray = pytest.importorskip("ray", reason="Ray is installed by scripts/setup.sh")
 from ray.cluster_utils import Cluster  # noqa: E402
@@ -23,6 +23,7 @@ from navga3c.cluster.connect import (  # noqa: E402
     SYSTEM_CONFIG,
     ClusterError,
     connect,
+    is_loopback,
     pin_node_address_to_loopback,
 )
 from navga3c.cluster.sweep import cluster_executor  # noqa: E402
@@ -76,6 +77,43 @@ def test_agents_train_on_worker_nodes_and_a_lost_node_is_replaced(cluster, tmp_p
     assert not thread.is_alive()
     assert (tmp_path / "run" / "checkpoints").is_dir() and (tmp_path / "run" / "episodes.csv").is_file()
     assert wait_for(lambda: not alive({pid for _, pid in placed}), 30), "every agent actor ended with the run"
+
+
+def test_an_agent_whose_loop_fails_is_ended_and_its_replacement_takes_its_cpus(cluster, tmp_path: Path):
+    """Two agents of 2 CPUs fill the two workers: the replacement can only start once the old actor is gone."""
+    config = TrainConfig(model="none", frames=10**9, time_limit=150, **SMALL)
+    transport, launcher = ray_agents(config.rollout_credits, agent_cpus=2)
+    ga3c = GA3C(config, tmp_path / "run", transport=transport, launcher=launcher)
+    thread = threading.Thread(target=ga3c.run)
+    thread.start()
+    try:
+        assert wait_for(lambda: ga3c.stats.updates >= 2, 90), "training started"
+        failing = ga3c.agents[0]
+        _, old_pid = failing.where()
+        # The agent loop's next reply is not a prediction: the loop raises inside its actor.
+        failing.actor.__ray_call__.remote(lambda actor: actor._end._replies.put("not a prediction"))
+        assert wait_for(lambda: ga3c.agent_restarts >= 1, 30), "the failure is seen and the agent replaced"
+        assert wait_for(lambda: not alive({old_pid}), 30), "the failed actor's process is ended"
+        frames = ga3c.stats.frames
+        assert wait_for(lambda: ga3c.stats.frames > frames + 200, 60), "frames keep rising"
+        assert all(agent.where()[1] != old_pid for agent in ga3c.agents), "the replacement runs on the freed CPUs"
+    finally:
+        ga3c.request_stop()
+        thread.join(timeout=60)
+    assert not thread.is_alive()
+
+
+def test_an_agent_that_no_node_can_take_ends_the_run_naming_what_it_waited_for(cluster, tmp_path: Path, monkeypatch):
+    from navga3c.cluster import agents
+    from navga3c.ga3c.server import Stalled
+
+    monkeypatch.setattr(agents, "PLACEMENT_SECONDS", 3.0)
+    config = TrainConfig(model="none", frames=10**9, **{**SMALL, "agents": 1})
+    transport, launcher = ray_agents(config.rollout_credits, agent_cpus=8)  # no node has 8 CPUs
+    with pytest.raises(
+        Stalled, match=r"waited 3 s for a node with \{'CPU': 8.0\} free; the cluster has \{'CPU': 4.0\} free"
+    ):
+        GA3C(config, tmp_path / "run", transport=transport, launcher=launcher).run()
 
 
 def test_a_sweep_of_four_runs_over_two_nodes_finishes_with_all_results(cluster, tmp_path: Path):
@@ -139,6 +177,59 @@ def test_an_address_where_no_cluster_answers_is_one_clear_error():
         capture_output=True, text=True, env={**os.environ, "NO_COLOR": "1"}, timeout=60,
     )  # fmt: skip
     assert result.returncode == 1 and "no Ray head node answers" in result.stderr
+
+
+def test_a_port_that_is_no_ray_head_is_one_clear_error_within_30_s():
+    import socket
+
+    with socket.socket() as server:
+        server.bind((LOOPBACK, 0))
+        server.listen(8)
+        address = f"{LOOPBACK}:{server.getsockname()[1]}"
+        began = time.monotonic()
+        result = subprocess.run(
+            [sys.executable, "-m", "navga3c", "train", "--ray", address, "--frames", "10"],
+            capture_output=True, text=True, env={**os.environ, "NO_COLOR": "1"}, timeout=90,
+        )  # fmt: skip
+    assert time.monotonic() - began < 30
+    assert (
+        result.returncode == 1
+        and f"error: --ray {address}: the server there did not let this driver join" in result.stderr
+    )
+
+
+def _train_command(tmp_path: Path, address: str) -> list[str]:
+    return [sys.executable, "-m", "navga3c", "train", "--ray", address, "--frames", "300", "--agents", "1",
+            "--robots", "2", "--image-size", "32", "--model", "none", "--run-dir", str(tmp_path / "run")]  # fmt: skip
+
+
+def test_a_head_on_loopback_is_joined_by_its_loopback_address(cluster, tmp_path: Path):
+    """Ray would rewrite 127.0.0.1 into the network address, where this head does not listen."""
+    assert cluster.address.startswith(f"{LOOPBACK}:")
+    result = subprocess.run(_train_command(tmp_path, cluster.address), capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0 and "frame budget of 300 reached" in result.stdout + result.stderr
+
+
+def test_ray_local_starts_its_own_cluster_beside_another_and_listens_on_loopback_only(cluster, tmp_path: Path):
+    import psutil
+
+    driver = subprocess.Popen(
+        _train_command(tmp_path, "local"), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True
+    )
+    listening: set[str] = set()
+    try:
+        while driver.poll() is None:
+            ours = descendants(driver.pid) | {driver.pid}
+            for conn in psutil.net_connections(kind="inet"):
+                if conn.status == psutil.CONN_LISTEN and conn.pid in ours:
+                    listening.add(conn.laddr.ip)
+            time.sleep(0.5)
+        output = driver.stdout.read()
+    finally:
+        if driver.poll() is None:
+            driver.kill()
+    assert driver.returncode == 0 and "frame budget of 300 reached" in output, output[-2000:]
+    assert listening and all(is_loopback(ip) for ip in listening), f"listening on {listening}"
 
 
 def test_an_agent_end_flushes_on_a_request_or_a_credit_wait_and_pickles_without_its_queues():

@@ -275,3 +275,33 @@ def test_the_training_benchmark_splits_the_servers_cpu_into_its_threads():
     parts = result["predictor_cpu_ms_per_frame"], result["trainer_cpu_ms_per_frame"]
     assert all(part > 0 for part in parts), result
     assert sum(parts) <= result["server_cpu_ms_per_frame"], "the threads are part of the server process"
+
+
+class _SilentLauncher:
+    """Agents that are real processes but never send anything: a run that can only stall."""
+
+    def __init__(self) -> None:
+        import multiprocessing as mp
+
+        from navga3c.ga3c.launch import ProcessHandle
+
+        self.ctx, self.handle = mp.get_context("spawn"), ProcessHandle
+
+    def start(self, spec, link):
+        stop = self.ctx.Event()
+        process = self.ctx.Process(target=time.sleep, args=(600,), daemon=True)
+        process.start()
+        return self.handle(spec.key, process, stop)
+
+
+def test_a_run_that_trains_nothing_ends_with_the_watchdog_message_and_a_checkpoint(tmp_path: Path):
+    from navga3c.ga3c.server import Stalled
+
+    config = TrainConfig(model="none", frames=10**9, stall_seconds=3, **SMALL)
+    before = own_descendants()
+    began = time.monotonic()
+    with pytest.raises(Stalled, match=r"no frame trained for 3 s .*0 predictions and 0 rollouts.*2 of 2 agents alive"):
+        GA3C(config, tmp_path / "run", launcher=_SilentLauncher()).run()
+    assert time.monotonic() - began < 3 + 10, "within the watchdog's time and the agents' stop"
+    assert Checkpoints(tmp_path / "run" / "checkpoints", 3).latest() is not None, "the run ends with a checkpoint"
+    assert wait_for(lambda: not alive(own_descendants() - before), 10), "its agents are gone"

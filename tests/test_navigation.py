@@ -8,7 +8,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from conftest import room_yaml
 
 from navga3c.envs.metrics import EpisodeTrack, is_success, summarize, track_of

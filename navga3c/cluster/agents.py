@@ -106,7 +106,8 @@ class RayAgentHandle:
         if ray.wait([self._placement], timeout=0)[0]:
             self._placement = None
             return None
-        free = {k: v for k, v in ray.available_resources().items() if not k.startswith("node:")}
+        available = ray.available_resources()
+        free = {name: available.get(name, 0.0) for name in self.resources}
         return (
             f"agent {self.key} (Ray actor {self.actor._actor_id.hex()[:12]}) waited {PLACEMENT_SECONDS:.0f} s for "
             f"a node with {self.resources} free; the cluster has {free} free"
@@ -136,7 +137,7 @@ class RayLauncher:
             num_cpus=self.agent_cpus, max_concurrency=4, max_restarts=0, name=f"navga3c-agent-{spec.key}"
         ).remote(spec, link)
         self.transport.attach(spec.key, actor)
-        return RayAgentHandle(spec.key, actor, self.transport, {"CPU": self.agent_cpus})
+        return RayAgentHandle(spec.key, actor, self.transport, {"CPU": float(self.agent_cpus)})
 
 
 def ray_agents(rollout_capacity: int, agent_cpus: float = 1.0) -> tuple[RayServerTransport, RayLauncher]:

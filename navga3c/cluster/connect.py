@@ -4,9 +4,7 @@ Loopback: Ray rewrites a loopback address (``127.0.0.1``, ``localhost``) into th
 address before it connects, and registers the driver under that address too, so a head that really
 listens on loopback (``Cluster(head_node_args={"node_ip_address": "127.0.0.1"})``) is never found and
 ``ray.init`` retries for minutes. :func:`connect` pins this process's node address to 127.0.0.1 whenever
-the cluster is on loopback (``local`` included, which then binds every port it opens to 127.0.0.1), joins a
-loopback head with this machine's Ray token where there is one (as ``ray.init()`` joins a cluster it finds
-on this machine by itself; ``RAY_AUTH_MODE`` overrides), and
+the cluster is on loopback (``local`` included, which then binds every port it opens to 127.0.0.1), and
 gives up on joining a running cluster after ``JOIN_SECONDS`` with one line naming the address wherever
 Ray would retry on (a port that is no Ray head's, a head that asks for a token).
 """
@@ -22,12 +20,11 @@ from typing import Any
 
 import ray
 from ray._private import ray_constants
-from ray._private.authentication.authentication_token_setup import maybe_enable_token_auth_if_token_available
 
 LOCAL = "local"
 LOOPBACK = "127.0.0.1"
 ANSWER_SECONDS = 5.0
-JOIN_SECONDS = 25.0
+JOIN_SECONDS = 20.0
 # Objects up to this size go back to their owner inside the task's reply instead of through the object
 # stores: an agent's observations (170 kB a tick at 8 robots) and its rollouts (up to 3.4 MB) then
 # take one message to the driver, not a store, a transfer between nodes and a read. A cluster started
@@ -98,8 +95,8 @@ def _init_within(seconds: float, given: str, **kwargs: Any) -> None:
         error = failure[0]
         why = " ".join(str(error).split())[:300]
         raise ClusterError(
-            f"--ray {given}: {type(error).__name__}: {why} (a head that asks for a token needs the same "
-            "RAY_AUTH_MODE and token here: docs/cluster.md)"
+            f"--ray {given}: {type(error).__name__}: {why} (a head that asks for a token needs "
+            "RAY_AUTH_MODE=token and its token here: docs/cluster.md)"
         ) from error
 
 
@@ -121,9 +118,8 @@ def connect(address: str) -> None:
     if address != "auto":
         host, port = _split(address)
         _check_answers(host, port, address)
-        if is_loopback(host):  # a head on this machine: joined as Ray joins one it finds by itself
+        if is_loopback(host):
             pin_node_address_to_loopback()
-            maybe_enable_token_auth_if_token_available(warn_if_disabled=False)
     _init_within(JOIN_SECONDS, address, address=address, configure_logging=False)
 
 
