@@ -14,7 +14,7 @@ import torch
 
 from navga3c.bench.train_bench import synthetic_rollout
 from navga3c.envs.nav_env import CorridorEnv, RobotFleet, SeparateRobots
-from navga3c.ga3c.agent import Agent
+from navga3c.ga3c.agent import Agent, robot_streams
 from navga3c.ga3c.config import TrainConfig
 from navga3c.ga3c.link import AgentLink, EpisodeReport, ServerLink
 from navga3c.ga3c.stats import Stats
@@ -159,3 +159,14 @@ def test_an_agent_killed_in_the_middle_of_a_message_leaves_the_others_talking():
     time.sleep(0.5)
     assert [r.steps for r in link.episodes()] == [3, 4, 5]
     link.close()
+
+
+def test_the_action_sampler_and_each_robot_draw_from_streams_of_their_own():
+    seeds = robot_streams(7, robots=3)
+    assert len(set(seeds)) == 4 and seeds == robot_streams(7, robots=3)
+    first_draws = [np.random.default_rng(seed).random() for seed in seeds]
+    assert len(set(first_draws)) == 4, "no two streams start alike"
+    env = CorridorEnv(image_size=16)
+    env.reset(seed=seeds[1])
+    assert env.np_random.random() != np.random.default_rng(seeds[0]).random(), "robot 0 is not the sampler"
+    env.close()

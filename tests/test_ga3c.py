@@ -231,6 +231,7 @@ def test_bad_config_values_are_refused():
 def test_reward_and_named_settings_are_part_of_the_saved_config(tmp_path: Path):
     config = TrainConfig(**merged(settings("paper"), {"reward": {"kind": "path"}}, {"reward": {"novelty_cell": 0.5}}))
     assert config.optimizer == "ga3c-rmsprop" and config.loss.reduction == "sum"
+    assert config.grad_clip is None and config.loss.log_floor == "max", "GA3C: no clipping, log(max(π, ε))"
     assert config.reward.kind == "path" and config.reward.novelty_cell == 0.5, "nested fields merge one by one"
     config.save(tmp_path / "config.yaml")
     assert TrainConfig.load(tmp_path / "config.yaml") == config

@@ -249,3 +249,16 @@ def test_summed_losses_are_the_mean_times_the_real_steps():
     _, summed = navga3c_loss(out, t, PRESETS["d2p"], LossConfig(reduction="sum"))
     for part in ("policy_loss", "value_loss", "entropy", "d2_loss", "p_loss", "total_loss"):
         assert summed[part] == pytest.approx(5 * mean[part], rel=1e-5), part
+
+
+def test_the_log_floor_is_log_pi_plus_eps_or_ga3cs_log_of_max_pi_eps():
+    torch.manual_seed(0)
+    net = NavGA3CNet(SIZE, SIZE, aux=PRESETS["none"])
+    out, _ = net(*inputs(), net.initial_state(B))
+    out.logits.data[0, 0] = torch.tensor([50.0] + [0.0] * 20)  # one policy with near-zero probabilities
+    _, add = navga3c_loss(out, targets(), PRESETS["none"], LossConfig(log_epsilon=1e-3))
+    _, floor = navga3c_loss(out, targets(), PRESETS["none"], LossConfig(log_epsilon=1e-3, log_floor="max"))
+    assert floor["entropy"] != pytest.approx(add["entropy"])
+    probs = torch.softmax(out.logits.detach(), -1)
+    entropy = -(probs * torch.log(probs.clamp(min=1e-3))).sum(-1).mean()
+    assert floor["entropy"] == pytest.approx(float(entropy), rel=1e-5)

@@ -89,3 +89,18 @@ def test_a_map_list_with_a_bad_file_is_one_clear_error_before_anything_starts(tm
         assert not (tmp_path / "run").exists()
     drawn = MapSource(f"corridor, {good / 'a.yaml'}").draw(np.random.default_rng(0))
     assert drawn.name in ("corridor", "procedural-1001")
+
+
+def test_training_validation_and_test_maps_are_disjoint_and_validation_maps_are_evaluated_one_each():
+    from navga3c.ga3c.evaluate import evaluate_baseline
+    from navga3c.sim.map_sources import FIRST_TRAINING_SEED
+    from navga3c.sim.procedural import TEST_SEEDS, VALIDATION_SEEDS
+
+    assert TEST_SEEDS.stop <= VALIDATION_SEEDS.start and VALIDATION_SEEDS.stop <= FIRST_TRAINING_SEED
+    source = MapSource("procedural")
+    drawn = {int(source.draw(np.random.default_rng(i)).name.split("-")[1]) for i in range(50)}
+    assert min(drawn) >= FIRST_TRAINING_SEED, "training never draws a test or validation map"
+    metrics = evaluate_baseline("spin", None, map="validation", episodes=2, random_start=True, max_steps=5)
+    assert [e["map"] for e in metrics["per_episode"]] == ["procedural-1000", "procedural-1001"]
+    with pytest.raises(ValueError, match="1000 validation maps"):
+        evaluate_baseline("spin", None, map="validation", episodes=1001)
