@@ -140,3 +140,15 @@ def test_study_compares_each_preset_with_navga3c_and_with_the_preset_before_it()
     assert verdicts["NavGA3C+D1D2P better than NavGA3C+D1D2, success"] == "contradicts"
     assert verdicts["NavGA3C+D1D2P better than NavGA3C+D1D2, collisions/km"] == "within the spread"
     assert "NavGA3C+D1D2P better than NavGA3C+D2, success" not in verdicts
+    assert "whose weights are kept: none (no run has validation results)" in table
+
+
+def test_the_kept_run_of_each_preset_is_chosen_on_validation_maps_alone():
+    from navga3c.experiments.generalization import chosen_runs
+
+    def row(preset, seed, validation, test):
+        return {"preset": preset, "seed": seed, "validation_success_rate": validation,
+                "validation_collisions_per_km": 10.0 - seed, "procedural_success_rate": test}  # fmt: skip
+
+    rows = [row("d2", 0, 0.4, 0.9), row("d2", 1, 0.6, 0.1), row("d2", 2, 0.6, 0.2), row("none", 0, None, 1.0)]
+    assert chosen_runs(rows, ("none", "d2")) == {"d2": "d2-s2"}, "validation success, then fewer collisions/km"

@@ -32,13 +32,14 @@ from navga3c.experiments.report import embed_generated
 from navga3c.experiments.runs import read_episodes, read_trained, write_study_rows
 from navga3c.experiments.sweep import RunExecutor, record_finished, run_folder, runs_at_budget, train_and_evaluate
 from navga3c.ga3c.config import merged
-from navga3c.ga3c.evaluate import PROCEDURAL, evaluate, evaluate_baseline
+from navga3c.ga3c.evaluate import PROCEDURAL, VALIDATION, evaluate, evaluate_baseline
 from navga3c.model.presets import PAPER_NAMES
 
 STUDY = "generalization"  # the study's rows in runs.csv
 SEED = 30_000
 RESULT_FILE = "generalization.json"
 GREEDY_RESULT_FILE = "generalization-greedy.json"
+VALIDATION_FILE = "validation.json"
 REFERENCE_BASELINES = ("wall-follower", "random")
 STUDY_SETTINGS: dict[str, Any] = {"map": PROCEDURAL, "random_start": True, "sim": {"randomize": {"enabled": True}}}
 # NavGA3C alone, with depth from the LSTM, with both depths, and with both depths and position.
@@ -64,10 +65,16 @@ class HeldOut:
     families: dict[str, int] = field(default_factory=lambda: {"maze": 10, "office": 10, PROCEDURAL: 20})
     max_steps: int = 1000
     greedy: bool = False
+    file: str | None = None  # where a run's results go (default: by ``greedy``)
 
     @property
     def result_file(self) -> str:
-        return GREEDY_RESULT_FILE if self.greedy else RESULT_FILE
+        return self.file or (GREEDY_RESULT_FILE if self.greedy else RESULT_FILE)
+
+
+# The maps choices are made on: 20 procedural validation maps (seeds 1000, 1001, ...), never trained on and
+# never in the held-out test set.
+VALIDATION_SET = HeldOut(families={VALIDATION: 20}, file=VALIDATION_FILE)
 
 
 def run_results(run_dir: Path, held_out: HeldOut) -> dict[str, dict[str, Any]]:
@@ -128,9 +135,23 @@ def generalization(run_dirs: list[Path], out: Path, held_out: HeldOut | None = N
 
 
 def held_out_evaluation(folder: Path, seed: int, held_out: HeldOut) -> None:
-    """Record a finished study run and evaluate it on the held-out set, once."""
+    """Record a finished study run and evaluate it on the validation maps and on the held-out set, once."""
     record_finished(folder)
+    run_results(folder, VALIDATION_SET)
     run_results(folder, held_out)
+
+
+def chosen_runs(rows: list[dict[str, Any]], presets: tuple[str, ...]) -> dict[str, str]:
+    """The run of each preset whose weights the study keeps, chosen on the validation maps alone: the highest
+    validation success, then the fewest collisions per km there. Runs without validation results are not
+    candidates."""
+    chosen = {}
+    for preset in presets:
+        candidates = [row for row in rows if row["preset"] == preset and row.get("validation_success_rate") is not None]
+        if candidates:
+            best = max(candidates, key=lambda r: (r["validation_success_rate"], -r["validation_collisions_per_km"]))
+            chosen[preset] = f"{preset}-s{best['seed']}"
+    return chosen
 
 
 def train_study(
@@ -174,6 +195,11 @@ def study_rows(root: Path, seeds: int, frames: int, presets: tuple[str, ...]) ->
                                "hours": trained.get("seconds", float("nan")) / 3600}  # fmt: skip
         for family, metrics in json.loads(path.read_text()).items():
             row |= {f"{family}_{key}": metrics[key] for key in STUDY_METRICS}
+        validation = folder / VALIDATION_FILE
+        for key in STUDY_METRICS:
+            row[f"validation_{key}"] = (
+                json.loads(validation.read_text())[VALIDATION][key] if validation.is_file() else None
+            )
         rows.append(row)
     return rows
 
@@ -231,6 +257,12 @@ def study_markdown(
     lines += ["", "Better: a higher success rate, fewer collisions per km. A comparison agrees when the difference "
               "of the means is more than two standard errors in the stated direction, contradicts when it is that "
               "far the other way; `within the spread` means the seeds cannot tell."]  # fmt: skip
+    chosen = chosen_runs(rows, presets)
+    kept = (
+        ", ".join(f"{PAPER_NAMES[p]}: `{run}`" for p, run in chosen.items()) or "none (no run has validation results)"
+    )
+    lines += ["", f"Chosen on the {VALIDATION_SET.families[VALIDATION]} validation maps (success, then fewer "
+              f"collisions per km there), the run of each preset whose weights are kept: {kept}."]  # fmt: skip
     return "\n".join(lines) + "\n"
 
 
@@ -245,7 +277,7 @@ def summarize_study(
     held_out = held_out or HeldOut()
     rows = study_rows(root, seeds, frames, presets)
     baselines = {name: baseline_results(name, root, held_out) for name in REFERENCE_BASELINES}
-    columns = [f"{family}_{key}" for family in held_out.families for key in STUDY_METRICS]
+    columns = [f"{family}_{key}" for family in (*held_out.families, "validation") for key in STUDY_METRICS]
     write_study_rows(out / "runs.csv", STUDY, rows, ("preset", "seed", "frames", "episodes", "hours", *columns))
     table = out / "generalization-study.md"
     table.write_text(study_markdown(rows, presets, baselines, held_out, frames))
