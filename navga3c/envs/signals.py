@@ -22,7 +22,10 @@ and the ROS environment compute identical rewards and labels from what they sens
     corridor (0.08 a step in a 1.2 m one); a second pass along the same stretch in a lane 0.3 m (the
     robot's width) beside the first is paid only for the strip of floor the first left uncovered;
     weaving, circling, dithering or shuttling are paid only for the floor they add; a robot that spins on
-    the spot earns nothing. ``novelty`` is the earlier cell rule (a cell of a ``novelty_cell`` metre grid
+    the spot earns nothing. Floor the disc left more than ``coverage_memory`` steps ago (1,000: 20 m of
+    driving) is new again, so a robot that has covered its map earns again by driving on round it (a
+    second lap of the default corridor), while going back and forth pays again only over a stretch
+    longer than half that, 10 m. ``novelty`` is the earlier cell rule (a cell of a ``novelty_cell`` metre grid
     pays for ``novelty_fresh`` steps from the step the robot enters it; it pays again for each lane of a
     corridor several cells wide), kept for the runs trained with it. ``path`` pays every full step driven
     wherever it goes (the first reward: it pays a spinning robot as much as one that drives the
@@ -61,6 +64,9 @@ class RewardConfig(BaseModel):
     )
     coverage_radius: float = Field(0.75, gt=0, description="coverage: radius (m) of the disc a position covers")
     coverage_resolution: float = Field(0.025, gt=0, description="coverage: side (m) of the raster the discs are on")
+    coverage_memory: int = Field(
+        1000, ge=0, description="coverage: steps after which floor the robot's disc left is new again (0: never)"
+    )
     novelty_cell: float = Field(0.4, gt=0, description="novelty: side of the grid cells in metres")
     novelty_fresh: int = Field(30, ge=1, description="novelty: steps a cell pays from the step the robot enters it")
     novelty_memory: int = Field(0, ge=0, description="novelty: steps away after which a cell is new again (0: never)")
@@ -126,17 +132,21 @@ class EveryStep:
 
 class CoverageMemory:
     """The floor an episode has covered: the free part of the union of discs of ``radius`` around its
-    positions, on a raster of ``resolution`` metres over the map (walls count as covered from the start,
-    so ground in or behind a wall is never new)."""
+    positions, on a raster of ``resolution`` metres over the map, with the step each raster cell was last
+    covered. Walls are never floor, so ground in or behind a wall is never new; floor last covered more
+    than ``memory`` steps ago is new again (0: never)."""
 
-    def __init__(self, radius: float, resolution: float) -> None:
-        self.radius, self.resolution = radius, resolution
+    NEVER, WALL = -(2**30), 2**30  # the last-covered step of floor not covered yet, and of walls
+
+    def __init__(self, radius: float, resolution: float, memory: int = 0) -> None:
+        self.radius, self.resolution, self.memory = radius, resolution, memory
         self._reach = math.ceil(radius / resolution) + 1  # raster cells from the centre to past the disc's edge
         self._offsets = np.arange(-self._reach, self._reach + 1)
         self._floor = np.zeros((0, 0), bool)  # the map's free floor on the raster, a wall margin around it
         self._floor_key: tuple[bytes, tuple[int, ...], float] | None = None
-        self._covered = np.zeros((0, 0), bool)
+        self._covered = np.zeros((0, 0), np.int32)  # the step each raster cell was last covered
         self._last = (0.0, 0.0)
+        self._step = 0
 
     def _rasterise(self, free: np.ndarray, cell_size: float) -> None:
         key = (np.packbits(free).tobytes(), free.shape, cell_size)
@@ -154,9 +164,10 @@ class CoverageMemory:
 
     def reset(self, x: float, y: float, free: np.ndarray, cell_size: float) -> None:
         self._rasterise(free, cell_size)
-        self._covered = ~self._floor
+        self._covered = np.where(self._floor, self.NEVER, self.WALL).astype(np.int32)
+        self._step = 0
         window, disc, _ = self._discs(x, y, x, y)
-        window[disc] = True
+        window[disc & (window != self.WALL)] = 0
         self._last = (x, y)
 
     def _discs(self, x: float, y: float, px: float, py: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -174,14 +185,17 @@ class CoverageMemory:
 
     def visit(self, x: float, y: float) -> float:
         """Cover the disc at (x, y); the share of the ground the disc swept since the last position that is
-        floor no earlier position covered (1 in the open, the corridor's width / (2 × radius) in a corridor)."""
+        new floor (1 in the open, the corridor's width / (2 × radius) in a corridor)."""
+        self._step += 1
         window, disc, before = self._discs(x, y, *self._last)
         self._last = (x, y)
         swept = disc & ~before
         total = int(swept.sum())
-        new = int((swept & ~window).sum())
-        window[disc] = True
-        return new / total if total else 0.0
+        floor = window != self.WALL
+        new = window == self.NEVER if not self.memory else (self._step - window > self.memory) & floor
+        paid = int((swept & new).sum())
+        window[disc & floor] = self._step
+        return paid / total if total else 0.0
 
 
 class NoveltyMemory:
@@ -215,7 +229,7 @@ class NoveltyMemory:
 def progress_memory(config: RewardConfig) -> ProgressMemory:
     """The memory the progress term of ``config`` needs."""
     if config.kind == "coverage":
-        return CoverageMemory(config.coverage_radius, config.coverage_resolution)
+        return CoverageMemory(config.coverage_radius, config.coverage_resolution, config.coverage_memory)
     if config.kind == "novelty":
         return NoveltyMemory(config.novelty_cell, config.novelty_fresh, config.novelty_memory)
     return EveryStep()
