@@ -127,6 +127,20 @@ def test_coverage_pays_new_floor_in_full_in_the_open_and_by_its_width_in_a_corri
     assert [memory.visit(3.0, 11.4 + d) for d in (0.1, 0.2, 0.0)] == [0, 0, 0], "another lane, into the wall: nothing"
 
 
+def test_floor_left_longer_than_the_memory_is_new_again():
+    open_floor = np.ones((50, 50), bool)
+    xs = [5.0 + 0.02 * k for k in range(1, 101)]
+    back = {}
+    for steps in (0, 150):
+        memory = CoverageMemory(radius=0.75, resolution=0.025, memory=steps)
+        memory.reset(5.0, 5.0, open_floor, 0.4)
+        assert sum(memory.visit(x, 5.0) for x in xs) == pytest.approx(100)
+        assert sum(memory.visit(xs[-1], 5.0) for _ in range(300)) == 0, "standing still sweeps nothing"
+        back[steps] = [memory.visit(x, 5.0) for x in xs[-2::-1]]
+    assert sum(back[0]) == 0, "without a memory, covered floor is never new again"
+    assert np.allclose(back[150], 1.0), "floor left over 150 steps ago is all new again"
+
+
 def test_coverage_reward_in_the_environment(room_map: Path):
     env = CorridorEnv(room_map, image_size=16, max_steps=400)
     env.reset(seed=0, options={"pose": (6.1, 6.1, 0.0)})
