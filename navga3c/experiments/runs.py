@@ -1,9 +1,10 @@
-"""Reading run folders: episode logs, finished budgets and eval results."""
+"""Reading run folders: episode logs, finished budgets and eval results; compressing a kept run's trajectories."""
 
 from __future__ import annotations
 
 import csv
 import json
+import lzma
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -112,3 +113,18 @@ def write_study_rows(csv_path: Path, study: str, rows: list[dict], empty_fields:
 def read_eval(run_dir: Path, name: str = EVAL_FILE) -> dict | None:
     path = run_dir / name
     return json.loads(path.read_text()) if path.is_file() else None
+
+
+def compress_trajectories(folder: Path) -> list[Path]:
+    """Replace each per-step trajectories CSV of a run folder by its xz-compressed copy (``.csv.xz``, about a
+    third of the size; :func:`navga3c.ga3c.evaluate.read_trajectories` reads both), as a run kept in git
+    holds them (docs/architecture.md, "What the repository keeps"). Returns the compressed files."""
+    written = []
+    for plain in sorted(folder.glob("*-trajectories.csv")):
+        packed = plain.with_name(plain.name + ".xz")
+        with lzma.open(packed.with_name(packed.name + ".part"), "wb", preset=6) as out:
+            out.write(plain.read_bytes())
+        packed.with_name(packed.name + ".part").replace(packed)
+        plain.unlink()
+        written.append(packed)
+    return written

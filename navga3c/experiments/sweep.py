@@ -12,7 +12,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from navga3c.experiments.runs import read_trained, trained_frames, write_trained
+from navga3c.experiments.runs import compress_trajectories, read_trained, trained_frames, write_trained
 from navga3c.ga3c.checkpoint import load_checkpoint
 from navga3c.ga3c.config import TrainConfig, merged
 from navga3c.ga3c.run_folder import RunFolder
@@ -87,6 +87,7 @@ def train_and_evaluate(
         return finished, False
     for folder, seed in runs_at_budget(root, seeds, frames, presets):
         evaluation(folder, seed)
+        compress_trajectories(folder)
     return finished, True
 
 

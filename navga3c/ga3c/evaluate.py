@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import csv
 import json
+import lzma
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -267,9 +268,10 @@ def write_trajectories(path: Path, results: list[dict[str, Any]]) -> None:
 
 
 def read_trajectories(path: Path) -> list[list[tuple[float, float, float]]]:
-    """The poses of each episode of a trajectories CSV."""
+    """The poses of each episode of a trajectories CSV, plain or xz-compressed (``.csv.xz``, as kept runs
+    hold them in git)."""
     episodes: list[list[tuple[float, float, float]]] = []
-    with path.open() as f:
+    with lzma.open(path, "rt", newline="") if path.suffix == ".xz" else path.open(newline="") as f:
         for row in csv.DictReader(f):
             if int(row["episode"]) == len(episodes):
                 episodes.append([])
