@@ -36,7 +36,7 @@ def _fit(image: np.ndarray, side: int) -> Image.Image:
     picture = Image.fromarray(image)
     scale = side / max(picture.size)
     size = (max(1, round(picture.width * scale)), max(1, round(picture.height * scale)))
-    return picture.resize(size, Image.NEAREST)
+    return picture.resize(size, Image.Resampling.NEAREST)
 
 
 def prediction_frame(

@@ -32,10 +32,11 @@ def show(map_name: str, out_dir: Path, image_size: int = 84) -> list[Path]:
     obs, info = env.reset(seed=0)
     depth, label, top = env.last_depth, info["depth_label"], env.render()
     env.close()
+    assert depth is not None and top is not None, "reset gives a depth image and rgb_array renders"
     scale = max(1, 336 // image_size)
     paths = [out_dir / name for name in ("topdown.png", "camera.png", "depth.png", "depth_label.png", "overview.png")]
     Image.fromarray(top).save(paths[0])
-    Image.fromarray(obs["rgb"]).resize((image_size * scale,) * 2, Image.NEAREST).save(paths[1])
+    Image.fromarray(obs["rgb"]).resize((image_size * scale,) * 2, Image.Resampling.NEAREST).save(paths[1])
 
     fig, ax = plt.subplots(figsize=(4, 3.4))
     im = ax.imshow(depth, cmap="viridis")
@@ -78,5 +79,5 @@ def show_randomized(map_name: str, out: Path, views: int = 8, image_size: int = 
     rows = [np.concatenate(images[i : i + columns], axis=1) for i in range(0, views - views % columns, columns)]
     picture = Image.fromarray(np.concatenate(rows, axis=0))
     out.parent.mkdir(parents=True, exist_ok=True)
-    picture.resize((picture.width * 2, picture.height * 2), Image.NEAREST).save(out)
+    picture.resize((picture.width * 2, picture.height * 2), Image.Resampling.NEAREST).save(out)
     return out

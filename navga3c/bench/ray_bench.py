@@ -33,7 +33,7 @@ SAMPLE_SECONDS = 1.0
 
 
 def local_cluster(cpus_per_worker: int) -> Cluster:
-    node = {"object_store_memory": NODE_OBJECT_STORE, "node_ip_address": LOOPBACK}
+    node: dict[str, Any] = {"object_store_memory": NODE_OBJECT_STORE, "node_ip_address": LOOPBACK}
     head = {**node, "num_cpus": 0, "include_dashboard": False, "_system_config": SYSTEM_CONFIG}
     cluster = Cluster(initialize_head=True, head_node_args=head)
     for _ in range(2):

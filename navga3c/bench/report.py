@@ -41,8 +41,8 @@ def report(title: str, rows: list[dict[str, Any]], summary: dict[str, Any], json
     for key, value in summary.items():
         console.print(f"{key}: {value:.3f}" if isinstance(value, float) else f"{key}: {value}")
     if json_path is not None:
-        result = {"benchmark": title, "time": time.strftime("%Y-%m-%dT%H:%M:%S"), "machine": machine()}
-        result.update(summary=summary, rows=rows)
+        result = {"benchmark": title, "time": time.strftime("%Y-%m-%dT%H:%M:%S"), "machine": machine(),
+                  "summary": summary, "rows": rows}  # fmt: skip
         json_path.parent.mkdir(parents=True, exist_ok=True)
         json_path.write_text(json.dumps(result, indent=2))
         console.print(f"wrote {json_path}")

@@ -9,6 +9,7 @@ The bar: ROS steps/s at least half the embedded ones.
 from __future__ import annotations
 
 import os
+from collections.abc import Callable
 from functools import partial
 from pathlib import Path
 from typing import Any
@@ -53,8 +54,11 @@ def bench_ros(
     whether it had.
     """
     load = os.getloadavg()[0]
-    embedded = parallel_step_times([partial(make_registered_env, DEFAULT_ENV_ID, image_size)] * processes, seconds)
-    over_ros = [partial(make_ros_env, image_size, robot_base_port(i, base_port)) for i in range(processes)]
+    embedded_envs: list[Callable[[], Any]] = [partial(make_registered_env, DEFAULT_ENV_ID, image_size)] * processes
+    embedded = parallel_step_times(embedded_envs, seconds)
+    over_ros: list[Callable[[], Any]] = [
+        partial(make_ros_env, image_size, robot_base_port(i, base_port)) for i in range(processes)
+    ]
     ros = parallel_step_times(over_ros, seconds)
     ratio = ros.steps_per_s / embedded.steps_per_s
     summary = {

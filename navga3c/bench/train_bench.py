@@ -23,9 +23,9 @@ import sys
 import tempfile
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 import torch
@@ -33,7 +33,7 @@ import torch
 from navga3c.bench.env_bench import parallel_fleet_steps_per_second
 from navga3c.ga3c.config import TrainConfig
 from navga3c.ga3c.launch import AgentLauncher
-from navga3c.ga3c.link import Rollout, ServerLink, ServerTransport
+from navga3c.ga3c.link import Rollout, ServerLink, ServerTransport, State
 from navga3c.ga3c.server import GA3C
 from navga3c.ga3c.stats import Stats
 from navga3c.ga3c.workers import SharedModel, Trainer, collate
@@ -73,7 +73,9 @@ def synthetic_rollout(size: int, t: int, rng: np.random.Generator) -> Rollout:
         rewards=rng.random(t).astype(np.float32),
         labels={task.name: rng.integers(0, task.classes, (t, task.cells)) for task in AUX_TASKS.values()},
         versions=np.zeros(t, np.int64),
-        initial_state=tuple(np.zeros(n, np.float32) for n in (LSTM1_SIZE, LSTM1_SIZE, LSTM2_SIZE, LSTM2_SIZE)),
+        initial_state=cast(
+            State, tuple(np.zeros(n, np.float32) for n in (LSTM1_SIZE, LSTM1_SIZE, LSTM2_SIZE, LSTM2_SIZE))
+        ),
         bootstrap=0.0,
     )
 
@@ -110,7 +112,7 @@ def _processes(pids: list[int]) -> list[Path]:
     return [Path(f"/proc/{pid}/stat") for pid in pids]
 
 
-def _threads(workers: list[threading.Thread]) -> list[Path]:
+def _threads(workers: Sequence[threading.Thread]) -> list[Path]:
     """The stat files of threads of this process."""
     return [Path(f"/proc/{os.getpid()}/task/{worker.native_id}/stat") for worker in workers]
 

@@ -22,7 +22,7 @@ import ray
 
 from navga3c.cluster.transport import Message, RayAgentEnd, RayServerTransport
 from navga3c.ga3c.agent import AgentSpec, drive
-from navga3c.ga3c.link import Prediction
+from navga3c.ga3c.link import AgentTransport, Prediction
 
 STOP_SECONDS = 5.0
 PLACEMENT_SECONDS = 120.0  # an agent actor not placed on a node by then ends the run
@@ -132,7 +132,9 @@ class RayLauncher:
     def __init__(self, transport: RayServerTransport, agent_cpus: float = 1.0) -> None:
         self.transport, self.agent_cpus = transport, agent_cpus
 
-    def start(self, spec: AgentSpec, link: RayAgentEnd) -> RayAgentHandle:
+    def start(self, spec: AgentSpec, link: AgentTransport) -> RayAgentHandle:
+        if not isinstance(link, RayAgentEnd):
+            raise TypeError(f"Ray agents talk through RayServerTransport's ends, not {type(link).__name__}")
         actor = RemoteAgent.options(
             num_cpus=self.agent_cpus, max_concurrency=4, max_restarts=0, name=f"navga3c-agent-{spec.key}"
         ).remote(spec, link)

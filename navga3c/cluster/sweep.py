@@ -61,8 +61,8 @@ def cluster_executor(cpus_per_run: float | None = None) -> RunExecutor:
         tasks = {}
         for run in planned:
             cpus = cpus_per_run if cpus_per_run is not None else run.config.agents + 1
-            task = train_remotely.options(num_cpus=cpus, name=f"navga3c-{run.folder.name}")
-            tasks[task.remote(run, pack(run.folder))] = run
+            placed = train_remotely.options(num_cpus=cpus, name=f"navga3c-{run.folder.name}")
+            tasks[placed.remote(run, pack(run.folder))] = run
             print(f"{run.name}: queued on the cluster ({cpus:g} CPUs)")
         finished = 0
         try:

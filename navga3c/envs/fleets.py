@@ -13,7 +13,7 @@ registered by ``import navga3c``.
 from __future__ import annotations
 
 import importlib
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any, Protocol
 
 import gymnasium as gym
@@ -22,7 +22,9 @@ from navga3c.envs.nav_env import RobotFleet, StepResult
 
 
 class Fleet(Protocol):
-    envs: list[gym.Env]
+    @property
+    def envs(self) -> Sequence[gym.Env]:
+        """Robot i's own environment (reset it there)."""
 
     def step(self, actions: list[int]) -> list[StepResult]: ...
 

@@ -251,7 +251,8 @@ class NavEnvBase(gym.Env, ABC):
             return None
         if self._map_picture is None:
             self._map_picture = map_image(self.world)
-        pose = tuple(float(v) for v in self._last.pose)
+        x, y, yaw = (float(v) for v in self._last.pose)
+        pose = (x, y, yaw)
         return draw_topdown(
             self.world, self._map_picture, self._track.points, pose, self.sim_config.robot_radius, predicted_cell
         )
@@ -271,7 +272,7 @@ class CorridorEnv(NavEnvBase):
         **kwargs: Any,
     ) -> None:
         super().__init__(map, **kwargs)
-        self.sim = Simulator(self.world, self.sim_config, tiles=tiles, share=share.sim if share else None)
+        self.sim: Simulator = Simulator(self.world, self.sim_config, tiles=tiles, share=share.sim if share else None)
         self._randomizer = self._new_randomizer()
 
     def _new_randomizer(self) -> Randomizer | None:
@@ -347,7 +348,11 @@ class SeparateRobots:
         self.envs = envs
 
     def step(self, actions: list[int]) -> list[StepResult]:
-        return [env.step(a) for env, a in zip(self.envs, actions, strict=True)]
+        results = []
+        for env, action in zip(self.envs, actions, strict=True):
+            obs, reward, terminated, truncated, info = env.step(action)
+            results.append((obs, float(reward), terminated, truncated, info))
+        return results
 
     def close(self) -> None:
         for env in self.envs:

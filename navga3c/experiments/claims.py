@@ -150,7 +150,8 @@ def write_claims(rows: list[dict[str, Any]], path: Path) -> None:
                 verdicts.append("not yet run")
                 cells.append([name, "–", "–", "–", "not yet run"])
                 continue
-            cells.append([name, *compared(*values, comparison.kind)])
+            first_values, second_values = values
+            cells.append([name, *compared(first_values, second_values, comparison.kind)])
             verdicts.append(cells[-1][-1])
         for i, cell in enumerate(cells):
             first = f"{claim.text} — {_summary(verdicts)}" if i == 0 else ""

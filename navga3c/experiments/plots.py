@@ -179,15 +179,15 @@ def plot_study(
         for i, bar in enumerate(bars):
             x = np.arange(len(families)) + (i - (len(bars) - 1) / 2) * width
             if bar in baselines:
-                values = [baselines[bar][family][key] for family in families]
-                ax.bar(x, values, width, color=str(0.55 + 0.2 * (i - len(present))), label=f"baseline: {bar}")
+                heights = [baselines[bar][family][key] for family in families]
+                ax.bar(x, heights, width, color=str(0.55 + 0.2 * (i - len(present))), label=f"baseline: {bar}")
                 continue
             seeds = [np.array([r[f"{f}_{key}"] for r in rows if r["preset"] == bar], dtype=float) for f in families]
             spread = [v.std(ddof=1) if len(v) > 1 else 0.0 for v in seeds]
             label = f"{PAPER_NAMES[bar]} (n={len(seeds[0])})"
             ax.bar(x, [v.mean() for v in seeds], width, yerr=spread, capsize=3, label=label)
-            for xi, values in zip(x, seeds, strict=True):
-                ax.plot(np.full(len(values), xi), values, "k.", ms=4, alpha=0.7)
+            for xi, seed_values in zip(x, seeds, strict=True):
+                ax.plot(np.full(len(seed_values), xi), seed_values, "k.", ms=4, alpha=0.7)
         ax.set_xticks(np.arange(len(families)), families)
         ax.set_ylabel(title)
         ax.grid(alpha=0.3, axis="y")

@@ -4,7 +4,12 @@
 from __future__ import annotations
 
 import re
+from functools import partial
 from pathlib import Path
+
+
+def _between_markers(body: str, match: re.Match[str]) -> str:
+    return match.group(1) + body + match.group(2)
 
 
 def embed_generated(document: Path, sections: dict[str, Path]) -> list[str]:
@@ -16,7 +21,7 @@ def embed_generated(document: Path, sections: dict[str, Path]) -> list[str]:
         pattern = re.compile(rf"(<!-- generated: {re.escape(name)} -->\n).*?(<!-- end: {re.escape(name)} -->)", re.S)
         if pattern.search(text):
             body = source.read_text()
-            text = pattern.sub(lambda m, body=body: m.group(1) + body + m.group(2), text)
+            text = pattern.sub(partial(_between_markers, body), text)
             replaced.append(name)
     document.write_text(text)
     return replaced

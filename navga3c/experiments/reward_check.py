@@ -39,12 +39,17 @@ def reward_check(
     the exploits' ratios per reward."""
     rows = []
     for name in BASELINES:
-        options = {"map": map, "episodes": episodes, "random_start": random_start, "seed": seed}
-        drives = {kind: evaluate_baseline(name, None, reward=RewardConfig(kind=kind), **options) for kind in KINDS}
+        drives = {
+            kind: evaluate_baseline(name, None, map, episodes, random_start, seed, reward=RewardConfig(kind=kind))
+            for kind in KINDS
+        }
         rows.append({"policy": name, **_row(drives)})
     for run_dir in run_dirs:
-        options = {"map": map, "random_start": random_start, "seed": seed, "write": False}
-        drives = {kind: evaluate(run_dir, episodes, reward=RewardConfig(kind=kind), **options) for kind in KINDS}
+        drives = {
+            kind: evaluate(run_dir, episodes, random_start=random_start, seed=seed, write=False, map=map,
+                           reward=RewardConfig(kind=kind))
+            for kind in KINDS
+        }  # fmt: skip
         rows.append({**_row(drives), "policy": f"trained {drives[KINDS[0]]['model']} ({run_dir.name})"})
     reference = next(row for row in rows if row["policy"] == REFERENCE)
     exploits = {kind: exploit_rows(RewardConfig(kind=kind), reference[f"{kind}_return"]) for kind in KINDS}

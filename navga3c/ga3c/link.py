@@ -18,7 +18,7 @@ import time
 from dataclasses import dataclass
 from multiprocessing.connection import Connection, wait
 from multiprocessing.context import SpawnContext
-from typing import Any, Protocol
+from typing import Any, Protocol, cast
 
 import numpy as np
 
@@ -217,7 +217,11 @@ class Inbox:
         self._episodes: queue.Queue[EpisodeReport] = queue.Queue()
 
     def sort(self, kind: str, payload: Any) -> None:
-        {REQUEST: self._requests, ROLLOUT: self._rollouts, EPISODE: self._episodes}[kind].put(payload)
+        """Route one message from an agent to the queue of whoever takes it."""
+        destinations: dict[str, queue.Queue[Any]] = {
+            REQUEST: self._requests, ROLLOUT: self._rollouts, EPISODE: self._episodes
+        }  # fmt: skip
+        destinations[kind].put(payload)
 
     def requests(self, max_batch: int, timeout: float) -> list[tuple[int, Observation, State]]:
         """Wait up to ``timeout`` for one request, then take whatever else is queued, up to ``max_batch`` requests."""
@@ -306,14 +310,15 @@ class ServerLink(Inbox):
             if not keys:
                 self._closed.wait(POLL_SECONDS)
                 continue
-            for inbox in wait(list(keys), timeout=POLL_SECONDS):
+            ready = cast(list[Connection], wait(list(keys), timeout=POLL_SECONDS))  # wait() returns what it was given
+            for inbox in ready:
                 try:
-                    kind, payload = inbox.recv()  # type: ignore[union-attr]
+                    kind, payload = inbox.recv()
                 except (EOFError, OSError):  # the agent died, perhaps in the middle of a message
                     with self._lock:
                         if self._inboxes.get(keys[inbox]) is inbox:
                             del self._inboxes[keys[inbox]]
-                    inbox.close()  # type: ignore[union-attr]
+                    inbox.close()
                     continue
                 self.sort(kind, payload)
 

@@ -18,12 +18,13 @@ from __future__ import annotations
 import threading
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 import torch
 
 from navga3c.ga3c.config import TrainConfig
-from navga3c.ga3c.link import OBSERVATION_KEYS, Prediction, Rollout, ServerLink
+from navga3c.ga3c.link import OBSERVATION_KEYS, Prediction, Rollout, ServerTransport, State
 from navga3c.ga3c.stats import Stats
 from navga3c.model.losses import Targets, navga3c_loss
 from navga3c.model.network import LSTMState, NavGA3CNet
@@ -77,7 +78,7 @@ def _stack_states(states: list[tuple[np.ndarray, ...]], device: torch.device) ->
 
 class Predictor(Worker):
     def __init__(
-        self, name: str, shared: SharedModel, link: ServerLink, max_batch: int, stats: Stats, on_error: Callable
+        self, name: str, shared: SharedModel, link: ServerTransport, max_batch: int, stats: Stats, on_error: Callable
     ) -> None:
         super().__init__(name, on_error)
         self.shared, self.link, self.max_batch, self.stats = shared, link, max_batch, stats
@@ -107,8 +108,8 @@ class Predictor(Worker):
             values = out.value[0].numpy(force=True)
             new_states = [s.numpy(force=True) for s in new_state]
         for key, start, end in zip(keys, bounds[:-1], bounds[1:], strict=True):
-            state = tuple(s[start:end] for s in new_states)
-            self.link.reply(key, Prediction(probs[start:end], values[start:end], state, version))  # type: ignore[arg-type]
+            state = cast(State, tuple(s[start:end] for s in new_states))
+            self.link.reply(key, Prediction(probs[start:end], values[start:end], state, version))
         self.stats.add_predictions(int(bounds[-1]))
 
 
@@ -175,7 +176,7 @@ class Trainer(Worker):
         self,
         name: str,
         shared: SharedModel,
-        link: ServerLink,
+        link: ServerTransport,
         config: TrainConfig,
         stats: Stats,
         on_error: Callable,

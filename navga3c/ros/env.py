@@ -77,7 +77,8 @@ class RosNavEnv(NavEnvBase):
                 f"this process already has an open RosNavEnv (master {_active.master_uri}); rospy allows one "
                 "node per process: close it or run each environment in its own process"
             )
-        self.master_uri, self.topics, self.timeout, self.watchdog = master_uri, topics or Topics(), timeout, watchdog
+        self.master_uri: str = master_uri
+        self.topics, self.timeout, self.watchdog = topics or Topics(), timeout, watchdog
         init_process_node(master_uri, "navga3c_env", timeout=timeout, home=home)
         self._after: dict[str, int] = {}
         self._sensors: SensorSync | None = None

@@ -81,7 +81,7 @@ def image_msg(array: np.ndarray, stamp: genpy.Time, frame: str) -> Image:
 
 def image_array(msg: Image, topic: str) -> np.ndarray:
     """uint8 H×W×3 from ``rgb8``, float32 H×W from ``32FC1`` (rows padded to ``step`` allowed)."""
-    formats = {"rgb8": (np.dtype(np.uint8), 3), "32FC1": (np.dtype(np.float32), 1)}
+    formats: dict[str, tuple[np.dtype, int]] = {"rgb8": (np.dtype(np.uint8), 3), "32FC1": (np.dtype(np.float32), 1)}
     if msg.encoding not in formats:
         raise RosError(f"{topic}: image encoding {msg.encoding!r} is not supported (expected rgb8 or 32FC1)")
     dtype, channels = formats[msg.encoding]

@@ -304,12 +304,14 @@ class ManagedRosEnv(gym.Wrapper):
             obs, info = self._last
             return obs, 0.0, False, True, {**info, "ros_error": self._failure}
         self._last = obs, info
-        return obs, reward, terminated, truncated, info
+        return obs, float(reward), terminated, truncated, info
 
     def _recover(self) -> None:
         log.warning("restarting the ROS master and simulator on %s after: %s", self.ros.uri, self._failure)
         self.ros.restart()
-        self.env.unwrapped.connect()
+        env = self.env.unwrapped
+        assert isinstance(env, RosNavEnv)
+        env.connect()
         self.restarts += 1
         self._failure = None
 

@@ -34,8 +34,8 @@ class MapSource:
         self._first: Map | None = None
         if isinstance(spec, Map):
             self._maps = [spec]
-        elif self.spec != PROCEDURAL:
-            self._maps = [load_map(name) for name in _names(self.spec)]
+        elif str(spec) != PROCEDURAL:
+            self._maps = [load_map(name) for name in _names(str(spec))]
 
     @property
     def fixed(self) -> bool:

@@ -33,7 +33,7 @@ class Simulator:
         xml = scene_xml(world, self.config)
         if share is not None and scene_xml(share.world, share.config) != xml:
             raise ValueError("robots that share a model need the same map and simulator config")
-        self.model = share.model if share else mujoco.MjModel.from_xml_string(xml)
+        self.model: mujoco.MjModel = share.model if share else mujoco.MjModel.from_xml_string(xml)
         self.data = mujoco.MjData(self.model)
         self._robot_body = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, ROBOT_BODY)
         self._robot_geom = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, ROBOT_GEOM)
@@ -46,7 +46,7 @@ class Simulator:
         self._group_mask = np.zeros(6, dtype=np.uint8)
         self._group_mask[WALL_GROUP] = 1
         self._owns_camera = share is None
-        self.camera = (
+        self.camera: DepthCamera = (
             share.camera
             if share
             else DepthCamera(self.model, CAMERA, cfg.image_width, cfg.image_height, cfg.max_depth, tiles)
