@@ -87,6 +87,13 @@ def is_success(episode: dict[str, Any], max_steps: int, min_cells: int = SUCCESS
     return not episode["collided"] and episode["steps"] >= max_steps and episode["coverage_cells"] >= min_cells
 
 
+def success_rule(coverage_cell_m: float | None, min_cells: int = SUCCESS_CELLS) -> str:
+    """The success rule in words, for results scored with cells of ``coverage_cell_m`` metres (None: results
+    scored before the fixed grid, on the map's own 16 × 16 grid)."""
+    grid = "the map's 16 × 16 grid (the earlier rule)" if coverage_cell_m is None else f"the {coverage_cell_m} m grid"
+    return f"the step limit without a collision and at least {min_cells} cells of {grid}"
+
+
 def summarize(episodes: Iterable[dict[str, Any]], max_steps: int, min_cells: int = SUCCESS_CELLS) -> dict[str, float]:
     """Means of the per-episode metrics, ``collisions_per_km`` and ``success_rate`` over ``episodes``."""
     episodes = list(episodes)
@@ -104,4 +111,5 @@ def summarize(episodes: Iterable[dict[str, Any]], max_steps: int, min_cells: int
         "collisions_per_km": collisions / max(path / 1000.0, 1e-9),
         "success_rate": sum(is_success(e, max_steps, min_cells) for e in episodes) / n,
         "success_cells": min_cells,
+        "coverage_cell_m": COVERAGE_CELL,
     }

@@ -27,6 +27,7 @@ from typing import Any
 
 import numpy as np
 
+from navga3c.envs.metrics import success_rule
 from navga3c.experiments.claims import compared
 from navga3c.experiments.report import embed_generated
 from navga3c.experiments.runs import read_episodes, read_trained, write_study_rows
@@ -54,7 +55,16 @@ COLUMNS = {  # title → (metrics key, format)
 
 
 def _summary(metrics: dict[str, Any]) -> dict[str, Any]:
-    return {key: metrics[key] for key, _ in COLUMNS.values()} | {"episodes": metrics["episodes"]}
+    kept = ("episodes", "coverage_cell_m")
+    return {key: metrics[key] for key, _ in COLUMNS.values()} | {key: metrics[key] for key in kept}
+
+
+def _grid(results: list[dict[str, Any]]) -> float | None:
+    """The coverage grid the results were scored on (None: the map's own grid, before the fixed one)."""
+    cells = {r.get("coverage_cell_m") for r in results}
+    if len(cells) > 1:
+        raise ValueError(f"results scored on different coverage grids ({cells}) cannot share a table")
+    return cells.pop() if cells else None
 
 
 @dataclass(frozen=True)
@@ -117,8 +127,8 @@ def markdown(rows: dict[str, dict[str, dict[str, Any]]], held_out: HeldOut) -> s
     lines.append(
         f"Episodes of at most {held_out.max_steps} steps from random start poses, "
         f"{'the most likely action' if held_out.greedy else 'actions sampled from the policy'} "
-        "(`navga3c experiment generalization`); success: the step limit without a collision and at least 20 "
-        "grid cells."
+        f"(`navga3c experiment generalization`); success: "
+        f"{success_rule(_grid([m for families in rows.values() for m in families.values()]))}."
     )
     return "\n".join(lines) + "\n"
 
@@ -195,6 +205,7 @@ def study_rows(root: Path, seeds: int, frames: int, presets: tuple[str, ...]) ->
                                "hours": trained.get("seconds", float("nan")) / 3600}  # fmt: skip
         for family, metrics in json.loads(path.read_text()).items():
             row |= {f"{family}_{key}": metrics[key] for key in STUDY_METRICS}
+            row["coverage_cell_m"] = metrics.get("coverage_cell_m")
         validation = folder / VALIDATION_FILE
         for key in STUDY_METRICS:
             row[f"validation_{key}"] = (
@@ -241,7 +252,7 @@ def study_markdown(
     hours = sum(row["hours"] for row in rows)
     lines += ["", f"{len(rows)} finished runs of {frames:,} frames; {hours:.1f} hours of training in all. "
               f"Held-out episodes of at most {held_out.max_steps} steps from random start poses, actions sampled; "
-              "success: the step limit without a collision and at least 20 grid cells.", ""]  # fmt: skip
+              f"success: {success_rule(_grid(rows))}.", ""]  # fmt: skip
     lines += ["| comparison | maps | first | second | difference ± s.e. | verdict |", "|---|---|---|---|---|---|"]
     for preset, other in comparison_pairs(presets):
         if not len(_values(rows, preset, "seed")) or not len(_values(rows, other, "seed")):
