@@ -57,9 +57,6 @@ class RunFolder:
     def checkpoints(self, keep: int = 1) -> Checkpoints:
         return Checkpoints(self.path / CHECKPOINTS_DIR, keep)
 
-    def evaluation(self, name: str = EVAL_FILE) -> Path:
-        return self.path / name
-
 
 def checkpoint_payload(
     weights: dict[str, Any], optimizer: dict[str, Any], config: dict[str, Any], torch_rng: Any, **counters: Any
