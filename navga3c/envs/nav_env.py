@@ -102,6 +102,19 @@ class NavEnvBase(gym.Env, ABC):
         render_mode: str | None = None,
         map_every: int = 10,
     ) -> None:
+        """
+        :param map: a shipped map name (``corridor``, ``maze``, ``office``), a map file, a folder or comma list of
+            maps, ``procedural`` (training maps drawn at random), a :class:`~navga3c.sim.maps.Map` or a
+            :class:`~navga3c.sim.map_sources.MapSource`
+        :param sim: simulator, camera, lidar and randomization settings (:class:`~navga3c.sim.scene.SimConfig`
+            or a dict of its fields)
+        :param image_size: camera image side in pixels, or (height, width); overrides ``sim``'s
+        :param reward: the reward's terms and weights (:class:`~navga3c.envs.signals.RewardConfig` or a dict)
+        :param max_steps: steps after which an episode is truncated
+        :param random_start: start episodes at random clear poses instead of the map's start pose
+        :param render_mode: ``"rgb_array"`` for :meth:`render`'s top-down view, or None
+        :param map_every: episodes a robot drives one map before drawing the next (map distributions only)
+        """
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         if not isinstance(max_steps, int) or max_steps < 1:
