@@ -105,9 +105,11 @@ def _init_within(seconds: float, given: str, **kwargs: Any) -> None:
 def connect(address: str) -> None:
     """Connect this process to the cluster at ``address`` (once; later calls do nothing): ``local`` starts a
     cluster of its own on 127.0.0.1, ``auto`` joins the one ``ray start`` left on this machine."""
+    on_loopback = False
     if address not in (LOCAL, "auto"):  # a bad or silent address is an error even when already connected
         host, port = _split(address)
         _check_answers(host, port, address)
+        on_loopback = is_loopback(host)
     if ray.is_initialized():
         return
     if address == LOCAL:  # a cluster of its own, even while another runs on this machine
@@ -120,7 +122,7 @@ def connect(address: str) -> None:
             _system_config=SYSTEM_CONFIG,
         )
         return
-    if address != "auto" and is_loopback(_split(address)[0]):
+    if on_loopback:
         pin_node_address_to_loopback()
     _init_within(JOIN_SECONDS, address, address=address, configure_logging=False)
 
