@@ -33,7 +33,7 @@ from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.vec_env import SubprocVecEnv
 
 from navga3c.bench.report import report
-from navga3c.envs.nav_env import CorridorEnv
+from navga3c.envs.mujoco_env import MujocoNavEnv
 from navga3c.experiments.plots import smooth
 from navga3c.experiments.runs import read_episodes, read_seconds
 from navga3c.ga3c.config import TrainConfig
@@ -59,7 +59,7 @@ class ImageOnly(gym.ObservationWrapper):
 
 
 def corridor_image_env(image_size: int = 84, max_steps: int = 2000) -> gym.Env:
-    return ImageOnly(CorridorEnv("corridor", image_size=image_size, max_steps=max_steps))
+    return ImageOnly(MujocoNavEnv("corridor", image_size=image_size, max_steps=max_steps))
 
 
 class EpisodeLog(BaseCallback):
@@ -86,7 +86,7 @@ class EpisodeLog(BaseCallback):
             self.episodes += 1
             seconds = time.monotonic() - self.started
             row = (self.episodes, self.num_timesteps, f"{seconds:.1f}", int(i), f"{self._returns[i]:.4f}",
-                   int(self._lengths[i]), f"{info['distance']:.4f}", int(bool(info["collision"])))  # fmt: skip
+                   int(self._lengths[i]), f"{info['path_m']:.4f}", int(bool(info["collision"])))  # fmt: skip
             self._csv.writerow(row)
             self._returns[i], self._lengths[i] = 0.0, 0
         return time.monotonic() - self.started < self.limit
@@ -128,7 +128,7 @@ def evaluate_sb3(model: RecurrentPPO) -> dict[str, float]:
             obs, _, terminated, truncated, info = env.step(int(action[0]))
             start[:] = False
             done = terminated or truncated
-        distances.append(info["distance"])
+        distances.append(info["path_m"])
         collisions.append(bool(info["collision"]))
     env.close()
     return {"mean_distance": float(np.mean(distances)), "collision_rate": float(np.mean(collisions))}

@@ -11,7 +11,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from PIL import Image  # noqa: E402
 
-from navga3c.envs.nav_env import CorridorEnv  # noqa: E402
+from navga3c.envs.mujoco_env import MujocoNavEnv  # noqa: E402
 from navga3c.envs.signals import DEPTH_BIN_EDGES, DEPTH_CLASSES  # noqa: E402
 
 
@@ -28,7 +28,7 @@ def plot_depth_label(ax: plt.Axes, label: np.ndarray, title: str) -> None:
 def show(map_name: str, out_dir: Path, image_size: int = 84) -> list[Path]:
     """Write topdown.png, camera.png, depth.png, depth_label.png and overview.png; return their paths."""
     out_dir.mkdir(parents=True, exist_ok=True)
-    env = CorridorEnv(map_name, image_size=image_size, render_mode="rgb_array")
+    env = MujocoNavEnv(map_name, image_size=image_size, render_mode="rgb_array")
     obs, info = env.reset(seed=0)
     depth, label, top = env.last_depth, info["depth_label"], env.render()
     env.close()
@@ -69,7 +69,7 @@ def show(map_name: str, out_dir: Path, image_size: int = 84) -> list[Path]:
 def show_randomized(map_name: str, out: Path, views: int = 8, image_size: int = 84) -> Path:
     """One picture of ``views`` camera images at the start pose, each episode under its own domain
     randomization (seeds 0, 1, ...)."""
-    env = CorridorEnv(map_name, image_size=image_size, sim={"randomize": {"enabled": True}})
+    env = MujocoNavEnv(map_name, image_size=image_size, sim={"randomize": {"enabled": True}})
     images = []
     for seed in range(views):
         obs, _ = env.reset(seed=seed)

@@ -13,7 +13,8 @@ import pytest
 import torch
 
 from navga3c.bench.train_bench import synthetic_rollout
-from navga3c.envs.nav_env import CorridorEnv, RobotFleet, SeparateRobots
+from navga3c.envs.fleets import RobotFleet, SeparateRobots
+from navga3c.envs.mujoco_env import MujocoNavEnv
 from navga3c.ga3c.agent import Agent, robot_streams
 from navga3c.ga3c.config import TrainConfig
 from navga3c.ga3c.link import AgentLink, EpisodeReport, ServerLink
@@ -114,7 +115,7 @@ def check_robot(net, rollouts) -> None:
 def test_a_collision_ends_the_rollout_with_zero_bootstrap(tmp_path: Path):
     path = tmp_path / "wall.yaml"
     path.write_text(WALL_AHEAD)
-    env = CorridorEnv(path, image_size=32, max_steps=100)
+    env = MujocoNavEnv(path, image_size=32, max_steps=100)
     _, rollouts, reports = collect(SeparateRobots([env]), unroll=10, rollouts=2)
     for rollout in rollouts:
         assert len(rollout) < 10 and rollout.bootstrap == 0.0
@@ -166,7 +167,7 @@ def test_the_action_sampler_and_each_robot_draw_from_streams_of_their_own():
     assert len(set(seeds)) == 4 and seeds == robot_streams(7, robots=3)
     first_draws = [np.random.default_rng(seed).random() for seed in seeds]
     assert len(set(first_draws)) == 4, "no two streams start alike"
-    env = CorridorEnv(image_size=16)
+    env = MujocoNavEnv(image_size=16)
     env.reset(seed=seeds[1])
     assert env.np_random.random() != np.random.default_rng(seeds[0]).random(), "robot 0 is not the sampler"
     env.close()

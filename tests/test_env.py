@@ -9,7 +9,9 @@ from gymnasium.utils.env_checker import check_env
 from pydantic import ValidationError
 
 from navga3c.envs import DEFAULT_ENV_ID, env_id
-from navga3c.envs.nav_env import ACTIONS, CorridorEnv, RobotFleet
+from navga3c.envs.base import ACTIONS
+from navga3c.envs.fleets import RobotFleet
+from navga3c.envs.mujoco_env import MujocoNavEnv
 from navga3c.envs.signals import DEPTH_BIN_EDGES, depth_cells, depth_label, position_label
 from navga3c.sim.maps import MapError, load_map, shipped_maps
 
@@ -37,17 +39,17 @@ def test_default_id_with_no_arguments_follows_the_design():
     assert obs["prev_action"].shape == (21,) and obs["prev_action"].sum() == 0
     assert info["depth_label"].shape == (4, 16) and info["depth_label"].dtype.kind == "i"
     assert 0 <= info["position_label"] < 256
-    assert info["distance"] == 0.0 and info["collision"] is False
+    assert info["path_m"] == 0.0 and info["collision"] is False
     obs, reward, terminated, truncated, info = env.step(10)
     assert obs["prev_action"][10] == 1 and obs["prev_action"].sum() == 1
     assert obs["prev_reward"][0] == pytest.approx(reward)
     assert obs["velocity"][0] == pytest.approx(0.2, abs=0.02), "drives forward at 0.2 m/s"
-    assert info["distance"] == pytest.approx(0.02, abs=0.003)
+    assert info["path_m"] == pytest.approx(0.02, abs=0.003)
     env.close()
 
 
 def _rollout(seed: int, steps: int = 60):
-    env = CorridorEnv("corridor", image_size=48, random_start=True)
+    env = MujocoNavEnv("corridor", image_size=48, random_start=True)
     obs, info = env.reset(seed=seed)
     rng = np.random.default_rng(seed)
     frames = [(obs["rgb"], env.last_depth, info["lidar"], info["pose"])]
@@ -69,7 +71,7 @@ def test_same_seed_and_actions_give_identical_output():
 
 
 def test_driving_straight_into_a_wall_ends_with_collision():
-    env = CorridorEnv("corridor", image_size=32)
+    env = MujocoNavEnv("corridor", image_size=32)
     # West corridor, facing north, 1.6 m before the north wall's face at y = 9.6.
     obs, info = env.reset(options={"pose": (1.0, 8.0, math.pi / 2)})
     steps, terminated = 0, False
@@ -84,7 +86,7 @@ def test_driving_straight_into_a_wall_ends_with_collision():
 
 
 def test_step_limit_truncates():
-    env = CorridorEnv("corridor", image_size=32, max_steps=5)
+    env = MujocoNavEnv("corridor", image_size=32, max_steps=5)
     env.reset(seed=0)
     results = [env.step(10) for _ in range(5)]
     assert [r[3] for r in results] == [False] * 4 + [True]
@@ -116,7 +118,7 @@ def _analytic_depth(
 @pytest.mark.parametrize("distance", [0.4, 0.9, 1.7, 3.0])
 def test_depth_and_labels_agree_with_geometry_cell_by_cell(room_map: Path, distance: float):
     world = load_map(room_map)
-    env = CorridorEnv(world, image_size=84)
+    env = MujocoNavEnv(world, image_size=84)
     cfg = env.sim_config
     # The east wall's face is at x = 29 cells * 0.4 m = 11.6 m; the camera sits camera_forward ahead.
     x = 11.6 - distance - cfg.camera_forward
@@ -147,7 +149,7 @@ def test_each_of_the_64_cells_gets_its_own_label():
 
 
 def test_oblique_wall_gives_labels_that_vary_along_the_row():
-    env = CorridorEnv("corridor", image_size=84)
+    env = MujocoNavEnv("corridor", image_size=84)
     obs, info = env.reset(options={"pose": (1.0, 8.5, math.pi / 4)})
     assert len(np.unique(info["depth_label"][1])) >= 3
     env.close()
@@ -161,7 +163,7 @@ def test_position_labels_at_known_poses(room_map: Path):
     assert position_label(0.01, 0.01, w, h) == 240
     assert position_label(w - 0.01, 0.01, w, h) == 255
     assert position_label(w / 2 + 0.01, h / 2 - 0.01, w, h) == 8 * 16 + 8
-    env = CorridorEnv("corridor", image_size=32)
+    env = MujocoNavEnv("corridor", image_size=32)
     _, info = env.reset()  # start (1.0, 1.0): column 1, row 14 of the 16 × 16 grid
     assert info["position_label"] == 14 * 16 + 1
     _, info = env.reset(options={"pose": (9.0, 9.0, 0.0)})
@@ -170,7 +172,7 @@ def test_position_labels_at_known_poses(room_map: Path):
 
 
 def test_random_start_poses_are_clear_and_vary():
-    env = CorridorEnv("corridor", image_size=32, random_start=True)
+    env = MujocoNavEnv("corridor", image_size=32, random_start=True)
     world = env.world
     poses = []
     for seed in range(8):
@@ -185,31 +187,31 @@ def test_random_start_poses_are_clear_and_vary():
 
 
 def test_bad_input_raises_clear_errors():
-    env = CorridorEnv("corridor", image_size=32)
+    env = MujocoNavEnv("corridor", image_size=32)
     env.reset(seed=0)
     for action in (21, -1, 2.5, "left"):
         with pytest.raises(ValueError, match="invalid action"):
             env.step(action)
     env.close()
     with pytest.raises(ValidationError, match="image_width"):
-        CorridorEnv("corridor", image_size=(32, 4))
+        MujocoNavEnv("corridor", image_size=(32, 4))
     with pytest.raises(ValidationError, match="fov_deg"):
-        CorridorEnv("corridor", sim={"fov_deg": 200})
+        MujocoNavEnv("corridor", sim={"fov_deg": 200})
     with pytest.raises(ValidationError, match="control_period"):
-        CorridorEnv("corridor", sim={"control_period": 0})
+        MujocoNavEnv("corridor", sim={"control_period": 0})
     with pytest.raises(MapError, match="unknown map"):
         gym.make(DEFAULT_ENV_ID, map="atlantis")
     with pytest.raises(ValueError, match="max_steps"):
-        CorridorEnv("corridor", max_steps=0)
+        MujocoNavEnv("corridor", max_steps=0)
     with pytest.raises(RuntimeError, match="reset"):
-        CorridorEnv("corridor", image_size=32).step(0)
+        MujocoNavEnv("corridor", image_size=32).step(0)
 
 
 def test_a_fleet_drives_like_separate_robots_with_one_render_pass():
     """Robots of a RobotFleet share one model and camera; each behaves as an environment of its own."""
     robots, steps = 5, 40  # five tiles: a 3 × 2 grid with one tile unused
     fleet = RobotFleet(robots, "corridor", image_size=32, random_start=True)
-    alone = [CorridorEnv("corridor", image_size=32, random_start=True) for _ in range(robots)]
+    alone = [MujocoNavEnv("corridor", image_size=32, random_start=True) for _ in range(robots)]
     for i in range(robots):
         a, b = fleet.envs[i].reset(seed=i)[0], alone[i].reset(seed=i)[0]
         np.testing.assert_array_equal(a["rgb"], b["rgb"])  # a single robot renders into the first tile
@@ -234,7 +236,7 @@ def test_a_fleet_drives_like_separate_robots_with_one_render_pass():
     for env in alone:
         env.close()
     with pytest.raises(ValueError, match="same map"):
-        CorridorEnv("maze", image_size=32, share=CorridorEnv("corridor", image_size=32))
+        MujocoNavEnv("maze", image_size=32, share=MujocoNavEnv("corridor", image_size=32))
 
 
 def test_robots_of_a_fleet_move_to_maps_of_their_own_every_k_episodes():
@@ -247,7 +249,7 @@ def test_robots_of_a_fleet_move_to_maps_of_their_own_every_k_episodes():
         for i, env in enumerate(fleet.envs):
             _, info = env.reset(seed=10 * i if episode == 0 else None)
             maps[i].append(env.world.name)
-            alone.append(CorridorEnv(env.world, image_size=32))
+            alone.append(MujocoNavEnv(env.world, image_size=32))
             alone[i].reset(options={"pose": tuple(info["pose"])})
         for step in range(5):
             actions = [step * 4, 10, 20 - step * 4]
@@ -266,11 +268,11 @@ def test_robots_of_a_fleet_move_to_maps_of_their_own_every_k_episodes():
 
 def test_closing_one_camera_leaves_the_others_of_the_process_intact():
     """Freeing a camera's MuJoCo context deletes GL objects by id in the current context: it must be its own."""
-    other = CorridorEnv("maze", image_size=32)
-    new = CorridorEnv("office", image_size=32)  # its camera's context is current now
+    other = MujocoNavEnv("maze", image_size=32)
+    new = MujocoNavEnv("office", image_size=32)  # its camera's context is current now
     other.close()
     new.reset(seed=0)
-    reference = CorridorEnv("office", image_size=32)
+    reference = MujocoNavEnv("office", image_size=32)
     reference.reset(seed=0)
     np.testing.assert_array_equal(new.sim.render()[0], reference.sim.render()[0])
     new.close()
@@ -279,7 +281,7 @@ def test_closing_one_camera_leaves_the_others_of_the_process_intact():
 
 def test_domain_randomization_is_seeded_switchable_and_changes_what_the_camera_sees():
     def views(randomize: dict, seeds: range) -> list:
-        env = CorridorEnv("corridor", image_size=32, sim={"randomize": randomize})
+        env = MujocoNavEnv("corridor", image_size=32, sim={"randomize": randomize})
         out = [(env.reset(seed=s)[0]["rgb"], env.sim.model.cam_fovy.copy()) for s in seeds]
         env.close()
         return out

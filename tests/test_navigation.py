@@ -11,7 +11,7 @@ import pytest
 from conftest import room_yaml
 
 from navga3c.envs.metrics import EpisodeTrack, is_success, summarize, track_of
-from navga3c.envs.nav_env import CorridorEnv
+from navga3c.envs.mujoco_env import MujocoNavEnv
 from navga3c.envs.signals import CoverageMemory, NoveltyMemory, RewardConfig
 from navga3c.experiments.exploits import exploit_rows
 from navga3c.experiments.runs import compress_trajectories
@@ -148,7 +148,7 @@ def test_floor_left_longer_than_the_memory_is_new_again():
 
 
 def test_coverage_reward_in_the_environment(room_map: Path):
-    env = CorridorEnv(room_map, image_size=16, max_steps=400)
+    env = MujocoNavEnv(room_map, image_size=16, max_steps=400)
     env.reset(seed=0, options={"pose": (6.1, 6.1, 0.0)})
     straight = [env.step(10)[1] for _ in range(60)]  # 1.2 m east through an open room: new ground all along
     assert min(straight[5:]) > 0.09 and sum(straight) == pytest.approx(60 * RewardConfig().progress_weight, rel=0.05)
@@ -163,7 +163,7 @@ def test_success_and_coverage_mean_the_same_ground_on_maps_of_any_size(tmp_path:
     for cells in (30, 60):
         path = tmp_path / f"room-{cells}.yaml"
         path.write_text(room_yaml(cells, cells))
-        env = CorridorEnv(path, image_size=16, max_steps=300)
+        env = MujocoNavEnv(path, image_size=16, max_steps=300)
         env.reset(seed=0, options={"pose": (2.0, 2.0, 0.0)})
         for _ in range(300):
             *_, info = env.step(10)

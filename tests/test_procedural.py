@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from pydantic import ValidationError
 
-from navga3c.envs.nav_env import CorridorEnv
+from navga3c.envs.mujoco_env import MujocoNavEnv
 from navga3c.experiments.runs import read_episodes
 from navga3c.ga3c.config import TrainConfig
 from navga3c.ga3c.server import GA3C
@@ -61,7 +61,7 @@ def test_a_generated_map_file_is_driven_like_any_other(tmp_path: Path):
                             capture_output=True, text=True)  # fmt: skip
     assert result.returncode == 0, result.stderr
     assert load_map(path).grid == generate(42).grid
-    env = CorridorEnv(path, image_size=16)
+    env = MujocoNavEnv(path, image_size=16)
     obs, info = env.reset(seed=0)
     assert not info["collision"] and obs["rgb"].std() > 5
     env.close()

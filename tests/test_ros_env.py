@@ -9,7 +9,7 @@ from ros_support import in_process, no_ros_process_survives, require_ros, starte
 
 require_ros()
 
-from navga3c.envs.nav_env import CorridorEnv  # noqa: E402
+from navga3c.envs.mujoco_env import MujocoNavEnv  # noqa: E402
 from navga3c.ros import RosError  # noqa: E402
 from navga3c.ros.env import RosNavEnv  # noqa: E402
 from navga3c.ros.interface import Topics  # noqa: E402
@@ -55,7 +55,7 @@ def assert_same_episodes(ros: list[dict], embedded: list[dict]) -> None:
         assert math.remainder(a["info"]["pose"][2] - b["info"]["pose"][2], math.tau) == pytest.approx(0, abs=1e-12)
         # LaserScan carries float32 ranges: the embedded ranges, rounded to float32, exactly.
         np.testing.assert_array_equal(a["info"]["lidar"], b["info"]["lidar"].astype(np.float32), err_msg=where)
-        assert a["info"]["distance"] == pytest.approx(b["info"]["distance"], abs=1e-9), where
+        assert a["info"]["distance"] == pytest.approx(b["info"]["path_m"], abs=1e-9), where
         if "reward" in b:
             assert a["reward"] == pytest.approx(b["reward"], abs=1e-6), where
             assert a["ended"] == b["ended"], where
@@ -65,7 +65,7 @@ def test_ros_env_equals_embedded_env_step_for_step():
     steps = 150
     ros, pids, _ = in_process(ros_rollout, 3, steps, 11411)
     started(pids)
-    embedded_env = CorridorEnv("corridor", image_size=SIZE, random_start=True, max_steps=40)
+    embedded_env = MujocoNavEnv("corridor", image_size=SIZE, random_start=True, max_steps=40)
     embedded = rollout(embedded_env, 3, steps)
     embedded_env.close()
     ends = [f["ended"] for f in embedded[1:]]
@@ -91,7 +91,7 @@ def drive_into_wall_without_bumper() -> tuple[int, float, bool, list[int]]:
 def test_without_a_bumper_the_lidar_tells_the_collision():
     steps, reward, collided, pids = in_process(drive_into_wall_without_bumper)
     started(pids)
-    embedded = CorridorEnv("corridor", image_size=SIZE)
+    embedded = MujocoNavEnv("corridor", image_size=SIZE)
     embedded.reset(options={"pose": (1.0, 8.0, math.pi / 2)})
     expected, terminated = 0, False
     while not terminated:

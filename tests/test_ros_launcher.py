@@ -16,7 +16,7 @@ from ros_support import in_process, no_ros_process_survives, require_ros, starte
 
 require_ros()
 
-from navga3c.envs.nav_env import CorridorEnv  # noqa: E402
+from navga3c.envs.mujoco_env import MujocoNavEnv  # noqa: E402
 from navga3c.ros import RosError  # noqa: E402
 from navga3c.ros.env import RosNavEnv  # noqa: E402
 from navga3c.ros.launcher import ManagedRosEnv, RosSim, start_master  # noqa: E402
@@ -56,7 +56,7 @@ def test_three_masters_at_once_are_independent():
     ports = [port for port, _, _ in results]
     assert len(set(ports)) == 3, f"three masters on three ports, got {ports}"
     for seed, (_, _, ros_poses) in zip((0, 1, 2), results, strict=True):
-        embedded = CorridorEnv("corridor", image_size=SIZE, random_start=True)
+        embedded = MujocoNavEnv("corridor", image_size=SIZE, random_start=True)
         expected = poses(embedded, seed, steps)
         embedded.close()
         np.testing.assert_allclose(ros_poses, expected, atol=1e-12, err_msg=f"agent {seed} saw another's robot")
@@ -122,7 +122,7 @@ def test_a_killed_simulator_or_master_is_reported_and_replaced(victim: str):
     assert result["restarts"] == 1 and result["port_after"] == result["port"]
     assert not set(result["first"]) & set(result["second"]), "a fresh master and a fresh simulator"
     # the new simulator drives as the embedded one does from the same pose
-    embedded = CorridorEnv("corridor", image_size=SIZE)
+    embedded = MujocoNavEnv("corridor", image_size=SIZE)
     embedded.reset(options={"pose": (1.0, 2.0, math.pi / 2)})
     for reward, terminated, truncated, pose in result["after"]:
         _, expected_reward, *ends, info = embedded.step(10)

@@ -15,7 +15,8 @@ import gymnasium as gym
 import numpy as np
 
 from navga3c.envs import DEFAULT_ENV_ID
-from navga3c.envs.nav_env import NUM_ACTIONS, RobotFleet, SeparateRobots
+from navga3c.envs.base import NUM_ACTIONS
+from navga3c.envs.fleets import RobotFleet, SeparateRobots
 
 
 def _run_steps(robots: RobotFleet | SeparateRobots, ticks: int, rng: np.random.Generator) -> np.ndarray:

@@ -17,4 +17,4 @@ def env_id(map_name: str) -> str:
 def register_envs() -> None:
     for name in shipped_maps():
         if env_id(name) not in gym.registry:
-            gym.register(env_id(name), entry_point="navga3c.envs.nav_env:CorridorEnv", kwargs={"map": name})
+            gym.register(env_id(name), entry_point="navga3c.envs.mujoco_env:MujocoNavEnv", kwargs={"map": name})

@@ -20,7 +20,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from navga3c.envs.nav_env import ACTIONS, NUM_ACTIONS
+from navga3c.envs.base import ACTIONS, NUM_ACTIONS
 
 STRAIGHT = NUM_ACTIONS // 2
 WALL_DISTANCE = 0.5  # metres from the wall on the right

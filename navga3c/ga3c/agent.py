@@ -19,8 +19,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from navga3c.envs.fleets import Fleet, make_fleet
-from navga3c.envs.nav_env import StepResult
+from navga3c.envs.fleets import Fleet, StepResult, make_fleet
 from navga3c.ga3c.config import TrainConfig
 from navga3c.ga3c.link import AgentTransport, EpisodeReport, Observation, Rollout, State
 from navga3c.lifetime import die_with_parent

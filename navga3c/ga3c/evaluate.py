@@ -21,9 +21,10 @@ import imageio.v2 as imageio
 import numpy as np
 import torch
 
+from navga3c.envs.base import NUM_ACTIONS
 from navga3c.envs.baselines import Baseline, baseline
+from navga3c.envs.fleets import RobotFleet
 from navga3c.envs.metrics import EPISODE_METRICS, SUCCESS_CELLS, summarize
-from navga3c.envs.nav_env import NUM_ACTIONS, RobotFleet
 from navga3c.envs.signals import POSITION_GRID, RewardConfig
 from navga3c.ga3c.checkpoint import CheckpointError, load_into
 from navga3c.ga3c.config import TrainConfig
@@ -187,7 +188,7 @@ class NetworkDriver:
     ) -> None:
         assert self.frame_sink is not None
         true_depth = info["depth_label"]
-        caption = f"{self.caption} | step {env.steps} | distance {info['distance']:.2f} m"
+        caption = f"{self.caption} | step {env.steps} | distance {info['path_m']:.2f} m"
         picture = prediction_frame(
             obs["rgb"],
             env.render(guess),

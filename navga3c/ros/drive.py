@@ -28,7 +28,7 @@ from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
 from sensor_msgs.msg import Image, LaserScan, Range
 
-from navga3c.envs.nav_env import ACTIONS, FORWARD_SPEED, NUM_ACTIONS, observation
+from navga3c.envs.base import ACTIONS, FORWARD_SPEED, NUM_ACTIONS, observation
 from navga3c.envs.signals import RewardConfig, progress_memory, step_reward
 from navga3c.ros import RosError
 from navga3c.ros.env import contact

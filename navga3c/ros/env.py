@@ -2,7 +2,7 @@
 
 :class:`RosNavEnv` knows only topics and services (:class:`~navga3c.ros.interface.Topics`), so the same
 class drives the simulator node, a Gazebo turtlebot with that interface, or a robot. Spaces, reward,
-labels and episode ends are :class:`~navga3c.envs.nav_env.NavEnvBase`'s, the embedded env's code.
+labels and episode ends are :class:`~navga3c.envs.base.NavEnvBase`'s, the embedded env's code.
 
 A step publishes the Twist and waits for the set of sensor messages stamped after the previous one
 (:class:`~navga3c.ros.sync.SensorSync`); a reset publishes the start pose on ``/reset_pose`` and waits
@@ -25,7 +25,7 @@ from geometry_msgs.msg import Pose2D, Twist
 from nav_msgs.msg import Odometry
 from sensor_msgs.msg import Image, LaserScan, Range
 
-from navga3c.envs.nav_env import NavEnvBase, Sensed
+from navga3c.envs.base import NavEnvBase, Sensed
 from navga3c.ros import RosError
 from navga3c.ros.interface import (
     Topics,
@@ -56,7 +56,7 @@ class RosNavEnv(NavEnvBase):
 
     ``timeout`` bounds every wait (master, connections, sensor messages) in seconds; ``watchdog`` is
     called while waiting and may raise (the launcher passes one that checks its processes).
-    Other keyword arguments are :class:`~navga3c.envs.nav_env.NavEnvBase`'s.
+    Other keyword arguments are :class:`~navga3c.envs.base.NavEnvBase`'s.
     """
 
     def __init__(
@@ -117,12 +117,12 @@ class RosNavEnv(NavEnvBase):
     # -- NavEnvBase ---------------------------------------------------------------------------------
     def _place(self, pose: tuple[float, float, float]) -> Sensed:
         self._after = {}  # a fresh simulator's clock starts again
-        return self._command(self._reset_pose, pose2d_msg(pose))
+        return self._publish_and_sense(self._reset_pose, pose2d_msg(pose))
 
-    def _drive(self, linear: float, angular: float) -> Sensed:
-        return self._command(self._cmd, twist_msg(linear, angular))
+    def _command(self, linear: float, angular: float) -> Sensed:
+        return self._publish_and_sense(self._cmd, twist_msg(linear, angular))
 
-    def _command(self, publisher: rospy.Publisher, msg: Any) -> Sensed:
+    def _publish_and_sense(self, publisher: rospy.Publisher, msg: Any) -> Sensed:
         if self._sensors is None:
             raise RosError("the environment is closed")
         self._sensors.clear()

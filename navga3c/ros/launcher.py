@@ -30,7 +30,8 @@ from typing import Any
 
 import gymnasium as gym
 
-from navga3c.envs.nav_env import SeparateRobots, make_sim_config
+from navga3c.envs.base import make_sim_config
+from navga3c.envs.fleets import SeparateRobots
 from navga3c.lifetime import die_with_parent
 from navga3c.ros import DEFAULT_BASE_PORT, RosError, robot_base_port
 from navga3c.ros.env import RosNavEnv

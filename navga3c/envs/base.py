@@ -1,8 +1,9 @@
 """Gymnasium environments of the paper's navigation task (§II-C): drive as far as possible, avoid walls.
 
 :class:`NavEnvBase` holds everything that does not depend on where the sensors come from: spaces,
-actions, observation, reward, labels, episode end, top-down rendering. :class:`CorridorEnv` drives the
-embedded MuJoCo simulator; the ROS environment drives a simulator or robot over topics.
+actions, observation, reward, labels, episode end, top-down rendering.
+:class:`~navga3c.envs.mujoco_env.MujocoNavEnv` commands the embedded MuJoCo simulator; the ROS environment
+commands a simulator or robot over topics.
 
 Actions: ``Discrete(21)``, angular velocity ``ACTIONS[a]`` rad/s (``linspace(-1.05, 1.05, 21)``, positive
 turns left) at ``FORWARD_SPEED`` = 0.2 m/s.
@@ -14,9 +15,8 @@ Observation (a ``Dict``):
   ``prev_action``  float32 (21,), one-hot of the previous action (all zeros after reset).
 
 ``info``: ``depth_label`` int64 (4, 16) in 0..7, ``position_label`` int in 0..255, ``pose`` float64
-(x, y, yaw), ``distance`` metres driven this episode, ``collision`` bool, ``lidar`` float64 ranges, and
-the episode's navigation metrics so far (:mod:`navga3c.envs.metrics`): ``path_m`` (= ``distance``),
-``max_displacement_m``, ``coverage_cells``.
+(x, y, yaw), ``collision`` bool, ``lidar`` float64 ranges, and the episode's navigation metrics so far
+(:mod:`navga3c.envs.metrics`): ``path_m`` (metres driven), ``max_displacement_m``, ``coverage_cells``.
 """
 
 from __future__ import annotations
@@ -42,9 +42,7 @@ from navga3c.envs.signals import (
 from navga3c.envs.topdown import draw_topdown, map_image
 from navga3c.sim.map_sources import MapSource
 from navga3c.sim.maps import Map
-from navga3c.sim.randomization import Randomizer
 from navga3c.sim.scene import SimConfig
-from navga3c.sim.simulator import Simulator
 
 NUM_ACTIONS = 21
 ACTIONS = np.linspace(-1.05, 1.05, NUM_ACTIONS)
@@ -155,7 +153,7 @@ class NavEnvBase(gym.Env, ABC):
         """Put the robot at rest at ``pose`` and sense."""
 
     @abstractmethod
-    def _drive(self, linear: float, angular: float) -> Sensed:
+    def _command(self, linear: float, angular: float) -> Sensed:
         """Command the velocities for one control period and sense (``collided`` set if a wall was hit)."""
 
     def _load(self, world: Map) -> None:
@@ -202,7 +200,7 @@ class NavEnvBase(gym.Env, ABC):
 
     def step(self, action: Any) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
         action = self._check_action(action)
-        return self._complete_step(action, self._drive(FORWARD_SPEED, float(ACTIONS[action])))
+        return self._complete_step(action, self._command(FORWARD_SPEED, float(ACTIONS[action])))
 
     def _check_action(self, action: Any) -> int:
         if self._last is None:
@@ -240,7 +238,6 @@ class NavEnvBase(gym.Env, ABC):
             "depth_label": depth_label(sensed.depth),
             "position_label": position_label(x, y, self.world.width, self.world.height),
             "pose": sensed.pose.copy(),
-            "distance": self._track.path_m,
             "collision": sensed.collided,
             "lidar": sensed.ranges,
             "path_m": self._track.path_m,
@@ -269,104 +266,3 @@ class NavEnvBase(gym.Env, ABC):
         return draw_topdown(
             self.world, self._map_picture, self._track.points, pose, self.sim_config.robot_radius, predicted_cell
         )
-
-
-class CorridorEnv(NavEnvBase):
-    """The navigation task on the embedded MuJoCo simulator (registered as ``navga3c/<Map>-v0``).
-
-    ``tiles`` and ``share`` let several robots of one map share one model and camera (see :class:`RobotFleet`).
-    """
-
-    def __init__(
-        self,
-        map: str | Path | Map | MapSource = "corridor",
-        tiles: int = 1,
-        share: CorridorEnv | None = None,
-        **kwargs: Any,
-    ) -> None:
-        super().__init__(map, **kwargs)
-        self.sim: Simulator = Simulator(self.world, self.sim_config, tiles=tiles, share=share.sim if share else None)
-        self._randomizer = self._new_randomizer()
-
-    def _new_randomizer(self) -> Randomizer | None:
-        randomize = self.sim_config.randomize
-        return Randomizer(self.sim.model, randomize) if randomize.enabled else None
-
-    def _sense(self, collided: bool, images: tuple[np.ndarray, np.ndarray] | None = None) -> Sensed:
-        rgb, depth = images if images is not None else self.sim.render()
-        if self._randomizer is not None:
-            rgb = self._randomizer.noisy(rgb, self.np_random)
-        return Sensed(rgb, depth, self.sim.lidar(), self.sim.pose, self.sim.velocity, collided)
-
-    def _place(self, pose: tuple[float, float, float]) -> Sensed:
-        if self._randomizer is not None:
-            self._randomizer.apply(self.np_random)
-        self.sim.reset(pose)
-        return self._sense(self.sim.in_collision())
-
-    def _drive(self, linear: float, angular: float) -> Sensed:
-        return self._sense(self.sim.step(linear, angular))
-
-    def _load(self, world: Map) -> None:
-        config = self.sim.config
-        self.sim.close()
-        self.sim = Simulator(world, config)
-        self._randomizer = self._new_randomizer()
-
-    def close(self) -> None:
-        self.sim.close()
-
-
-StepResult = tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]
-
-
-class RobotFleet:
-    """Several robots in one process, stepped together: physics robot by robot, then every camera in one
-    render pass with one read-back (docs/architecture.md). Over a map distribution, or with domain
-    randomization, each robot has a model and camera of its own (a camera renders one model only),
-    rendered one by one. ``envs[i]`` is robot i's own environment (reset it there); :meth:`step` gives what
-    ``env.step`` would, for every robot."""
-
-    def __init__(self, robots: int, map: str | Path | Map | MapSource = "corridor", **kwargs: Any) -> None:
-        first = CorridorEnv(map, tiles=robots, **kwargs)
-        self._shared = first.maps.fixed and not first.sim_config.randomize.enabled
-        if self._shared:
-            self.envs = [first] + [CorridorEnv(first.maps, share=first, **kwargs) for _ in range(robots - 1)]
-        else:
-            self.envs = [first] + [CorridorEnv(first.maps, **kwargs) for _ in range(robots - 1)]
-
-    def step(self, actions: list[int]) -> list[StepResult]:
-        if len(actions) != len(self.envs):
-            raise ValueError(f"expected {len(self.envs)} actions, one per robot, got {len(actions)}")
-        checked = [env._check_action(a) for env, a in zip(self.envs, actions, strict=True)]
-        collided = [env.sim.step(FORWARD_SPEED, float(ACTIONS[a])) for env, a in zip(self.envs, checked, strict=True)]
-        if self._shared:  # one model: every camera in one render pass
-            images = self.envs[0].sim.camera.render_many([env.sim.data for env in self.envs])
-        else:  # maps of their own: each robot its own camera
-            images = [env.sim.render() for env in self.envs]
-        return [
-            env._complete_step(a, env._sense(c, image))
-            for env, a, c, image in zip(self.envs, checked, collided, images, strict=True)
-        ]
-
-    def close(self) -> None:
-        for env in reversed(self.envs):  # the first owns the camera
-            env.close()
-
-
-class SeparateRobots:
-    """Several robots, each an environment of its own (any backend), stepped one after another."""
-
-    def __init__(self, envs: list[gym.Env]) -> None:
-        self.envs = envs
-
-    def step(self, actions: list[int]) -> list[StepResult]:
-        results = []
-        for env, action in zip(self.envs, actions, strict=True):
-            obs, reward, terminated, truncated, info = env.step(action)
-            results.append((obs, float(reward), terminated, truncated, info))
-        return results
-
-    def close(self) -> None:
-        for env in self.envs:
-            env.close()
