@@ -22,7 +22,7 @@ from navga3c.bench.report import report
 from navga3c.bench.train_bench import synthetic_rollout
 from navga3c.ga3c.checkpoint import load_checkpoint
 from navga3c.ga3c.config import TrainConfig, upgraded
-from navga3c.ga3c.link import ServerLink
+from navga3c.ga3c.pipes import PipeServerTransport
 from navga3c.ga3c.stats import Stats
 from navga3c.ga3c.workers import SharedModel, Trainer, collate
 
@@ -40,7 +40,7 @@ def update_ms(config: TrainConfig, payload: dict | None, flush: bool, repeats: i
     if payload is not None:
         shared.net.load_state_dict(payload["model"])
         shared.optimizer.load_state_dict(payload["optimizer"])
-    trainer = Trainer("bench", shared, ServerLink(), config, Stats(), lambda *a: None)
+    trainer = Trainer("bench", shared, PipeServerTransport(), config, Stats(), lambda *a: None)
     rng = np.random.default_rng(0)
     rollouts = [synthetic_rollout(config.image_size, config.unroll, rng) for _ in range(3)]
     for _ in range(3):

@@ -34,10 +34,10 @@ from stable_baselines3.common.vec_env import SubprocVecEnv
 
 from navga3c.bench.report import report
 from navga3c.envs.mujoco_env import MujocoNavEnv
+from navga3c.evaluation.evaluate import evaluate
 from navga3c.experiments.plots import smooth
 from navga3c.experiments.runs import read_episodes, read_seconds
 from navga3c.ga3c.config import TrainConfig
-from navga3c.ga3c.evaluate import evaluate
 from navga3c.ga3c.server import GA3C
 from navga3c.ga3c.stats import EPISODE_FIELDS
 

@@ -17,7 +17,8 @@ from navga3c.envs.fleets import RobotFleet, SeparateRobots
 from navga3c.envs.mujoco_env import MujocoNavEnv
 from navga3c.ga3c.agent import Agent, robot_streams
 from navga3c.ga3c.config import TrainConfig
-from navga3c.ga3c.link import AgentLink, EpisodeReport, ServerLink
+from navga3c.ga3c.link import EpisodeReport
+from navga3c.ga3c.pipes import PipeAgentTransport, PipeServerTransport
 from navga3c.ga3c.stats import Stats
 from navga3c.ga3c.workers import Predictor, SharedModel
 from navga3c.model.aux_tasks import tasks_of
@@ -41,7 +42,7 @@ def collect(fleet: RobotFleet | SeparateRobots, unroll: int, rollouts: int):
     config = TrainConfig(model="d2p", image_size=32)
     torch.manual_seed(0)
     shared = SharedModel(config, torch.device("cpu"))
-    link = ServerLink()
+    link = PipeServerTransport()
     agent_link = link.connect(0)
     errors = []
     predictor = Predictor("predictor-0", shared, link, 4, Stats(), lambda name, err: errors.append(err))
@@ -125,7 +126,7 @@ def test_a_collision_ends_the_rollout_with_zero_bootstrap(tmp_path: Path):
 
 
 def test_a_full_rollout_queue_holds_the_agent_back_until_stopped():
-    link = ServerLink(rollout_capacity=1)
+    link = PipeServerTransport(rollout_capacity=1)
     agent_link, stop = link.connect(0), threading.Event()
     rollout = synthetic_rollout(16, 3, np.random.default_rng(0))
     assert agent_link.send_rollout(rollout, stop)
@@ -135,7 +136,7 @@ def test_a_full_rollout_queue_holds_the_agent_back_until_stopped():
     link.close()
 
 
-def _die_in_the_middle_of_a_message(link: AgentLink, written) -> None:
+def _die_in_the_middle_of_a_message(link: PipeAgentTransport, written) -> None:
     """An agent process that has written the start of a 1 MB message when it is killed."""
     os.write(link._outbox.fileno(), struct.pack("!i", 1 << 20) + b"x" * 4096)  # the pipe's own framing
     written.set()
@@ -144,7 +145,7 @@ def _die_in_the_middle_of_a_message(link: AgentLink, written) -> None:
 
 def test_an_agent_killed_in_the_middle_of_a_message_leaves_the_others_talking():
     ctx = multiprocessing.get_context("spawn")
-    link = ServerLink(ctx)
+    link = PipeServerTransport(ctx)
     victim_link, written = link.connect(0), ctx.Event()
     victim = ctx.Process(target=_die_in_the_middle_of_a_message, args=(victim_link, written), daemon=True)
     victim.start()

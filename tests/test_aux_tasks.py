@@ -9,9 +9,9 @@ import pytest
 import torch
 from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
+from navga3c.evaluation.evaluate import evaluate
 from navga3c.experiments.table1 import table_columns
 from navga3c.ga3c.config import TrainConfig
-from navga3c.ga3c.evaluate import evaluate
 from navga3c.ga3c.run_folder import RunFolder
 from navga3c.ga3c.server import GA3C
 from navga3c.ga3c.stats import RunLog

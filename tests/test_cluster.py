@@ -17,7 +17,6 @@ from procs import alive, descendants, own_descendants, wait_for
 ray = pytest.importorskip("ray", reason="Ray is installed by scripts/setup.sh")
 from ray.cluster_utils import Cluster  # noqa: E402
 
-from navga3c.cluster.agents import ray_agents  # noqa: E402
 from navga3c.cluster.connect import (  # noqa: E402
     LOOPBACK,
     SYSTEM_CONFIG,
@@ -30,6 +29,7 @@ from navga3c.cluster.sweep import cluster_executor  # noqa: E402
 from navga3c.experiments.runs import trained_frames  # noqa: E402
 from navga3c.experiments.table1 import run_folder, train_all  # noqa: E402
 from navga3c.ga3c.config import TrainConfig  # noqa: E402
+from navga3c.ga3c.launch import make_transport  # noqa: E402
 from navga3c.ga3c.server import GA3C  # noqa: E402
 
 NODE = {"num_cpus": 2, "object_store_memory": 80 * 2**20, "node_ip_address": LOOPBACK}
@@ -54,8 +54,8 @@ def cluster():
 def test_agents_train_on_worker_nodes_and_a_lost_node_is_replaced(cluster, tmp_path: Path):
     workers = {node.node_id: node for node in cluster.worker_nodes}
     config = TrainConfig(model="d2", frames=10**9, time_limit=120, **SMALL)
-    transport, launcher = ray_agents(config.rollout_credits)
-    ga3c = GA3C(config, tmp_path / "run", transport=transport, launcher=launcher)
+    agents = make_transport("ray", config)
+    ga3c = GA3C(config, tmp_path / "run", agents=agents)
     thread = threading.Thread(target=ga3c.run)
     thread.start()
     try:
@@ -82,8 +82,8 @@ def test_agents_train_on_worker_nodes_and_a_lost_node_is_replaced(cluster, tmp_p
 def test_an_agent_whose_loop_fails_is_ended_and_its_replacement_takes_its_cpus(cluster, tmp_path: Path):
     """Two agents of 2 CPUs fill the two workers: the replacement can only start once the old actor is gone."""
     config = TrainConfig(model="none", frames=10**9, time_limit=150, **SMALL)
-    transport, launcher = ray_agents(config.rollout_credits, agent_cpus=2)
-    ga3c = GA3C(config, tmp_path / "run", transport=transport, launcher=launcher)
+    agents = make_transport("ray", config, agent_cpus=2)
+    ga3c = GA3C(config, tmp_path / "run", agents=agents)
     thread = threading.Thread(target=ga3c.run)
     thread.start()
     try:
@@ -109,11 +109,11 @@ def test_an_agent_that_no_node_can_take_ends_the_run_naming_what_it_waited_for(c
 
     monkeypatch.setattr(agents, "PLACEMENT_SECONDS", 3.0)
     config = TrainConfig(model="none", frames=10**9, **{**SMALL, "agents": 1})
-    transport, launcher = ray_agents(config.rollout_credits, agent_cpus=8)  # no node has 8 CPUs
+    agents = make_transport("ray", config, agent_cpus=8)  # no node has 8 CPUs
     with pytest.raises(
         Stalled, match=r"waited 3 s for a node with \{'CPU': 8.0\} free; the cluster has \{'CPU': 4.0\} free"
     ):
-        GA3C(config, tmp_path / "run", transport=transport, launcher=launcher).run()
+        GA3C(config, tmp_path / "run", agents=agents).run()
 
 
 def test_a_sweep_of_four_runs_over_two_nodes_finishes_with_all_results(cluster, tmp_path: Path):
@@ -149,8 +149,8 @@ from navga3c.ga3c.server import GA3C
 pin_node_address_to_loopback()
 ray.init(address={cluster.address!r})
 config = TrainConfig(model="none", frames=10**9, **{SMALL!r})
-transport, launcher = ray_agents(config.rollout_credits)
-ga3c = GA3C(config, Path({str(tmp_path / "run")!r}), transport=transport, launcher=launcher)
+agents = ray_agents(config)
+ga3c = GA3C(config, Path({str(tmp_path / "run")!r}), agents=agents)
 threading.Thread(target=ga3c.run, daemon=True).start()
 while ga3c.stats.updates < 1:
     threading.Event().wait(0.2)
@@ -236,11 +236,11 @@ def test_an_agent_end_flushes_on_a_request_or_a_credit_wait_and_pickles_without_
     import pickle
 
     from navga3c.bench.train_bench import synthetic_rollout
-    from navga3c.cluster.transport import RayAgentEnd
+    from navga3c.cluster.transport import RayAgentTransport
     from navga3c.ga3c.agent import zero_state
     from navga3c.ga3c.link import REQUEST, ROLLOUT
 
-    end = pickle.loads(pickle.dumps(RayAgentEnd(7, capacity=1)))  # as an actor receives it
+    end = pickle.loads(pickle.dumps(RayAgentTransport(7, capacity=1)))  # as an actor receives it
     stop = threading.Event()
     rollout = synthetic_rollout(8, 3, np.random.default_rng(0))
     assert end.send_rollout(rollout, stop)

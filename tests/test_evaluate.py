@@ -7,10 +7,12 @@ import numpy as np
 import pytest
 import torch
 
+from navga3c.evaluation.evaluate import evaluate
+from navga3c.evaluation.pictures import prediction_frame
+from navga3c.evaluation.policies import StepView
 from navga3c.experiments.generalization import HeldOut, generalization
 from navga3c.ga3c.checkpoint import FINAL_WEIGHTS, save_atomically
 from navga3c.ga3c.config import TrainConfig
-from navga3c.ga3c.evaluate import evaluate
 from navga3c.model.network import NavGA3CNet
 
 
@@ -36,7 +38,11 @@ def test_episodes_do_not_depend_on_how_many_are_driven_at_once(run_dir: Path):
 
 def test_network_evaluation_measures_heads_and_shows_the_first_episode(run_dir: Path):
     pictures: list[tuple[int, np.ndarray]] = []
-    metrics = evaluate(run_dir, episodes=3, seed=1, robots=2, frame_sink=lambda s, p: pictures.append((s, p)))
+
+    def show(view: StepView) -> None:
+        pictures.append((view.step, prediction_frame(view, "d2p")))
+
+    metrics = evaluate(run_dir, episodes=3, seed=1, robots=2, on_step=show)
     assert metrics == {**metrics, "episodes": 3, "model": "d2p", "policy": "sampled"}
     assert 0 <= metrics["d2_depth_accuracy"] <= 1 and 0 <= metrics["position_accuracy"] <= 1
     assert metrics["position_grid_distance"] >= 0 and "d1_depth_accuracy" not in metrics

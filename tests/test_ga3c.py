@@ -20,7 +20,7 @@ from procs import alive, descendants, own_descendants, wait_for
 from navga3c.bench.train_bench import synthetic_rollout, training_run
 from navga3c.ga3c.checkpoint import CheckpointError, Checkpoints, load_checkpoint
 from navga3c.ga3c.config import TrainConfig, merged, settings
-from navga3c.ga3c.link import ServerLink
+from navga3c.ga3c.pipes import PipeServerTransport
 from navga3c.ga3c.server import GA3C, CountAdjuster, Counts, TrainingError, resolve_device
 from navga3c.ga3c.stats import Stats
 from navga3c.ga3c.workers import NonFiniteLoss, SharedModel, Trainer, Worker, collate
@@ -115,7 +115,7 @@ def test_sigterm_stops_within_seconds_with_a_final_checkpoint_and_no_orphans(tmp
 def test_nan_loss_stops_with_a_clear_message_and_keeps_the_weights(tmp_path: Path):
     config = TrainConfig(model="d2p", **SMALL)
     shared = SharedModel(config, torch.device("cpu"))
-    trainer = Trainer("trainer-0", shared, ServerLink(), config, Stats(), on_error=lambda *a: None)
+    trainer = Trainer("trainer-0", shared, PipeServerTransport(), config, Stats(), on_error=lambda *a: None)
     rollout = _rollout(config, length=5)
     rollout.rewards[2] = np.nan
     before = {k: v.clone() for k, v in shared.net.state_dict().items()}

@@ -8,14 +8,16 @@ from pathlib import Path
 import navga3c
 
 PACKAGE = Path(navga3c.__file__).parent
-FORBIDDEN = {  # layer → layers it must not import
-    "ga3c": {"ros", "bench", "experiments", "cluster"},
-    "ros": {"bench", "experiments", "cluster"},
-    "envs": {"ga3c", "ros", "bench", "experiments", "model", "cluster"},
-    "sim": {"envs", "ga3c", "ros", "bench", "experiments", "model", "cluster"},
-    "model": {"ga3c", "ros", "bench", "experiments", "cluster"},
-    "experiments": {"cluster", "bench"},
-    "cluster": {"bench"},
+FORBIDDEN = {  # layer → layers it must not import (commands, the command line, sits above them all)
+    "ga3c": {"ros", "bench", "experiments", "cluster", "evaluation", "commands"},
+    "evaluation": {"ros", "bench", "experiments", "cluster", "commands"},
+    "ros": {"bench", "experiments", "cluster", "commands"},
+    "envs": {"ga3c", "ros", "bench", "experiments", "model", "cluster", "evaluation", "commands"},
+    "sim": {"envs", "ga3c", "ros", "bench", "experiments", "model", "cluster", "evaluation", "commands"},
+    "model": {"ga3c", "ros", "bench", "experiments", "cluster", "evaluation", "commands"},
+    "experiments": {"cluster", "bench", "commands"},
+    "cluster": {"bench", "commands"},
+    "bench": {"commands"},
 }
 
 
@@ -43,7 +45,7 @@ def test_no_layer_imports_one_above_it():
 
 def test_the_check_sees_function_level_imports(tmp_path: Path):
     module = tmp_path / "m.py"
-    module.write_text("def f():\n    from navga3c.ros.launcher import ros_fleet\n    import navga3c.bench.report\n")
+    module.write_text("def f():\n    from navga3c.ros.fleet import ros_fleet\n    import navga3c.bench.report\n")
     assert imported_layers(module) == {"ros", "bench"}
 
 

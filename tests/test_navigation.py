@@ -13,9 +13,10 @@ from conftest import room_yaml
 from navga3c.envs.metrics import EpisodeTrack, is_success, summarize, track_of
 from navga3c.envs.mujoco_env import MujocoNavEnv
 from navga3c.envs.signals import CoverageMemory, NoveltyMemory, RewardConfig
+from navga3c.evaluation.evaluate import evaluate_baseline
+from navga3c.evaluation.trajectories import read_trajectories, trajectories_path
 from navga3c.experiments.exploits import exploit_rows
 from navga3c.experiments.runs import compress_trajectories
-from navga3c.ga3c.evaluate import evaluate_baseline, read_trajectories, trajectories_path
 
 STEPS = 600  # 12 m of driving: enough for the wall-follower to pass corners, short enough for a test
 

@@ -92,7 +92,7 @@ def test_a_map_list_with_a_bad_file_is_one_clear_error_before_anything_starts(tm
 
 
 def test_training_validation_and_test_maps_are_disjoint_and_validation_maps_are_evaluated_one_each():
-    from navga3c.ga3c.evaluate import evaluate_baseline
+    from navga3c.evaluation.evaluate import evaluate_baseline
     from navga3c.sim.map_sources import FIRST_TRAINING_SEED
     from navga3c.sim.procedural import TEST_SEEDS, VALIDATION_SEEDS
 

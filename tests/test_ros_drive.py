@@ -10,7 +10,7 @@ from typer.testing import CliRunner
 require_ros()
 
 from navga3c.cli import app  # noqa: E402
-from navga3c.ros.drive import Driver, TrainedPolicy  # noqa: E402
+from navga3c.ros.drive import RosDriver, TrainedPolicy  # noqa: E402
 from navga3c.ros.launcher import RosSim  # noqa: E402
 from navga3c.sim.scene import SimConfig  # noqa: E402
 
@@ -36,7 +36,7 @@ def drive_scripted() -> dict:
     from std_srvs.srv import Empty
 
     with RosSim("corridor", sim=SIM, base_port=11511) as sim:
-        driver = Driver(sim.uri, sim=SIM)
+        driver = RosDriver(sim.uri, sim=SIM)
         try:
             policy = TrainedPolicy(TurnThenStraight(15), [], sim=SIM)
             into_wall = driver.drive(policy, steps=200)
@@ -78,7 +78,7 @@ def drive_trained(run_dir: Path) -> dict:
 
     trained = load_policy(run_dir)
     with RosSim("corridor", sim=trained.sim, base_port=11531) as sim:
-        driver = Driver(sim.uri, sim=trained.sim)
+        driver = RosDriver(sim.uri, sim=trained.sim)
         try:
             run = driver.drive(trained, steps=30)
             # Plain values only: the LSTM state's tensors would cross processes through a socket that the

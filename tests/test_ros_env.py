@@ -12,8 +12,9 @@ require_ros()
 from navga3c.envs.mujoco_env import MujocoNavEnv  # noqa: E402
 from navga3c.ros import RosError  # noqa: E402
 from navga3c.ros.env import RosNavEnv  # noqa: E402
+from navga3c.ros.fleet import ManagedRosEnv  # noqa: E402
 from navga3c.ros.interface import Topics  # noqa: E402
-from navga3c.ros.launcher import ManagedRosEnv, RosSim  # noqa: E402
+from navga3c.ros.launcher import RosSim  # noqa: E402
 
 SIZE = 32
 

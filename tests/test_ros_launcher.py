@@ -19,8 +19,10 @@ require_ros()
 from navga3c.envs.mujoco_env import MujocoNavEnv  # noqa: E402
 from navga3c.ros import RosError  # noqa: E402
 from navga3c.ros.env import RosNavEnv  # noqa: E402
-from navga3c.ros.launcher import ManagedRosEnv, RosSim, start_master  # noqa: E402
+from navga3c.ros.fleet import ManagedRosEnv  # noqa: E402
+from navga3c.ros.launcher import RosSim  # noqa: E402
 from navga3c.ros.master import MasterClient  # noqa: E402
+from navga3c.ros.processes import start_master  # noqa: E402
 
 SIZE = 32
 

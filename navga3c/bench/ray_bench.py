@@ -21,10 +21,10 @@ from ray.cluster_utils import Cluster
 
 from navga3c.bench.report import processes_rss_mb
 from navga3c.bench.train_bench import training_run
-from navga3c.cluster.agents import ray_agents
 from navga3c.cluster.connect import LOOPBACK, SYSTEM_CONFIG, pin_node_address_to_loopback
+from navga3c.evaluation.evaluate import evaluate
 from navga3c.ga3c.config import TrainConfig
-from navga3c.ga3c.evaluate import evaluate
+from navga3c.ga3c.launch import make_transport
 from navga3c.ga3c.run_folder import RunFolder
 from navga3c.ga3c.server import GA3C
 
@@ -61,8 +61,7 @@ def compare(config: TrainConfig, seconds: float, warmup: float, rounds: int) -> 
     rows = []
     for index in range(rounds):
         for mode in ("pipes", "ray"):
-            agents_on = (lambda: ray_agents(config.rollout_credits)) if mode == "ray" else None
-            result = training_run(config, seconds, warmup, agents_on)
+            result = training_run(config, seconds, warmup, "ray" if mode == "ray" else "processes")
             rows.append({"round": index, "agents": mode, **{k: float(v) for k, v in result.items()}})
             print(f"round {index} {mode}: {result['train_fps']:.0f} frames/s")
     return rows
@@ -76,9 +75,9 @@ def memory() -> dict[str, float]:
 def long_run(config: TrainConfig, cluster: Cluster, minutes: float, out: Path) -> dict[str, Any]:
     """``minutes`` of training on the cluster, a worker node removed halfway (and added back once training
     goes on), then an evaluation of the run."""
-    transport, launcher = ray_agents(config.rollout_credits)
+    agents = make_transport("ray", config)
     run = config.model_copy(update={"time_limit": minutes * 60, "frames": 10**12})
-    ga3c = GA3C(run, out, transport=transport, launcher=launcher)
+    ga3c = GA3C(run, out, agents=agents)
     thread = threading.Thread(target=ga3c.run)
     began = time.monotonic()
     thread.start()

@@ -1,7 +1,7 @@
 """``navga3c bench ros``: steps/s over ROS, one master per env, against the embedded env.
 
 Both runs use the same number of environment processes, random actions and image size, one after the
-other in one invocation. Over ROS each process is an agent's :class:`~navga3c.ros.launcher.ManagedRosEnv`
+other in one invocation. Over ROS each process is an agent's :class:`~navga3c.ros.fleet.ManagedRosEnv`
 with its own ``rosmaster`` and simulator node; the step time is the agent's (command out, sensors in).
 The bar: ROS steps/s at least half the embedded ones.
 """
@@ -27,7 +27,7 @@ BAR = 0.5
 def make_ros_env(image_size: int, base_port: int) -> gym.Env:
     """An agent's env over ROS, with its own master and simulator (made in the worker process)."""
     import navga3c  # noqa: F401  (rendering defaults before MuJoCo is imported)
-    from navga3c.ros.launcher import ManagedRosEnv
+    from navga3c.ros.fleet import ManagedRosEnv
 
     return ManagedRosEnv("corridor", image_size=image_size, base_port=base_port)
 

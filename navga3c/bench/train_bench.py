@@ -23,7 +23,7 @@ import sys
 import tempfile
 import threading
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, cast
 
@@ -32,8 +32,9 @@ import torch
 
 from navga3c.bench.env_bench import parallel_fleet_steps_per_second
 from navga3c.ga3c.config import TrainConfig
-from navga3c.ga3c.launch import AgentLauncher
-from navga3c.ga3c.link import Rollout, ServerLink, ServerTransport, State
+from navga3c.ga3c.launch import make_transport
+from navga3c.ga3c.link import Rollout, State
+from navga3c.ga3c.pipes import PipeServerTransport
 from navga3c.ga3c.server import GA3C
 from navga3c.ga3c.stats import Stats
 from navga3c.ga3c.workers import SharedModel, Trainer, collate
@@ -83,7 +84,7 @@ def synthetic_rollout(size: int, t: int, rng: np.random.Generator) -> Rollout:
 def training_ms_per_frame(config: TrainConfig, repeats: int = 20) -> tuple[float, int]:
     """Collate + forward + backward + step over full rollouts at the trainers' batch; (ms/frame, frames)."""
     shared = SharedModel(config, torch.device(config.device))
-    trainer = Trainer("bench", shared, ServerLink(), config, Stats(), lambda *a: None)
+    trainer = Trainer("bench", shared, PipeServerTransport(), config, Stats(), lambda *a: None)
     rng = np.random.default_rng(0)
     count = math.ceil(config.train_batch / config.unroll)
     rollouts = [synthetic_rollout(config.image_size, config.unroll, rng) for _ in range(count)]
@@ -117,19 +118,15 @@ def _threads(workers: Sequence[threading.Thread]) -> list[Path]:
     return [Path(f"/proc/{os.getpid()}/task/{worker.native_id}/stat") for worker in workers]
 
 
-Agents = Callable[[], tuple[ServerTransport, AgentLauncher]]  # where a run's agents go (default: local processes)
-
-
-def training_run(
-    config: TrainConfig, seconds: float, warmup: float, agents_on: Agents | None = None
-) -> dict[str, float]:
+def training_run(config: TrainConfig, seconds: float, warmup: float, transport: str = "processes") -> dict[str, float]:
     """Train for ``warmup + seconds``; frames/s, CPU cores busy and policy lag over the last ``seconds``
     (the CPU time of agents on this machine only), and the server's CPU time per frame split into its
-    predictor threads, its trainer threads and the rest (the link's reader, the run loop)."""
+    predictor threads, its trainer threads and the rest (the link's reader, the run loop). ``transport``: the
+    registered agent transport the agents run on."""
     with tempfile.TemporaryDirectory() as folder:
-        transport, launcher = agents_on() if agents_on is not None else (None, None)
         budget = {"time_limit": warmup + seconds + 30, "frames": 10**12}
-        ga3c = GA3C(config.model_copy(update=budget), Path(folder), transport=transport, launcher=launcher)
+        run = config.model_copy(update=budget)
+        ga3c = GA3C(run, Path(folder), agents=make_transport(transport, run))
         thread = threading.Thread(target=ga3c.run)
         thread.start()
         time.sleep(warmup)

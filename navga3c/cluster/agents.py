@@ -3,7 +3,7 @@ watches them by (the Protocols of :mod:`navga3c.ga3c.launch`).
 
 Each actor reserves ``agent_cpus`` CPUs of a node (default 1: an agent steps its robots in one thread) and
 runs the same agent loop as a local agent process, in a thread of its own, with a
-:class:`~navga3c.cluster.transport.RayAgentEnd`. The actors belong to the driver's job, so they end with
+:class:`~navga3c.cluster.transport.RayAgentTransport`. The actors belong to the driver's job, so they end with
 it however it ends; the server ends one whose loop failed (giving its CPUs back) and replaces it, or one
 that died with its node, through this launcher, and Ray places the replacement on a node with CPUs
 free, or as soon as one joins; one that no node takes within ``PLACEMENT_SECONDS`` ends the run with a
@@ -20,8 +20,10 @@ from typing import Any
 
 import ray
 
-from navga3c.cluster.transport import Message, RayAgentEnd, RayServerTransport
-from navga3c.ga3c.agent import AgentSpec, drive
+from navga3c.cluster.transport import Message, RayAgentTransport, RayServerTransport
+from navga3c.ga3c.agent import AgentSpec, agent_loop
+from navga3c.ga3c.config import TrainConfig
+from navga3c.ga3c.launch import AgentRuntime
 from navga3c.ga3c.link import AgentTransport, Prediction
 
 STOP_SECONDS = 5.0
@@ -35,22 +37,22 @@ class AgentFailed(RuntimeError):
 class AgentActor:
     """One agent on a node: its loop runs in a thread; the driver calls ``collect`` and ``deliver``."""
 
-    def __init__(self, spec: AgentSpec, end: RayAgentEnd) -> None:
+    def __init__(self, spec: AgentSpec, end: RayAgentTransport) -> None:
         self._end = end
         self._stop = threading.Event()
         self._error: str | None = None
-        self._thread = threading.Thread(target=self._drive, args=(spec,), name="agent", daemon=True)
+        self._thread = threading.Thread(target=self._run_loop, args=(spec,), name="agent", daemon=True)
         self._thread.start()
 
-    def _drive(self, spec: AgentSpec) -> None:
+    def _run_loop(self, spec: AgentSpec) -> None:
         try:
-            drive(spec, self._end, self._stop)
+            agent_loop(spec, self._end, self._stop)
         except BaseException:
             self._error = traceback.format_exc()
             self._end.close()
 
     def collect(self, timeout: float, prediction: Prediction | None = None, credits: int = 0) -> list[Message]:
-        """Hand the agent its prediction and credits, then take what it sends (see RayAgentEnd.take)."""
+        """Hand the agent its prediction and credits, then take what it sends (see RayAgentTransport.take)."""
         self._end.give(prediction, credits)
         messages = self._end.take(timeout)
         if self._error is not None and not messages:
@@ -133,7 +135,7 @@ class RayLauncher:
         self.transport, self.agent_cpus = transport, agent_cpus
 
     def start(self, spec: AgentSpec, link: AgentTransport) -> RayAgentHandle:
-        if not isinstance(link, RayAgentEnd):
+        if not isinstance(link, RayAgentTransport):
             raise TypeError(f"Ray agents talk through RayServerTransport's ends, not {type(link).__name__}")
         actor = RemoteAgent.options(
             num_cpus=self.agent_cpus, max_concurrency=4, max_restarts=0, name=f"navga3c-agent-{spec.key}"
@@ -142,7 +144,8 @@ class RayLauncher:
         return RayAgentHandle(spec.key, actor, self.transport, {"CPU": float(self.agent_cpus)})
 
 
-def ray_agents(rollout_capacity: int, agent_cpus: float = 1.0) -> tuple[RayServerTransport, RayLauncher]:
-    """The transport and launcher of a run whose agents are Ray actors (the driver must be connected)."""
-    transport = RayServerTransport(rollout_capacity)
-    return transport, RayLauncher(transport, agent_cpus)
+def ray_agents(config: TrainConfig, agent_cpus: float = 1.0) -> AgentRuntime:
+    """The ``ray`` transport: a run's agents as Ray actors reserving ``agent_cpus`` CPUs each, at most
+    ``config.rollout_credits`` rollouts of one waiting (the driver must be connected to the cluster)."""
+    transport = RayServerTransport(config.rollout_credits)
+    return AgentRuntime(transport, RayLauncher(transport, agent_cpus))

@@ -16,17 +16,18 @@ from typing import Any
 import ray
 from ray.exceptions import RayError
 
+from navga3c.ga3c.inbox import Inbox
 from navga3c.ga3c.link import (
     EPISODE,
     POLL_SECONDS,
     REQUEST,
     ROLLOUT,
     EpisodeReport,
-    Inbox,
     Observation,
     Prediction,
     Rollout,
     State,
+    StopEvent,
     wait_credit,
     wait_reply,
 )
@@ -34,7 +35,7 @@ from navga3c.ga3c.link import (
 Message = tuple[str, Any]
 
 
-class RayAgentEnd:
+class RayAgentTransport:
     """An agent's end inside its actor: the agent loop puts messages into the outbox and waits on replies
     and credits; the actor's ``collect`` and ``deliver`` methods move them (see :meth:`take`, :meth:`give`).
 
@@ -59,12 +60,12 @@ class RayAgentEnd:
         self._make_queues()
 
     # -- the agent's side (AgentTransport) -----------------------------------------------------------
-    def predict(self, obs: Observation, state: State, stop: Any) -> Prediction | None:
+    def predict(self, obs: Observation, state: State, stop: StopEvent) -> Prediction | None:
         self._outbox.put((REQUEST, (self.key, obs, state)))
         self._flush.set()
         return wait_reply(self._replies, stop)
 
-    def send_rollout(self, rollout: Rollout, stop: Any) -> bool:
+    def send_rollout(self, rollout: Rollout, stop: StopEvent) -> bool:
         if self._credits is not None and not self._credits.acquire(blocking=False):
             self._flush.set()  # the driver must take what is queued before a credit can come back
             if not wait_credit(self._credits, stop):
@@ -121,8 +122,8 @@ class RayServerTransport(Inbox):
         self._pump = threading.Thread(target=self._run, name="ray-pump", daemon=True)
         self._pump.start()
 
-    def connect(self, key: int) -> RayAgentEnd:
-        return RayAgentEnd(key, self._capacity)
+    def connect(self, key: int) -> RayAgentTransport:
+        return RayAgentTransport(key, self._capacity)
 
     def attach(self, key: int, actor: Any) -> None:
         """Start collecting from agent ``key``'s actor."""
@@ -179,7 +180,7 @@ class RayServerTransport(Inbox):
                 self._credit_waits.add(key)
                 self._call(key, None)
         for kind, payload in messages:
-            self.sort(kind, payload)
+            self.route(kind, payload)
 
     def reply(self, key: int, prediction: Prediction) -> None:
         with self._lock:

@@ -6,13 +6,12 @@ own) and one :meth:`Fleet.step` for all of them. A backend is a function that bu
 environment options of the run. ``embedded`` is the MuJoCo simulator in the agent's process
 (:class:`RobotFleet`: one render pass for all robots); other backends register
 themselves with :func:`register_backend`, by a ``"module:function"`` reference when building their fleet
-needs imports (rospy) that only they may pay for. ``ros`` (:func:`navga3c.ros.launcher.ros_fleet`) is
+needs imports (rospy) that only they may pay for. ``ros`` (:func:`navga3c.ros.fleet.ros_fleet`) is
 registered by ``import navga3c``.
 """
 
 from __future__ import annotations
 
-import importlib
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any, Protocol
@@ -22,6 +21,7 @@ import numpy as np
 
 from navga3c.envs.base import ACTIONS, FORWARD_SPEED
 from navga3c.envs.mujoco_env import MujocoNavEnv
+from navga3c.registry import Registry
 from navga3c.sim.map_sources import MapSource
 from navga3c.sim.maps import Map
 
@@ -91,32 +91,36 @@ class Fleet(Protocol):
 
 
 FleetFactory = Callable[..., Fleet]  # (robots, first, map, **env_options) → Fleet
+MapArgument = str | Path | Map | MapSource
 
 
-def embedded_fleet(robots: int, first: int, map: str, **env_options: Any) -> Fleet:
+def embedded_fleet(robots: int, first: int, map: MapArgument, **env_options: Any) -> Fleet:
+    """Robots on the embedded MuJoCo simulator, in this process (:class:`RobotFleet`)."""
     return RobotFleet(robots, map, **env_options)
 
 
-_BACKENDS: dict[str, FleetFactory | str] = {"embedded": embedded_fleet}
+BACKENDS: Registry[FleetFactory] = Registry("simulator backend", {"embedded": embedded_fleet})
 
 
 def register_backend(name: str, factory: FleetFactory | str) -> None:
-    """Make ``name`` a backend: a factory, or ``"module:function"`` imported when a fleet is first built."""
-    _BACKENDS[name] = factory
+    """Make ``name`` a simulator backend for training (``--backend``) and evaluation.
+
+    :param name: the backend's name
+    :param factory: ``factory(robots, first, map, **env_options)`` builds the fleet of robots ``first`` …
+        ``first + robots - 1`` of a run (numbers unique in the run) on ``map`` with the environment's
+        options (:class:`~navga3c.envs.base.NavEnvBase`'s); or ``"module:function"``, imported when a fleet
+        is first built
+    """
+    BACKENDS.register(name, factory)
 
 
 def backends() -> list[str]:
-    return list(_BACKENDS)
+    return BACKENDS.names()
 
 
-def make_fleet(backend: str, robots: int, first: int, map: str, **env_options: Any) -> Fleet:
-    """The robots ``first`` … ``first + robots - 1`` of a run on ``backend``."""
-    try:
-        factory = _BACKENDS[backend]
-    except KeyError:
-        raise ValueError(f"unknown simulator backend {backend!r}: choose one of {', '.join(_BACKENDS)}") from None
-    if isinstance(factory, str):
-        module, _, function = factory.partition(":")
-        factory = getattr(importlib.import_module(module), function)
-        _BACKENDS[backend] = factory
-    return factory(robots, first, map, **env_options)
+def make_fleet(backend: str, robots: int, first: int, map: MapArgument, **env_options: Any) -> Fleet:
+    """The robots ``first`` … ``first + robots - 1`` of a run on ``backend``.
+
+    :raises ValueError: no backend of that name
+    """
+    return BACKENDS.get(backend)(robots, first, map, **env_options)

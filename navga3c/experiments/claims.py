@@ -18,7 +18,7 @@ from typing import Any, Literal
 
 import numpy as np
 
-from navga3c.model.presets import PAPER_NAMES, PRESETS
+from navga3c.model.presets import PRESETS, model_name
 
 EFFECTIVE, EARLY, FINAL = "auc_reward", "early_auc_reward", "final_reward"
 SIMILAR_MARGIN = 0.1  # "alike": within 10% of the larger mean, two standard errors included
@@ -143,7 +143,7 @@ def write_claims(rows: list[dict[str, Any]], path: Path) -> None:
             ]
             relation = ">" if comparison.kind == "higher" else "≈"
             name = (
-                f"{PAPER_NAMES[comparison.first]} {relation} {PAPER_NAMES[comparison.second]}, "
+                f"{model_name(comparison.first)} {relation} {model_name(comparison.second)}, "
                 f"{COLUMN_NAMES[comparison.column]}"
             )
             if any(len(v) == 0 for v in values):

@@ -7,10 +7,13 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import numpy as np
 from PIL import Image
 
-from navga3c.ga3c.evaluate import VideoSink, evaluate
+from navga3c.evaluation.evaluate import evaluate
+from navga3c.evaluation.pictures import VideoSink, prediction_frame
+from navga3c.evaluation.policies import StepView
+from navga3c.ga3c.config import TrainConfig
+from navga3c.ga3c.run_folder import RunFolder
 
 
 def fig4(run_dir: Path, out_dir: Path, steps: tuple[int, ...] = (50, 300, 900), seed: int = 777) -> list[Path]:
@@ -18,18 +21,20 @@ def fig4(run_dir: Path, out_dir: Path, steps: tuple[int, ...] = (50, 300, 900), 
     out_dir.mkdir(parents=True, exist_ok=True)
     for old in out_dir.glob(f"{run_dir.name}-step*.png"):  # an earlier episode's steps: not this one's
         old.unlink()
+    model = TrainConfig.load(RunFolder(run_dir).config).model
     video = VideoSink(out_dir / f"{run_dir.name}.mp4")
     written: list[Path] = []
 
-    def sink(step: int, picture: np.ndarray) -> None:
-        video(step, picture)
-        if step in steps:
-            path = out_dir / f"{run_dir.name}-step{step}.png"
+    def show(view: StepView) -> None:
+        picture = prediction_frame(view, model)
+        video(picture)
+        if view.step in steps:
+            path = out_dir / f"{run_dir.name}-step{view.step}.png"
             Image.fromarray(picture).save(path)
             written.append(path)
 
     try:
-        evaluate(run_dir, episodes=1, seed=seed, frame_sink=sink, write=False)
+        evaluate(run_dir, episodes=1, seed=seed, on_step=show, write=False)
     finally:
         video.close()
     return [*written, video.path]

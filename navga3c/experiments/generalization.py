@@ -28,13 +28,14 @@ from typing import Any
 import numpy as np
 
 from navga3c.envs.metrics import success_rule
+from navga3c.evaluation.episodes import PROCEDURAL, VALIDATION
+from navga3c.evaluation.evaluate import evaluate, evaluate_baseline
 from navga3c.experiments.claims import compared
 from navga3c.experiments.report import embed_generated
 from navga3c.experiments.runs import read_episodes, read_trained, write_study_rows
 from navga3c.experiments.sweep import RunExecutor, record_finished, run_folder, runs_at_budget, train_and_evaluate
 from navga3c.ga3c.config import merged
-from navga3c.ga3c.evaluate import PROCEDURAL, VALIDATION, evaluate, evaluate_baseline
-from navga3c.model.presets import PAPER_NAMES
+from navga3c.model.presets import model_name
 
 STUDY = "generalization"  # the study's rows in runs.csv
 SEED = 30_000
@@ -245,7 +246,7 @@ def study_markdown(
                 values = _values(rows, preset, f"{family}_{key}")
                 spread = f" ± {values.std(ddof=1):.{decimals}f}" if len(values) > 1 else ""
                 cells.append(f"{values.mean():.{decimals}f}{spread}")
-        lines.append(f"| {PAPER_NAMES[preset]} | {count} | " + " | ".join(cells) + " |")
+        lines.append(f"| {model_name(preset)} | {count} | " + " | ".join(cells) + " |")
     for name, results in baselines.items():
         cells = [f"{results[f][key]:.{d}f}" for f in families for key, (_, _, d) in STUDY_METRICS.items()]
         lines.append(f"| baseline: {name} | – | " + " | ".join(cells) + " |")
@@ -263,15 +264,13 @@ def study_markdown(
                     continue
                 first, second = _values(rows, preset, f"{family}_{key}"), _values(rows, other, f"{family}_{key}")
                 cells = compared(first, second, decimals=decimals, lower_is_better=not higher)
-                name = f"{PAPER_NAMES[preset]} better than {PAPER_NAMES[other]}, {title}"
+                name = f"{model_name(preset)} better than {model_name(other)}, {title}"
                 lines.append(f"| {name} | {family} | " + " | ".join(cells) + " |")
     lines += ["", "Better: a higher success rate, fewer collisions per km. A comparison agrees when the difference "
               "of the means is more than two standard errors in the stated direction, contradicts when it is that "
               "far the other way; `within the spread` means the seeds cannot tell."]  # fmt: skip
     chosen = chosen_runs(rows, presets)
-    kept = (
-        ", ".join(f"{PAPER_NAMES[p]}: `{run}`" for p, run in chosen.items()) or "none (no run has validation results)"
-    )
+    kept = ", ".join(f"{model_name(p)}: `{run}`" for p, run in chosen.items()) or "none (no run has validation results)"
     lines += ["", f"Chosen on the {VALIDATION_SET.families[VALIDATION]} validation maps (success, then fewer "
               f"collisions per km there), the run of each preset whose weights are kept: {kept}."]  # fmt: skip
     return "\n".join(lines) + "\n"

@@ -18,7 +18,7 @@ import numpy as np  # noqa: E402
 from navga3c.envs.metrics import SUCCESS_CELLS  # noqa: E402
 from navga3c.experiments.runs import Episodes, read_episodes, read_trained  # noqa: E402
 from navga3c.experiments.table1 import run_folder  # noqa: E402
-from navga3c.model.presets import PAPER_NAMES, PRESETS  # noqa: E402
+from navga3c.model.presets import PRESETS, model_name  # noqa: E402
 
 FIGURES = {
     "fig5a": ["none", "d1", "d2", "p"],
@@ -97,7 +97,7 @@ def plot_figures(roots: Sequence[Path], seeds: int, out_dir: Path, window: int =
         covered = all(not np.isnan(r.coverage).all() for p in present for r in runs[p])
         for row, metric in enumerate(("reward", "coverage" if covered else "distance")):
             for preset in present:
-                label = PAPER_NAMES[preset]
+                label = model_name(preset)
                 episodes = _by_episodes(runs[preset], metric, window)
                 _band(axes[row, 0], np.arange(1, episodes.shape[1] + 1), episodes, label)
                 _band(axes[row, 1], grid, _by_frames(runs[preset], metric, grid, window), label)
@@ -184,7 +184,7 @@ def plot_study(
                 continue
             seeds = [np.array([r[f"{f}_{key}"] for r in rows if r["preset"] == bar], dtype=float) for f in families]
             spread = [v.std(ddof=1) if len(v) > 1 else 0.0 for v in seeds]
-            label = f"{PAPER_NAMES[bar]} (n={len(seeds[0])})"
+            label = f"{model_name(bar)} (n={len(seeds[0])})"
             ax.bar(x, [v.mean() for v in seeds], width, yerr=spread, capsize=3, label=label)
             for xi, seed_values in zip(x, seeds, strict=True):
                 ax.plot(np.full(len(seed_values), xi), seed_values, "k.", ms=4, alpha=0.7)

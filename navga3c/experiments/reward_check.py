@@ -17,8 +17,8 @@ from typing import Any
 from navga3c.envs.baselines import BASELINES
 from navga3c.envs.metrics import COVERAGE_CELL
 from navga3c.envs.signals import RewardConfig
+from navga3c.evaluation.evaluate import evaluate, evaluate_baseline
 from navga3c.experiments.exploits import exploit_rows
-from navga3c.ga3c.evaluate import evaluate, evaluate_baseline
 
 KINDS = ("coverage", "novelty", "path")  # the default first
 COLUMNS = {  # title → (metrics key, format)

@@ -117,7 +117,7 @@ def read_eval(run_dir: Path, name: str = EVAL_FILE) -> dict | None:
 
 def compress_trajectories(folder: Path) -> list[Path]:
     """Replace each per-step trajectories CSV of a run folder by its xz-compressed copy (``.csv.xz``, about a
-    third of the size; :func:`navga3c.ga3c.evaluate.read_trajectories` reads both), as a run kept in git
+    third of the size; :func:`navga3c.evaluation.trajectories.read_trajectories` reads both), as a run kept in git
     holds them (docs/architecture.md, "What the repository keeps"). Returns the compressed files."""
     written = []
     for plain in sorted(folder.glob("*-trajectories.csv")):

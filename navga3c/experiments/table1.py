@@ -18,6 +18,7 @@ import numpy as np
 
 from navga3c.envs.baselines import BASELINES
 from navga3c.envs.metrics import SUCCESS_CELLS
+from navga3c.evaluation.evaluate import evaluate, evaluate_baseline
 from navga3c.experiments.claims import write_claims
 from navga3c.experiments.runs import (
     read_episodes,
@@ -28,23 +29,32 @@ from navga3c.experiments.runs import (
 )
 from navga3c.experiments.sweep import RunExecutor, record_finished, run_folder, train_and_evaluate
 from navga3c.ga3c.config import TrainConfig
-from navga3c.ga3c.evaluate import evaluate, evaluate_baseline
 from navga3c.ga3c.run_folder import EVAL_FILE, RANDOM_START_EVAL_FILE
-from navga3c.model.aux_tasks import AUX_TASKS
-from navga3c.model.presets import PAPER_NAMES, PRESETS
+from navga3c.model.aux_tasks import AUX_TASKS, AuxTask
+from navga3c.model.presets import PRESETS, model_name
 
 STUDY = "table1"  # this experiment's rows in runs.csv
 FINAL_FRACTION = 0.1  # "final" = mean over the episodes of the last 10% of the budget
 EARLY_FRACTION = 1 / 3  # "early AUC" = mean over the first third (the paper: "faster at first")
-RANDOM_START_FIELDS = ("mean_distance", "collision_rate", "success_rate", "position_accuracy")
 EVAL_SEEDS = {EVAL_FILE: 10_000, RANDOM_START_EVAL_FILE: 20_000}  # first episode seed of each evaluation
 NAVIGATION_FIELDS = ("mean_distance", "collision_rate", "mean_max_displacement_m", "mean_coverage_cells",
                      "collisions_per_km", "success_rate")  # fmt: skip
 
 
+def _position_tasks() -> list[AuxTask]:
+    return [task for task in AUX_TASKS.values() if task.view == "position"]
+
+
 def eval_fields() -> tuple[str, ...]:
-    """The ``eval.json`` keys of a run's row: navigation, then each auxiliary task's accuracy."""
-    return (*NAVIGATION_FIELDS, *(task.metric for task in AUX_TASKS.values()), "position_grid_distance")
+    """The ``eval.json`` keys of a run's row: navigation, then each auxiliary task's accuracy, then each
+    position task's distance in grid cells."""
+    distances = (str(task.distance_metric) for task in _position_tasks())
+    return (*NAVIGATION_FIELDS, *(task.metric for task in AUX_TASKS.values()), *distances)
+
+
+def random_start_fields() -> tuple[str, ...]:
+    """The keys of a run's row from its random-start evaluation: how it drives, and where it thinks it is."""
+    return ("mean_distance", "collision_rate", "success_rate", *(task.metric for task in _position_tasks()))
 
 
 def table_columns() -> dict[str, str]:
@@ -57,9 +67,10 @@ def table_columns() -> dict[str, str]:
         "eval_mean_max_displacement_m": "eval disp m", "eval_mean_coverage_cells": "eval cells",
         "eval_collisions_per_km": "eval crash/km", "eval_success_rate": "eval success",
         **{f"eval_{task.metric}": task.column for task in AUX_TASKS.values()},
-        "eval_position_grid_distance": "P cells",
+        **{f"eval_{task.distance_metric}": f"{task.title} cells" for task in _position_tasks()},
         "random_start_mean_distance": "elsewhere m", "random_start_collision_rate": "elsewhere crash",
-        "random_start_success_rate": "elsewhere success", "random_start_position_accuracy": "elsewhere P top-1",
+        "random_start_success_rate": "elsewhere success",
+        **{f"random_start_{task.metric}": f"elsewhere {task.column}" for task in _position_tasks()},
     }  # fmt: skip
 
 
@@ -132,7 +143,7 @@ def eval_columns(folder: Path) -> dict[str, Any]:
     """The evaluation columns of a run's or a baseline's folder (NaN where an evaluation has no such key)."""
     row: dict[str, Any] = {}
     for prefix, name, fields in (("eval", EVAL_FILE, eval_fields()), ("random_start", RANDOM_START_EVAL_FILE,
-                                                                    RANDOM_START_FIELDS)):  # fmt: skip
+                                                                    random_start_fields())):  # fmt: skip
         evaluation = read_eval(folder, name) or {}
         for key in fields:
             row[f"{prefix}_{key}"] = evaluation.get(key, float("nan"))
@@ -203,13 +214,13 @@ def summarize(
         "| model | runs | " + " | ".join(columns.values()) + " |",
         "|---|---|" + "---|" * len(columns),
     ]
-    groups = [(PAPER_NAMES[preset], [r for r in rows if r["preset"] == preset]) for preset in PRESETS]
+    groups = [(model_name(preset), [r for r in rows if r["preset"] == preset], True) for preset in PRESETS]
     groups += [
-        (f"baseline: {name}", [baseline_row(root / "baselines" / name)])
+        (f"baseline: {name}", [baseline_row(root / "baselines" / name)], False)
         for name in BASELINES
         if read_eval(root / "baselines" / name) is not None
     ]
-    for title, mine in groups:
+    for title, mine, trained in groups:
         if not mine:
             continue
         cells = []
@@ -217,7 +228,7 @@ def summarize(
             values = np.array([r[column] for r in mine], dtype=float)
             values = values[~np.isnan(values)]
             cells.append(_mean_and_spread(values) if len(values) else "–")
-        runs = len(mine) if title in PAPER_NAMES.values() else "–"
+        runs = len(mine) if trained else "–"
         lines.append(f"| {title} | {runs} | " + " | ".join(cells) + " |")
     hours = sum(r["hours"] for r in rows)
     lines.append(f"\n{len(rows)} finished runs of {budget:,} frames; {hours:.1f} hours of training in all.")

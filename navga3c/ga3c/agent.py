@@ -21,7 +21,7 @@ import numpy as np
 
 from navga3c.envs.fleets import Fleet, StepResult, make_fleet
 from navga3c.ga3c.config import TrainConfig
-from navga3c.ga3c.link import AgentTransport, EpisodeReport, Observation, Rollout, State
+from navga3c.ga3c.link import AgentTransport, EpisodeReport, Observation, Rollout, State, StopEvent
 from navga3c.lifetime import die_with_parent
 from navga3c.model import LSTM1_SIZE, LSTM2_SIZE
 from navga3c.model.aux_tasks import AuxTask
@@ -151,14 +151,14 @@ def _stack(observations: list[Observation]) -> Observation:
     return {k: np.stack([o[k] for o in observations]) for k in observations[0]}
 
 
-def run_agent(spec: AgentSpec, link: AgentTransport, stop: Any, server: int) -> None:
+def run_agent(spec: AgentSpec, link: AgentTransport, stop: StopEvent, server: int) -> None:
     """An agent process's entry point (started by the process of pid ``server``): step until ``stop`` is set."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C reaches the whole group; the server stops us
     die_with_parent(server)
-    drive(spec, link, stop)
+    agent_loop(spec, link, stop)
 
 
-def drive(spec: AgentSpec, link: AgentTransport, stop: Any) -> None:
+def agent_loop(spec: AgentSpec, link: AgentTransport, stop: StopEvent) -> None:
     """Build the agent's fleet and step it until ``stop`` is set (wherever the agent runs)."""
     fleet = spec.make_fleet()
     try:
@@ -173,7 +173,14 @@ class Agent:
     tick, and hands in their rollouts and episode reports through ``link`` until ``stop`` is set."""
 
     def __init__(
-        self, fleet: Fleet, seed: int, first: int, unroll: int, tasks: list[AuxTask], link: AgentTransport, stop: Any
+        self,
+        fleet: Fleet,
+        seed: int,
+        first: int,
+        unroll: int,
+        tasks: list[AuxTask],
+        link: AgentTransport,
+        stop: StopEvent,
     ) -> None:
         self.fleet, self.unroll, self.link, self.stop = fleet, unroll, link, stop
         sampler, *robot_seeds = robot_streams(seed, len(fleet.envs))

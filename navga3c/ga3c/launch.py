@@ -3,17 +3,26 @@
 watch and stop it. :class:`ProcessLauncher` runs each agent as a local process (spawned, so it has its
 own OpenGL context and no copy of the server's threads); a launcher for other machines implements the
 same two Protocols.
+
+A transport and its launcher come as a pair, an :class:`AgentRuntime`, registered under a name with
+:func:`register_transport`: ``processes`` (pipes to local processes, the default) and ``ray`` (actors on a
+Ray cluster, :func:`navga3c.cluster.agents.ray_agents`, registered by ``import navga3c``).
 """
 
 from __future__ import annotations
 
 import multiprocessing as mp
 import os
+from collections.abc import Callable
+from dataclasses import dataclass
 from multiprocessing.context import SpawnContext
 from typing import Any, Protocol
 
 from navga3c.ga3c.agent import AgentSpec, run_agent
-from navga3c.ga3c.link import AgentTransport
+from navga3c.ga3c.config import TrainConfig
+from navga3c.ga3c.link import AgentTransport, ServerTransport, StopEvent
+from navga3c.ga3c.pipes import PipeServerTransport
+from navga3c.registry import Registry
 
 
 class AgentHandle(Protocol):
@@ -44,7 +53,7 @@ class AgentLauncher(Protocol):
 
 
 class ProcessHandle:
-    def __init__(self, key: int, process: Any, stop: Any) -> None:
+    def __init__(self, key: int, process: Any, stop: StopEvent) -> None:
         self.key, self.process, self._stop = key, process, stop
 
     @property
@@ -94,3 +103,44 @@ class ProcessLauncher:
         if handed_over is not None:  # a pipe's sending end now lives in the agent process only
             handed_over()
         return ProcessHandle(spec.key, process, stop)
+
+
+@dataclass
+class AgentRuntime:
+    """What a run's agents run on: the server's end of a transport and the launcher that starts agents at
+    its other end."""
+
+    transport: ServerTransport
+    launcher: AgentLauncher
+
+
+RuntimeFactory = Callable[..., AgentRuntime]  # (config, **options) → AgentRuntime
+
+
+def local_processes(config: TrainConfig) -> AgentRuntime:
+    """Agents as spawned local processes over pipes; at most ``rollout_credits`` rollouts of an agent wait
+    for the trainers (then it waits instead of the policy lag growing)."""
+    ctx = mp.get_context("spawn")
+    return AgentRuntime(PipeServerTransport(ctx, rollout_capacity=config.rollout_credits), ProcessLauncher(ctx))
+
+
+TRANSPORTS: Registry[RuntimeFactory] = Registry("agent transport", {"processes": local_processes})
+
+
+def register_transport(name: str, factory: RuntimeFactory | str) -> None:
+    """Make ``name`` a way to run a run's agents.
+
+    :param name: the transport's name (``make_transport(name, config)``)
+    :param factory: ``factory(config, **options)`` returns the :class:`AgentRuntime` of a run with that
+        :class:`~navga3c.ga3c.config.TrainConfig`; or ``"module:function"``, imported when first used
+    """
+    TRANSPORTS.register(name, factory)
+
+
+def make_transport(name: str, config: TrainConfig, **options: Any) -> AgentRuntime:
+    """The agent runtime ``name`` for a run of ``config`` (``options`` go to its factory), to pass to
+    :class:`~navga3c.ga3c.server.GA3C`.
+
+    :raises ValueError: no transport of that name
+    """
+    return TRANSPORTS.get(name)(config, **options)

@@ -12,7 +12,6 @@ that says what it last saw.
 from __future__ import annotations
 
 import copy
-import multiprocessing as mp
 import random
 import signal
 import threading
@@ -27,8 +26,7 @@ import torch
 from navga3c.ga3c.agent import AgentSpec
 from navga3c.ga3c.checkpoint import load_weights
 from navga3c.ga3c.config import TrainConfig, upper_bound
-from navga3c.ga3c.launch import AgentHandle, AgentLauncher, ProcessLauncher
-from navga3c.ga3c.link import ServerLink, ServerTransport
+from navga3c.ga3c.launch import AgentHandle, AgentRuntime, make_transport
 from navga3c.ga3c.run_folder import RunFolder, checkpoint_payload
 from navga3c.ga3c.stats import RunLog, Stats
 from navga3c.ga3c.workers import Predictor, SharedModel, Trainer, Worker
@@ -112,8 +110,11 @@ class Watchdog:
 class GA3C:
     """One training run in ``run_dir``; ``resume`` continues from its latest checkpoint that loads.
 
-    ``transport`` carries the agent ↔ server traffic and ``launcher`` starts the agents: by default pipes
-    and local processes (:class:`~navga3c.ga3c.link.ServerLink`, :class:`~navga3c.ga3c.launch.ProcessLauncher`).
+    :param config: the run's settings
+    :param run_dir: the run folder (config, checkpoints, logs, TensorBoard, final weights)
+    :param resume: continue from the folder's newest checkpoint that loads (its config must match)
+    :param agents: the transport and launcher the agents run on (:func:`~navga3c.ga3c.launch.make_transport`);
+        default local processes over pipes
     """
 
     def __init__(
@@ -121,8 +122,7 @@ class GA3C:
         config: TrainConfig,
         run_dir: Path,
         resume: bool = False,
-        transport: ServerTransport | None = None,
-        launcher: AgentLauncher | None = None,
+        agents: AgentRuntime | None = None,
     ) -> None:
         self.config, self.run_dir = config, run_dir
         self.device = resolve_device(config.device)
@@ -144,10 +144,8 @@ class GA3C:
             self._next_key = payload["next_agent_key"]
             counters = {k: payload[k] for k in ("frames", "updates", "episodes", "seconds")}
         self.stats = Stats(**counters)
-        ctx = mp.get_context("spawn")
-        # One waiting rollout per robot: when the trainers fall behind, agents wait instead of the policy lag growing.
-        self.link = transport or ServerLink(ctx, rollout_capacity=config.rollout_credits)
-        self.launcher = launcher or ProcessLauncher(ctx)
+        runtime = agents or make_transport("processes", config)
+        self.link, self.launcher = runtime.transport, runtime.launcher
         self.tasks = tasks_of(config.aux)
         self.agents: list[AgentHandle] = []
         self.predictors: list[Worker] = []

@@ -30,7 +30,7 @@ from navga3c.ga3c.run_folder import RunFolder
 from navga3c.model.aux_tasks import AUX_TASKS
 
 EPISODE_WINDOW = 20
-EPISODE_FIELDS = ("episode", "frames", "seconds", "agent", "reward", *EPISODE_METRICS)
+EPISODE_FIELDS = ("episode", "frames", "seconds", "robot", "reward", *EPISODE_METRICS)
 
 
 class Stats:
@@ -138,7 +138,7 @@ class RunLog:
 
     def episode(self, report: EpisodeReport) -> None:
         number = self.stats.add_episode(report)
-        row: list[Any] = [number, self.stats.frames, round(self.stats.seconds, 2), report.agent]
+        row: list[Any] = [number, self.stats.frames, round(self.stats.seconds, 2), report.robot]
         row += [round(report.reward, 4), round(report.path_m, 4), round(report.max_displacement_m, 4)]
         row += [report.coverage_cells, int(report.collided), report.steps]
         self._csv.writerow(row)

@@ -14,6 +14,7 @@ Free of PyTorch: agent processes read the labels through it.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any, Literal
@@ -23,6 +24,7 @@ import numpy as np
 from navga3c.envs.signals import DEPTH_CLASSES, DEPTH_COLS, DEPTH_ROWS, POSITION_GRID
 
 Source = Literal["encoder", "lstm"]
+View = Literal["depth", "position"]  # a depth label of the image, or a cell of the grid over the map
 
 
 @dataclass(frozen=True)
@@ -37,6 +39,14 @@ class AuxTask:
     source: Source  # the layer that feeds the head: the CNN encoder or the top LSTM
     metric: str  # evaluation key: share of cells predicted right
     column: str  # its title in the Table I summary
+    view: View | None = None  # what the Fig. 4 picture draws from its head, if anything
+    distance_metric: str | None = None  # a position task's evaluation key: mean grid cells off the truth
+
+    def __post_init__(self) -> None:
+        if (self.view == "position") != (self.distance_metric is not None):
+            raise ValueError(f"auxiliary task {self.name!r}: a position task, and only one, has a distance_metric")
+        if self.view == "position" and (self.cells != 1 or math.isqrt(self.classes) ** 2 != self.classes):
+            raise ValueError(f"auxiliary task {self.name!r}: a position task predicts one cell of a square grid")
 
 
 def depth_cells_label(info: dict[str, Any]) -> np.ndarray:
@@ -51,6 +61,11 @@ AUX_TASKS: dict[str, AuxTask] = {}
 
 
 def register_aux_task(task: AuxTask) -> AuxTask:
+    """Make ``task`` known to every part (heads, losses, labels, metrics, logs, tables); a preset that gives
+    it a β (:data:`navga3c.model.presets.PRESETS`) trains it.
+
+    :raises ValueError: another task of that name is registered
+    """
     if task.name in AUX_TASKS and AUX_TASKS[task.name] != task:
         raise ValueError(f"an auxiliary task named {task.name!r} is already registered")
     AUX_TASKS[task.name] = task
@@ -58,10 +73,23 @@ def register_aux_task(task: AuxTask) -> AuxTask:
 
 
 DEPTH_CELLS = DEPTH_ROWS * DEPTH_COLS
-for _task in (
-    AuxTask("d1", "D1", depth_cells_label, DEPTH_CELLS, DEPTH_CLASSES, "encoder", "d1_depth_accuracy", "D1 acc"),
-    AuxTask("d2", "D2", depth_cells_label, DEPTH_CELLS, DEPTH_CLASSES, "lstm", "d2_depth_accuracy", "D2 acc"),
-    AuxTask("p", "P", position_cell_label, 1, POSITION_GRID**2, "lstm", "position_accuracy", "P top-1"),
+for _task in (  # fmt: skip
+    AuxTask(
+        "d1", "D1", depth_cells_label, DEPTH_CELLS, DEPTH_CLASSES, "encoder", "d1_depth_accuracy", "D1 acc", "depth"
+    ),
+    AuxTask("d2", "D2", depth_cells_label, DEPTH_CELLS, DEPTH_CLASSES, "lstm", "d2_depth_accuracy", "D2 acc", "depth"),
+    AuxTask(
+        "p",
+        "P",
+        position_cell_label,
+        1,
+        POSITION_GRID**2,
+        "lstm",
+        "position_accuracy",
+        "P top-1",
+        "position",
+        "position_grid_distance",
+    ),
 ):
     register_aux_task(_task)
 

@@ -8,6 +8,8 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 
+from navga3c.model.aux_tasks import tasks_of
+
 AuxWeights = Mapping[str, float]  # auxiliary task name → β
 
 PRESETS: dict[str, AuxWeights] = {
@@ -21,16 +23,12 @@ PRESETS: dict[str, AuxWeights] = {
     "d1d2p": {"d1": 10.0, "d2": 3.33, "p": 3.33},
 }
 
-PAPER_NAMES = {
-    "none": "NavGA3C",
-    "d1": "NavGA3C+D1",
-    "d2": "NavGA3C+D2",
-    "p": "NavGA3C+P",
-    "d1d2": "NavGA3C+D1D2",
-    "d1p": "NavGA3C+D1P",
-    "d2p": "NavGA3C+D2P",
-    "d1d2p": "NavGA3C+D1D2P",
-}
+
+def model_name(preset: str) -> str:
+    """A preset's name in the paper's form: NavGA3C and the titles of the tasks it trains (``d1d2p`` →
+    ``NavGA3C+D1D2P``)."""
+    titles = "".join(task.title for task in tasks_of(PRESETS[preset]))
+    return f"NavGA3C+{titles}" if titles else "NavGA3C"
 
 
 def preset(name: str) -> AuxWeights:

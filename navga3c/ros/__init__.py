@@ -3,7 +3,9 @@
 - :mod:`navga3c.ros.interface`: the Gazebo-turtlebot topics and services, and message ↔ array conversion;
 - :mod:`navga3c.ros.sim_node`: the embedded simulator as a lock-step ROS node with that interface;
 - :mod:`navga3c.ros.env`: :class:`~navga3c.ros.env.RosNavEnv`, the navigation task over those topics only;
+- :mod:`navga3c.ros.processes`: ``rosmaster`` and node processes that never outlive their starter;
 - :mod:`navga3c.ros.launcher`: one ``rosmaster`` and one simulator node per environment, supervised;
+- :mod:`navga3c.ros.fleet`: the ``ros`` backend, an environment per robot that survives its simulator;
 - :mod:`navga3c.ros.drive`: a policy driving a robot (or the simulator node) from live topics.
 
 ROS 1 comes from Debian's packages (``scripts/setup.sh``), not from PyPI; :func:`require_ros` says so

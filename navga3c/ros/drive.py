@@ -56,7 +56,8 @@ def load_policy(run_dir: Path, device: str = "cpu") -> TrainedPolicy:
     """The greedy policy of a training run's latest checkpoint, with the camera size it was trained on."""
     import torch
 
-    from navga3c.ga3c.evaluate import batch_tensors, load_trained
+    from navga3c.evaluation.policies import batch_tensors
+    from navga3c.ga3c.trained import load_trained
 
     net, config = load_trained(run_dir, device=device)
 
@@ -80,7 +81,7 @@ class DriveResult:
     state: Any
 
 
-class Driver:
+class RosDriver:
     """Subscriptions and the command publisher of a drive node on the master at ``master_uri``."""
 
     def __init__(

@@ -1,6 +1,5 @@
-"""``navga3c ros-sim`` and ``navga3c ros-drive`` (registered in :mod:`navga3c.cli`).
-
-Nothing here imports rospy at import time, so ``navga3c --help`` works without ROS.
+"""``navga3c ros-sim`` and ``navga3c ros-drive``: the simulator as a ROS node, and a trained policy driving a
+robot from live ROS topics. Nothing here imports rospy at import time, so ``navga3c --help`` works without ROS.
 """
 
 from __future__ import annotations
@@ -11,25 +10,21 @@ from typing import Annotated
 
 import typer
 
+from navga3c.commands.common import MapOption, fail
+
 MasterOption = Annotated[str, typer.Option(help="ROS master URI")]
-JsonOption = Annotated[Path | None, typer.Option("--json", help="write the results to this JSON file")]
-
-
-def _fail(message: str) -> typer.Exit:
-    typer.secho(f"error: {message}", fg="red", err=True)
-    return typer.Exit(1)
 
 
 def ros_sim(
     port: Annotated[int, typer.Option(help="port of the ROS master (started here if none answers)")] = 11311,
-    map: Annotated[str, typer.Option(help="shipped map name or path of a map .yaml file")] = "corridor",
+    map: MapOption = "corridor",
     image_size: Annotated[int, typer.Option(help="camera image side in pixels")] = 84,
     home: Annotated[Path | None, typer.Option(help="ROS_HOME for the master and node logs")] = None,
 ) -> None:
     """Run the simulator as a ROS node with a Gazebo turtlebot's topics and services (see docs/ros.md)."""
     from navga3c.ros import RosError
-    from navga3c.ros.launcher import port_is_free, start_master
     from navga3c.ros.master import master_uri, wait_for_master
+    from navga3c.ros.processes import port_is_free, start_master
     from navga3c.ros.sim_node import SimNodeSpec, run_sim_node
     from navga3c.sim.scene import SimConfig
 
@@ -47,7 +42,7 @@ def ros_sim(
             typer.echo(f"started a ROS master on {uri} (pid {master.pid}, logs in {home})")
         run_sim_node(spec, home / f"ros-{port}")
     except (RosError, ValueError) as err:
-        raise _fail(str(err)) from None
+        raise fail(str(err)) from None
     except KeyboardInterrupt:
         pass
     finally:
@@ -65,14 +60,14 @@ def ros_drive(
     """Drive with a trained policy on live topics (camera, odometry, scan in; /cmd_vel out) until a wall is hit."""
     from navga3c.ga3c.checkpoint import CheckpointError
     from navga3c.ros import RosError
-    from navga3c.ros.drive import Driver, load_policy
+    from navga3c.ros.drive import RosDriver, load_policy
 
     try:
         trained = load_policy(run_dir, device)
-        driver = Driver(master, sim=trained.sim, reward=trained.reward)
+        driver = RosDriver(master, sim=trained.sim, reward=trained.reward)
         result = driver.drive(trained, steps, period)
     except (RosError, CheckpointError, FileNotFoundError, ValueError) as err:
-        raise _fail(str(err)) from None
+        raise fail(str(err)) from None
     typer.echo(
         f"drove {result.steps} steps, {result.distance:.2f} m, reward {sum(result.rewards):.2f}"
         + (", stopped at a wall" if result.collided else "")

@@ -1,0 +1,218 @@
+"""``navga3c experiment`` and ``navga3c plot``: the paper's experiments (Table I, Fig. 4, Fig. 5), the reward
+check and the generalization study, trained here one run after another or in parallel on a Ray cluster."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+
+from navga3c.commands.common import MapOption, fail, parse_sets
+
+experiment_app = typer.Typer(help="The paper's experiments: Table I models, Fig. 4 pictures.", no_args_is_help=True)
+RootOption = Annotated[Path, typer.Option(help="folder of the experiment's run folders")]
+SeedsOption = Annotated[int, typer.Option(help="seeds per preset")]
+MaxRunsOption = Annotated[int | None, typer.Option(help="train at most this many runs now (one sitting)")]
+SetOption = Annotated[list[str] | None, typer.Option("--set", help="config field for every run, KEY=VALUE")]
+RayOption = Annotated[
+    str | None, typer.Option(help="train the runs in parallel on the Ray cluster at HOST:PORT, auto, or local")
+]
+CpusPerRunOption = Annotated[
+    float | None, typer.Option(help="CPUs each run reserves on its node with --ray [agents + 1]")
+]
+
+
+@experiment_app.command("table1")
+def experiment_table1(
+    root: RootOption = Path("experiments/table1"),
+    seeds: SeedsOption = 3,
+    frames: Annotated[int, typer.Option(help="frame budget of every run (docs/results.md)")] = 750_000,
+    max_runs: MaxRunsOption = None,
+    presets: Annotated[
+        list[str] | None, typer.Option("--preset", help="train only these presets now (repeatable) [all eight]")
+    ] = None,
+    eval_episodes: Annotated[
+        int, typer.Option(help="evaluation episodes per finished run, from the start pose and from random poses")
+    ] = 10,
+    summary_only: Annotated[bool, typer.Option(help="only write docs/runs.csv, table1.md and claims.md")] = False,
+    out: Annotated[
+        Path, typer.Option(help="folder for runs.csv, table1.md and claims.md (put into its results.md if it has one)")
+    ] = Path("docs"),
+    set_: SetOption = None,
+    settings: Annotated[
+        str, typer.Option(help="named learning settings of every run: paper (GA3C's RMSProp, summed losses) or default")
+    ] = "paper",
+    ray: RayOption = None,
+    cpus_per_run: CpusPerRunOption = None,
+) -> None:
+    """Train all eight Table I presets × seeds (resuming unfinished runs, skipping finished ones), then
+    write docs/runs.csv, the summary table docs/table1.md and the paper's statements checked, docs/claims.md."""
+    from navga3c.experiments.report import embed_generated
+    from navga3c.experiments.table1 import summarize, train_all
+    from navga3c.model.presets import PRESETS
+
+    if not summary_only:
+        chosen = _chosen_presets(presets, tuple(PRESETS))
+        from navga3c.ga3c.config import merged
+        from navga3c.ga3c.config import settings as named_settings
+
+        try:
+            overrides = merged(named_settings(settings), parse_sets(set_))
+        except ValueError as err:
+            raise fail(f"--settings: {err}", 2) from None
+        with _executor(ray, cpus_per_run) as executor:
+            train_all(root, seeds, frames, eval_episodes, overrides, chosen, max_runs, executor)
+    out.mkdir(parents=True, exist_ok=True)
+    table, claims = out / "table1.md", out / "claims.md"
+    rows = summarize(root, seeds, frames, out / "runs.csv", table, claims)
+    typer.echo(f"{len(rows)} runs summarised in {out / 'runs.csv'}, {table} and {claims}")
+    embedded = embed_generated(out / "results.md", {"table1": table, "claims": claims})  # [] where there is none
+    if embedded:
+        typer.echo(f"tables put into {out / 'results.md'}: {embedded}")
+
+
+@experiment_app.command("reward-check")
+def experiment_reward_check(
+    run_dirs: Annotated[list[Path] | None, typer.Argument(help="trained runs to put beside the baselines")] = None,
+    episodes: Annotated[int, typer.Option(help="episodes per policy and reward")] = 20,
+    map: MapOption = "corridor",
+    out: Annotated[Path, typer.Option(help="Markdown table to write")] = Path("docs/reward-check.md"),
+) -> None:
+    """What every baseline (and the given runs) earn under each reward, beside path, displacement, coverage,
+    collisions per km and success, and what the scripted exploits earn: the tables of docs/training.md."""
+    from navga3c.experiments.report import embed_generated
+    from navga3c.experiments.reward_check import markdown, reward_check
+
+    try:
+        rows, exploits = reward_check(run_dirs or [], episodes, map)
+    except (FileNotFoundError, ValueError) as err:
+        raise fail(str(err)) from None
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(markdown(rows, exploits, episodes, map))
+    typer.echo(out.read_text())
+    if embed_generated(out.parent / "training.md", {"reward-check": out}):
+        typer.echo(f"table put into {out.parent / 'training.md'}")
+
+
+@experiment_app.command("generalization")
+def experiment_generalization(
+    run_dirs: Annotated[list[Path] | None, typer.Argument(help="trained run folders to evaluate")] = None,
+    out: Annotated[Path, typer.Option(help="Markdown table of the given runs")] = Path("docs/generalization.md"),
+    greedy: Annotated[bool, typer.Option(help="runs take their most likely action instead of sampling")] = False,
+    train: Annotated[
+        bool, typer.Option(help="first train the study: presets × seeds on procedural maps with randomization")
+    ] = False,
+    summary_only: Annotated[
+        bool, typer.Option(help="only summarise the study's finished runs (runs.csv, table, figure)")
+    ] = False,
+    summary: Annotated[
+        Path, typer.Option(help="folder for the study's runs.csv rows, generalization-study.md and figure")
+    ] = Path("docs"),
+    root: RootOption = Path("experiments/generalization-study"),
+    seeds: SeedsOption = 3,
+    frames: Annotated[int, typer.Option(help="frame budget of every study run (docs/results.md)")] = 1_500_000,
+    presets: Annotated[
+        list[str] | None, typer.Option("--preset", help="study presets (repeatable) [none d2 d1d2 d1d2p]")
+    ] = None,
+    max_runs: MaxRunsOption = None,
+    set_: SetOption = None,
+    ray: RayOption = None,
+    cpus_per_run: CpusPerRunOption = None,
+) -> None:
+    """Evaluate runs on maps they never trained on (maze, office, 20 procedural test maps), from random
+    starts, beside the wall-follower and random baselines: success, coverage, collisions/km, displacement.
+    With --train, first train (or resume) the study's runs into --root, evaluate its finished ones and
+    summarise the study (mean ± s.d. per preset and map family, each preset against NavGA3C, a figure)."""
+    from navga3c.experiments.generalization import STUDY_PRESETS, HeldOut, generalization, summarize_study, train_study
+    from navga3c.experiments.report import embed_generated
+    from navga3c.ga3c.checkpoint import CheckpointError
+
+    chosen = _chosen_presets(presets, STUDY_PRESETS)
+    try:
+        if train and not summary_only:
+            with _executor(ray, cpus_per_run) as executor:
+                train_study(root, seeds, frames, parse_sets(set_), chosen, max_runs, executor)
+        if train or summary_only:
+            rows = summarize_study(root, seeds, frames, chosen, summary)
+            typer.echo(f"{len(rows)} study runs summarised in {summary}: runs.csv, generalization-study.md, figures")
+        if run_dirs:
+            typer.echo(generalization(list(run_dirs), out, HeldOut(greedy=greedy)))
+            typer.echo(f"wrote {out}")
+            section = "generalization-greedy" if greedy else "generalization"
+            if embed_generated(out.parent / "results.md", {section: out}):  # [] where there is none
+                typer.echo(f"table put into {out.parent / 'results.md'}")
+        elif not (train or summary_only):
+            raise fail("no runs to evaluate: give run folders, --train or --summary-only", 2)
+    except (CheckpointError, FileNotFoundError, ValueError) as err:
+        raise fail(str(err)) from None
+
+
+def _chosen_presets(presets: list[str] | None, default: tuple[str, ...]) -> tuple[str, ...]:
+    """The --preset values (or ``default``), each checked to be a Table I preset."""
+    from navga3c.model.presets import PRESETS
+
+    chosen = tuple(presets) if presets else default
+    unknown = sorted(set(chosen) - set(PRESETS))
+    if unknown:
+        raise fail(f"--preset {', '.join(unknown)}: not a Table I preset ({' '.join(PRESETS)})", 2)
+    return chosen
+
+
+@contextmanager
+def _executor(address: str | None, cpus_per_run: float | None) -> Iterator[Any]:
+    """Runs of an experiment one after another here (None), or in parallel on the Ray cluster at ``address``."""
+    if address is None:
+        yield None
+        return
+    from navga3c.cluster.connect import ClusterError, on_cluster
+    from navga3c.cluster.sweep import cluster_executor
+
+    try:
+        with on_cluster(address):
+            yield cluster_executor(cpus_per_run)
+    except ClusterError as err:
+        raise fail(str(err)) from None
+
+
+@experiment_app.command("fig4")
+def experiment_fig4(
+    run_dirs: Annotated[list[Path], typer.Argument(help="trained run folders (e.g. d2p and d1d2p)")],
+    out: Annotated[Path, typer.Option(help="folder for the PNGs and videos")] = Path("docs/figures/fig4"),
+) -> None:
+    """Pictures of position and depth predictions along an episode (the paper's Fig. 4), PNG and MP4."""
+    from navga3c.experiments.fig4 import fig4
+
+    for run_dir in run_dirs:
+        for path in fig4(run_dir, out):
+            typer.echo(f"wrote {path}")
+
+
+def plot(
+    root: Annotated[
+        list[Path] | None,
+        typer.Option(
+            help="folder of the experiment's run folders; repeat it to draw each model from the first folder "
+            "that has it (default: experiments/table1)"
+        ),
+    ] = None,
+    seeds: SeedsOption = 3,
+    out: Annotated[Path, typer.Option(help="folder for the PNGs")] = Path("docs/figures"),
+    window: Annotated[int, typer.Option(help="episodes in the trailing mean")] = 50,
+    run: Annotated[
+        list[Path] | None, typer.Option(help="plot these run folders' learning curves instead (repeatable)")
+    ] = None,
+) -> None:
+    """The paper's Fig. 5 (a: single tasks, b: two tasks) and all eight models: reward and distance per
+    episode against episodes and frames, mean ± s.d. over seeds; or the learning curves of runs (--run)."""
+    from navga3c.experiments.plots import plot_figures, plot_runs
+
+    paths = (
+        [plot_runs(run, out / f"{'-vs-'.join(r.name for r in run)}.png", window)]
+        if run
+        else plot_figures(root or [Path("experiments/table1")], seeds, out, window)
+    )
+    for path in paths:
+        typer.echo(f"wrote {path}")

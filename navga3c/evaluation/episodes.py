@@ -1,0 +1,125 @@
+"""The evaluation's episode loop: a policy drives numbered episodes on fleets of any simulator backend
+(:func:`~navga3c.envs.fleets.make_fleet`), over the maps an evaluation names, and the results are summed up
+into the metrics of ``eval.json``.
+
+Episode ``i`` starts from ``reset(seed=seed + i)`` and samples its actions from its own generator, so its
+result does not depend on how many episodes are driven at once.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from navga3c.envs.fleets import Fleet, make_fleet
+from navga3c.envs.metrics import EPISODE_METRICS, SUCCESS_CELLS, summarize
+from navga3c.evaluation.policies import Episode, FleetPolicy
+from navga3c.sim.maps import Map
+from navga3c.sim.procedural import TEST_SEEDS, VALIDATION_SEEDS, generate
+
+PROCEDURAL = "procedural"  # the map argument for held-out procedural maps: episode i on test map i
+VALIDATION = "validation"  # episode i on validation map i (seed 1000 + i): the maps choices are made on
+GENERATED_SETS = {PROCEDURAL: ("test", TEST_SEEDS), VALIDATION: ("validation", VALIDATION_SEEDS)}
+
+
+def _pose(info: dict[str, Any]) -> tuple[float, float, float]:
+    x, y, yaw = (float(v) for v in info["pose"])
+    return x, y, yaw
+
+
+def run_episodes(fleet: Fleet, policy: FleetPolicy, episodes: int, seed: int) -> list[dict[str, Any]]:
+    """Drive ``episodes`` on the fleet; return each episode in order: its reward, navigation metrics and poses."""
+    envs = fleet.envs
+    upcoming = iter(range(episodes))
+    running: list[Episode | None] = [None] * len(envs)
+    observations: list[dict[str, np.ndarray]] = [{} for _ in envs]
+    infos: list[dict[str, Any]] = [{} for _ in envs]
+
+    def start_next(robot: int) -> None:
+        """Start the next episode on ``robot``; with none left, park it at the start pose (stepped, unused)."""
+        index = next(upcoming, None)
+        observations[robot], infos[robot] = envs[robot].reset(seed=None if index is None else seed + index)
+        policy.start(robot)
+        if index is None:
+            running[robot] = None
+        else:
+            running[robot] = Episode(index, np.random.default_rng([seed + index, 1]), poses=[_pose(infos[robot])])
+
+    for robot in range(len(envs)):
+        start_next(robot)
+    finished: dict[int, dict[str, Any]] = {}
+    while any(running):
+        actions = policy.actions(envs, observations, infos, running)
+        for robot, (obs, reward, terminated, truncated, info) in enumerate(fleet.step(actions)):
+            observations[robot], infos[robot] = obs, info
+            episode = running[robot]
+            if episode is not None:
+                episode.reward += reward
+                episode.poses.append(_pose(info))
+                if terminated or truncated:
+                    finished[episode.index] = {
+                        "reward": episode.reward,
+                        **{k: info[k] for k in ("path_m", "max_displacement_m", "coverage_cells")},
+                        "collided": bool(info["collision"]),
+                        "steps": len(episode.poses) - 1,
+                        "poses": episode.poses,
+                    }
+            if terminated or truncated:
+                start_next(robot)
+    return [finished[i] for i in range(episodes)]
+
+
+def map_blocks(map: str | Map, episodes: int) -> list[tuple[str | Map, int]]:
+    """The maps an evaluation drives and how many episodes on each: ``procedural`` (``validation``) is one
+    episode on each of the first ``episodes`` test (validation) maps, any other map all episodes."""
+    if isinstance(map, str) and map in GENERATED_SETS:
+        name, seeds = GENERATED_SETS[map]
+        if episodes > len(seeds):
+            raise ValueError(f"--map {map} has {len(seeds)} {name} maps; asked for {episodes} episodes")
+        return [(generate(seed), 1) for seed in seeds[:episodes]]
+    return [(map, episodes)]
+
+
+def measure(
+    policy: FleetPolicy,
+    episodes: int,
+    robots: int,
+    seed: int,
+    header: dict[str, Any],
+    map: str | Map,
+    backend: str = "embedded",
+    **env_options: Any,
+) -> tuple[dict[str, Any], list[dict[str, Any]]]:
+    """Drive ``episodes`` with ``policy`` on ``backend`` fleets of up to ``robots`` robots with ``env_options``
+    over the maps of :func:`map_blocks`; the metrics (``header`` first, the episodes last) and each episode's
+    result with its poses."""
+    if episodes < 1 or robots < 1:
+        raise ValueError(f"episodes and robots must be at least 1, got {episodes} and {robots}")
+    results: list[dict[str, Any]] = []
+    for world, count in map_blocks(map, episodes):
+        fleet = make_fleet(backend, min(robots, count), 0, world, render_mode="rgb_array", **env_options)
+        policy.begin(len(fleet.envs))
+        try:
+            block = run_episodes(fleet, policy, count, seed + len(results))
+            where = fleet.envs[0].unwrapped.world  # type: ignore[attr-defined]
+        finally:  # a failing evaluation does not keep its GL contexts (or its simulators)
+            fleet.close()
+        results += [{**r, "map": where.name, "map_width_m": where.width, "map_height_m": where.height} for r in block]
+    max_steps = env_options["max_steps"]
+    keys = ("reward", *EPISODE_METRICS, "map", "map_width_m", "map_height_m")
+    per_episode = [{k: r[k] for k in keys} for r in results]
+    metrics: dict[str, Any] = {
+        **header,
+        "map": map if isinstance(map, str) else map.name,
+        "max_steps": max_steps,
+        "random_start": env_options["random_start"],
+        "reward_kind": env_options["reward"].kind,
+        "episodes": episodes,
+        "mean_reward": float(np.mean([r["reward"] for r in results])),
+        "mean_distance": float(np.mean([r["path_m"] for r in results])),
+        **summarize(per_episode, max_steps, SUCCESS_CELLS),
+        "full_episode_rate": float(np.mean([not r["collided"] and r["steps"] >= max_steps for r in results])),
+        "per_episode": per_episode,
+    }
+    return metrics, results

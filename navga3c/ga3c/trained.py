@@ -1,0 +1,32 @@
+"""A run's trained network, for whatever drives with it afterwards (evaluation, a ROS robot)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from navga3c.ga3c.checkpoint import CheckpointError, load_into
+from navga3c.ga3c.config import TrainConfig
+from navga3c.ga3c.run_folder import RunFolder
+from navga3c.model.network import NavGA3CNet
+
+
+def load_trained(run_dir: Path, checkpoint: Path | None = None, device: str = "cpu") -> tuple[NavGA3CNet, TrainConfig]:
+    """The network of a run, in eval mode, and the run's config.
+
+    :param run_dir: a run folder written by ``navga3c train``
+    :param checkpoint: the checkpoint to load; default the run's latest, else its final ``model.pt``
+    :param device: the torch device to load onto
+    :raises CheckpointError: no such run folder, or no checkpoint there that can be read
+    """
+    if not run_dir.is_dir():
+        raise CheckpointError(f"{run_dir}: no such run folder")
+    folder = RunFolder(run_dir)
+    config = TrainConfig.load(folder.config)
+    checkpoints = folder.checkpoints(config.keep_checkpoints)
+    if checkpoint is None and not checkpoints.paths() and folder.final_weights.is_file():
+        checkpoint = folder.final_weights
+    path = checkpoint or checkpoints.latest()
+    net = NavGA3CNet(config.image_size, config.image_size, aux=config.aux).to(device)
+    load_into(net, path, device)
+    net.eval()
+    return net, config
