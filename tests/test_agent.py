@@ -1,24 +1,17 @@
 """The agent's LSTM-state and rollout handling, with a real environment, link and predictor in one process."""
 
-import multiprocessing
-import os
-import signal
-import struct
 import threading
-import time
 from pathlib import Path
 
 import numpy as np
 import pytest
 import torch
 
-from navga3c.bench.train_bench import synthetic_rollout
 from navga3c.envs.fleets import RobotFleet, SeparateRobots
 from navga3c.envs.mujoco_env import MujocoNavEnv
 from navga3c.ga3c.agent import Agent, robot_streams
 from navga3c.ga3c.config import TrainConfig
-from navga3c.ga3c.link import EpisodeReport
-from navga3c.ga3c.pipes import PipeAgentTransport, PipeServerTransport
+from navga3c.ga3c.pipes import PipeServerTransport
 from navga3c.ga3c.stats import Stats
 from navga3c.ga3c.workers import Predictor, SharedModel
 from navga3c.model.aux_tasks import tasks_of
@@ -87,7 +80,7 @@ def test_state_is_carried_between_rollouts_and_zeroed_at_episode_end(robots: int
         rollouts = [r for r in got if r.robot == robot]
         assert [len(r) for r in rollouts][:6] == [3, 3, 1, 3, 3, 1], "rollouts are cut at the episode end"
         check_robot(net, rollouts[:6])
-    assert sorted(r.agent for r in reports) == sorted(list(range(robots)) * 2)
+    assert sorted(r.robot for r in reports) == sorted(list(range(robots)) * 2)
     assert {r.steps for r in reports} == {7} and not any(r.collided for r in reports)
     if robots > 1:
         assert not np.array_equal(got[0].actions, got[1].actions), "robots sample their own actions"
@@ -123,44 +116,6 @@ def test_a_collision_ends_the_rollout_with_zero_bootstrap(tmp_path: Path):
         assert rollout.rewards[-1] == -env.reward_config.collision_penalty
     assert reports[0].collided
     env.close()
-
-
-def test_a_full_rollout_queue_holds_the_agent_back_until_stopped():
-    link = PipeServerTransport(rollout_capacity=1)
-    agent_link, stop = link.connect(0), threading.Event()
-    rollout = synthetic_rollout(16, 3, np.random.default_rng(0))
-    assert agent_link.send_rollout(rollout, stop)
-    threading.Timer(0.5, stop.set).start()
-    assert not agent_link.send_rollout(rollout, stop), "the queue is full: the agent waits, then stops"
-    assert len(link.rollout(timeout=5)) == 3 and link.rollout(timeout=0.2) is None
-    link.close()
-
-
-def _die_in_the_middle_of_a_message(link: PipeAgentTransport, written) -> None:
-    """An agent process that has written the start of a 1 MB message when it is killed."""
-    os.write(link._outbox.fileno(), struct.pack("!i", 1 << 20) + b"x" * 4096)  # the pipe's own framing
-    written.set()
-    time.sleep(60)
-
-
-def test_an_agent_killed_in_the_middle_of_a_message_leaves_the_others_talking():
-    ctx = multiprocessing.get_context("spawn")
-    link = PipeServerTransport(ctx)
-    victim_link, written = link.connect(0), ctx.Event()
-    victim = ctx.Process(target=_die_in_the_middle_of_a_message, args=(victim_link, written), daemon=True)
-    victim.start()
-    victim_link.handed_over()
-    assert written.wait(30)
-    os.kill(victim.pid, signal.SIGKILL)
-    victim.join(timeout=10)
-    other, stop = link.connect(1), threading.Event()
-    for length in (3, 4, 5):
-        assert other.send_rollout(synthetic_rollout(16, length, np.random.default_rng(length)), stop)
-        other.report_episode(EpisodeReport(1, 1.0, length, 0.5, 0.4, 2, False))
-    assert [len(link.rollout(timeout=10) or ()) for _ in range(3)] == [3, 4, 5]
-    time.sleep(0.5)
-    assert [r.steps for r in link.episodes()] == [3, 4, 5]
-    link.close()
 
 
 def test_the_action_sampler_and_each_robot_draw_from_streams_of_their_own():

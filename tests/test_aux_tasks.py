@@ -32,8 +32,10 @@ HEADING = AuxTask("heading", "HD", heading_label, 1, HEADINGS, "encoder", "headi
 
 @pytest.fixture
 def heading_task(monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setitem(AUX_TASKS, "heading", HEADING)
-    monkeypatch.setitem(presets.PRESETS, "heading", {"heading": 2.0})
+    register_aux_task(HEADING)  # the one call
+    monkeypatch.setitem(presets.PRESETS, "heading", {"heading": 2.0})  # a model that trains it
+    yield
+    del AUX_TASKS["heading"]
 
 
 def test_a_task_registered_in_one_place_is_trained_evaluated_and_logged(heading_task: None, tmp_path: Path):
@@ -55,3 +57,12 @@ def test_a_task_registered_in_one_place_is_trained_evaluated_and_logged(heading_
     metrics = evaluate(run, episodes=2, write=False)
     assert 0 <= metrics["heading_accuracy"] <= 1
     assert table_columns()["eval_heading_accuracy"] == "heading acc"
+    assert presets.model_name("heading") == "NavGA3C+HD", "its name in tables and plots"
+
+
+def test_a_position_task_says_how_far_off_its_guess_is_measured():
+    with pytest.raises(ValueError, match="a position task, and only one, has a distance_metric"):
+        AuxTask("where", "W", heading_label, 1, 64, "lstm", "where_accuracy", "W acc", "position")
+    with pytest.raises(ValueError, match="predicts one cell of a square grid"):
+        AuxTask("where", "W", heading_label, 1, 8, "lstm", "where_accuracy", "W acc", "position", "where_cells")
+    assert AUX_TASKS["p"].distance_metric == "position_grid_distance" and AUX_TASKS["d2"].view == "depth"

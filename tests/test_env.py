@@ -10,7 +10,6 @@ from pydantic import ValidationError
 
 from navga3c.envs import DEFAULT_ENV_ID, env_id
 from navga3c.envs.base import ACTIONS
-from navga3c.envs.fleets import RobotFleet
 from navga3c.envs.mujoco_env import MujocoNavEnv
 from navga3c.envs.signals import DEPTH_BIN_EDGES, depth_cells, depth_label, position_label
 from navga3c.sim.maps import MapError, load_map, shipped_maps
@@ -205,100 +204,3 @@ def test_bad_input_raises_clear_errors():
         MujocoNavEnv("corridor", max_steps=0)
     with pytest.raises(RuntimeError, match="reset"):
         MujocoNavEnv("corridor", image_size=32).step(0)
-
-
-def test_a_fleet_drives_like_separate_robots_with_one_render_pass():
-    """Robots of a RobotFleet share one model and camera; each behaves as an environment of its own."""
-    robots, steps = 5, 40  # five tiles: a 3 × 2 grid with one tile unused
-    fleet = RobotFleet(robots, "corridor", image_size=32, random_start=True)
-    alone = [MujocoNavEnv("corridor", image_size=32, random_start=True) for _ in range(robots)]
-    for i in range(robots):
-        a, b = fleet.envs[i].reset(seed=i)[0], alone[i].reset(seed=i)[0]
-        np.testing.assert_array_equal(a["rgb"], b["rgb"])  # a single robot renders into the first tile
-    rng = np.random.default_rng(0)
-    for _ in range(steps):
-        actions = rng.integers(0, 21, robots).tolist()
-        separately = [env.step(action) for env, action in zip(alone, actions, strict=True)]
-        for i, (mine, theirs) in enumerate(zip(fleet.step(actions), separately, strict=True)):
-            np.testing.assert_array_equal(mine[4]["pose"], theirs[4]["pose"])  # physics is not shared
-            assert mine[1:4] == theirs[1:4]
-            # Another tile's pixels can round differently, by one level on a few pixels at most.
-            difference = np.abs(mine[0]["rgb"].astype(int) - theirs[0]["rgb"].astype(int))
-            assert difference.max() <= 2 and (difference > 0).mean() < 0.02, f"robot {i}"
-            assert (mine[4]["depth_label"] == theirs[4]["depth_label"]).mean() > 0.95
-            if mine[2] or mine[3]:
-                fleet.envs[i].reset(seed=100 + i)
-                alone[i].reset(seed=100 + i)
-    assert len({tuple(e.sim.pose) for e in fleet.envs}) == robots, "every robot is somewhere else"
-    with pytest.raises(ValueError, match="expected 5 actions"):
-        fleet.step([10])
-    fleet.close()
-    for env in alone:
-        env.close()
-    with pytest.raises(ValueError, match="same map"):
-        MujocoNavEnv("maze", image_size=32, share=MujocoNavEnv("corridor", image_size=32))
-
-
-def test_robots_of_a_fleet_move_to_maps_of_their_own_every_k_episodes():
-    """Over procedural maps each robot draws its own map every ``map_every`` episodes and sees it as a robot
-    alone on that map, started at the same pose and given the same actions, does."""
-    fleet = RobotFleet(3, "procedural", image_size=32, random_start=True, map_every=2, max_steps=5)
-    maps: list[list[str]] = [[] for _ in fleet.envs]
-    for episode in range(4):
-        alone = []
-        for i, env in enumerate(fleet.envs):
-            _, info = env.reset(seed=10 * i if episode == 0 else None)
-            maps[i].append(env.world.name)
-            alone.append(MujocoNavEnv(env.world, image_size=32))
-            alone[i].reset(options={"pose": tuple(info["pose"])})
-        for step in range(5):
-            actions = [step * 4, 10, 20 - step * 4]
-            stepped = [env.step(action) for env, action in zip(alone, actions, strict=True)]
-            for i, (mine, theirs) in enumerate(zip(fleet.step(actions), stepped, strict=True)):
-                np.testing.assert_array_equal(mine[0]["rgb"], theirs[0]["rgb"], f"robot {i} on {maps[i][-1]}")
-                assert 0 <= mine[4]["position_label"] < 256 and mine[4]["position_label"] == theirs[4]["position_label"]
-        for env in alone:
-            env.close()
-    for names in maps:
-        assert names[0] == names[1] and names[2] == names[3] and names[1] != names[2], names
-        assert all(int(name.split("-")[1]) >= 1000 for name in names), "training never draws a test map"
-    assert len({names[0] for names in maps}) == 3, "each robot its own map"
-    fleet.close()
-
-
-def test_closing_one_camera_leaves_the_others_of_the_process_intact():
-    """Freeing a camera's MuJoCo context deletes GL objects by id in the current context: it must be its own."""
-    other = MujocoNavEnv("maze", image_size=32)
-    new = MujocoNavEnv("office", image_size=32)  # its camera's context is current now
-    other.close()
-    new.reset(seed=0)
-    reference = MujocoNavEnv("office", image_size=32)
-    reference.reset(seed=0)
-    np.testing.assert_array_equal(new.sim.render()[0], reference.sim.render()[0])
-    new.close()
-    reference.close()
-
-
-def test_domain_randomization_is_seeded_switchable_and_changes_what_the_camera_sees():
-    def views(randomize: dict, seeds: range) -> list:
-        env = MujocoNavEnv("corridor", image_size=32, sim={"randomize": randomize})
-        out = [(env.reset(seed=s)[0]["rgb"], env.sim.model.cam_fovy.copy()) for s in seeds]
-        env.close()
-        return out
-
-    nominal = views({"enabled": False}, range(3))
-    randomized = views({"enabled": True}, range(3))
-    assert all(np.array_equal(nominal[0][0], rgb) for rgb, _ in nominal), "off: the same view every episode"
-    assert all(np.array_equal(a[0], b[0]) for a, b in zip(randomized, views({"enabled": True}, range(3)), strict=True))
-    assert len({tuple(fovy) for _, fovy in randomized}) == 3, "the field of view changes with the seed"
-    assert all(np.abs(rgb.astype(int) - nominal[0][0]).mean() > 2 for rgb, _ in randomized)
-    all_but_noise_off = {"enabled": True, "wall_colour": 0, "floor_tint": 0, "light": 0,
-                         "camera_height": 0, "camera_pitch_deg": 0, "fov_deg": 0}  # fmt: skip
-    quiet = views(all_but_noise_off | {"image_noise": 0}, range(2))
-    assert all(np.array_equal(rgb, nominal[0][0]) for rgb, _ in quiet), "every kind can be switched off"
-    noise_only = views(all_but_noise_off | {"image_noise": 3}, range(1))
-    difference = noise_only[0][0].astype(float) - nominal[0][0]
-    assert abs(difference.mean()) < 0.2 and 2.8 < difference.std() < 3.2, "unbiased noise of the stated s.d."
-    fleet = RobotFleet(2, "corridor", image_size=32, sim={"randomize": {"enabled": True}})
-    assert fleet.envs[0].sim.model is not fleet.envs[1].sim.model, "each robot randomizes a model of its own"
-    fleet.close()

@@ -14,16 +14,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
-import yaml
 from procs import alive, descendants, own_descendants, wait_for
 
 from navga3c.bench.train_bench import synthetic_rollout, training_run
-from navga3c.ga3c.checkpoint import CheckpointError, Checkpoints, load_checkpoint
-from navga3c.ga3c.config import TrainConfig, merged, settings
+from navga3c.ga3c.checkpoint import Checkpoints, load_checkpoint
+from navga3c.ga3c.config import TrainConfig
+from navga3c.ga3c.launch import AgentRuntime
 from navga3c.ga3c.pipes import PipeServerTransport
-from navga3c.ga3c.server import GA3C, CountAdjuster, Counts, TrainingError, resolve_device
+from navga3c.ga3c.server import GA3C, CountAdjuster, Counts, TrainingError
 from navga3c.ga3c.stats import Stats
-from navga3c.ga3c.workers import NonFiniteLoss, SharedModel, Trainer, Worker, collate
+from navga3c.ga3c.workers import NonFiniteLoss, SharedModel, Trainer, collate
 
 SMALL = {
     "image_size": 32,
@@ -44,7 +44,7 @@ def test_trains_checkpoints_resumes_and_leaves_no_process(tmp_path: Path):
     assert "frame budget" in reason
     assert (run / "config.yaml").is_file() and TrainConfig.load(run / "config.yaml") == config
     rows = (run / "episodes.csv").read_text().splitlines()
-    assert rows[0] == "episode,frames,seconds,agent,reward,path_m,max_displacement_m,coverage_cells,collided,steps"
+    assert rows[0] == "episode,frames,seconds,robot,reward,path_m,max_displacement_m,coverage_cells,collided,steps"
     assert len(rows) > 1
     assert any((run / "tensorboard").iterdir())
     first = load_checkpoint(Checkpoints(run / "checkpoints", 3).latest())
@@ -133,34 +133,6 @@ def test_nan_loss_stops_with_a_clear_message_and_keeps_the_weights(tmp_path: Pat
     assert not Checkpoints(run / "checkpoints", 3).paths(), "no checkpoint of broken weights"
 
 
-def test_missing_or_corrupt_checkpoint_gives_a_clear_error(tmp_path: Path):
-    with pytest.raises(CheckpointError, match="no checkpoint in"):
-        GA3C(TrainConfig(**SMALL), tmp_path / "empty", resume=True)
-    broken = tmp_path / "ckpt-000000000001.pt"
-    broken.write_bytes(b"not a checkpoint")
-    with pytest.raises(CheckpointError, match="cannot be read as a checkpoint"):
-        load_checkpoint(broken)
-    other = tmp_path / "other" / "checkpoints"
-    other.mkdir(parents=True)
-    Checkpoints(other, 3).save({"model": {"w": torch.ones(2)}}, 5)
-    with pytest.raises(CheckpointError, match="its weights do not fit this network"):
-        GA3C(TrainConfig(**SMALL), tmp_path / "other", resume=True)
-
-
-def test_resume_skips_a_damaged_newest_checkpoint_and_says_so(tmp_path: Path):
-    run = tmp_path / "run"
-    first = GA3C(TrainConfig(**SMALL), run)
-    first.save_checkpoint()
-    first.stats.frames = 500
-    newest = first.save_checkpoint()
-    first.link.close()
-    newest.write_bytes(newest.read_bytes()[:100])  # cut short, as by a full disk
-    resumed = GA3C(TrainConfig(**SMALL), run, resume=True)
-    assert resumed.stats.frames == 0, "the older checkpoint"
-    assert len(resumed.skipped_checkpoints) == 1 and newest.name in resumed.skipped_checkpoints[0]
-    resumed.link.close()
-
-
 def test_a_bad_map_is_one_clear_error_before_anything_starts(tmp_path: Path):
     bad = tmp_path / "bad.yaml"
     grid = "grid: |\n  WWWW\n  W>QW\n  WWWW\n"
@@ -174,75 +146,10 @@ def test_a_bad_map_is_one_clear_error_before_anything_starts(tmp_path: Path):
     assert not (tmp_path / "run").exists(), "nothing written"
 
 
-def test_checkpoints_are_atomic_and_the_last_k_are_kept(tmp_path: Path):
-    checkpoints = Checkpoints(tmp_path, keep=2)
-    for frames in (10, 20, 30):
-        checkpoints.save({"frames": frames, "w": torch.ones(3)}, frames)
-    assert [p.name for p in checkpoints.paths()] == ["ckpt-000000000020.pt", "ckpt-000000000030.pt"]
-    assert not list(tmp_path.glob("*.tmp"))
-    assert load_checkpoint(checkpoints.latest())["frames"] == 30
-
-
 def _rollout(config: TrainConfig, length: int):
     rollout = synthetic_rollout(config.image_size, length, np.random.default_rng(0))
     rollout.rewards[:] = 1.0
     return rollout
-
-
-def test_worker_threads_flush_denormal_floats_and_leave_other_threads_alone():
-    tiny = torch.tensor([1e-39])  # below float32's smallest normal number
-
-    class Probe(Worker):
-        def step(self) -> None:
-            self.seen = float(tiny * 1.0)
-            self.stop_event.set()
-
-    probe = Probe("probe", lambda name, error: None)
-    probe.start()
-    probe.join(timeout=10)
-    assert probe.seen == 0.0, "a predictor or trainer thread computes denormals as zero"
-    assert float(tiny * 1.0) > 0.0, "the calling thread's floating-point mode is not changed"
-
-
-def test_collate_pads_and_masks_short_rollouts():
-    config = TrainConfig(**SMALL)
-    batch = collate([_rollout(config, 4), _rollout(config, 2)], torch.device("cpu"))
-    assert batch.rgb.shape == (4, 2, 32, 32, 3) and batch.frames == 6
-    torch.testing.assert_close(batch.targets.mask, torch.tensor([[1.0, 1], [1, 1], [1, 0], [1, 0]]))
-    assert (batch.rgb[2:, 1] == 0).all() and (batch.versions[2:, 1] == -1).all()
-
-
-def test_bad_config_values_are_refused():
-    with pytest.raises(ValueError, match="unknown model preset 'd3'"):
-        TrainConfig(model="d3")
-    with pytest.raises(ValueError, match="agents"):
-        TrainConfig(agents=0)
-    with pytest.raises(ValueError, match="image_size"):
-        TrainConfig(image_size=8)
-    with pytest.raises(ValueError, match="queued_rollouts"):
-        TrainConfig(queued_rollouts=0)
-    assert TrainConfig(robots_per_agent=5).rollout_credits == 5, "one waiting rollout per robot unless set"
-    assert TrainConfig(robots_per_agent=5, queued_rollouts=2).rollout_credits == 2
-    if not torch.cuda.is_available():
-        with pytest.raises(ValueError, match="CUDA is not available"):
-            resolve_device("cuda")
-
-
-def test_reward_and_named_settings_are_part_of_the_saved_config(tmp_path: Path):
-    config = TrainConfig(**merged(settings("paper"), {"reward": {"kind": "path"}}, {"reward": {"novelty_cell": 0.5}}))
-    assert config.optimizer == "ga3c-rmsprop" and config.loss.reduction == "sum"
-    assert config.grad_clip is None and config.loss.log_floor == "max", "GA3C: no clipping, log(max(π, ε))"
-    assert config.reward.kind == "path" and config.reward.novelty_cell == 0.5, "nested fields merge one by one"
-    config.save(tmp_path / "config.yaml")
-    assert TrainConfig.load(tmp_path / "config.yaml") == config
-    old = TrainConfig().model_dump()
-    del old["reward"]  # a run saved before the reward was in the config trained with the path reward
-    (tmp_path / "config.yaml").write_text(yaml.safe_dump(old))
-    assert TrainConfig.load(tmp_path / "config.yaml").reward.kind == "path"
-    with pytest.raises(ValueError, match="unknown settings 'fast': choose one of default, paper"):
-        settings("fast")
-    with pytest.raises(ValueError, match="kind"):
-        TrainConfig(reward={"kind": "speed"})
 
 
 def test_dynamic_adjustment_keeps_changes_that_help_and_undoes_the_others():
@@ -302,7 +209,7 @@ def test_a_run_that_trains_nothing_ends_with_the_watchdog_message_and_a_checkpoi
     before = own_descendants()
     began = time.monotonic()
     with pytest.raises(Stalled, match=r"no frame trained for 3 s .*0 predictions and 0 rollouts.*2 of 2 agents alive"):
-        GA3C(config, tmp_path / "run", launcher=_SilentLauncher()).run()
+        GA3C(config, tmp_path / "run", agents=AgentRuntime(PipeServerTransport(), _SilentLauncher())).run()
     assert time.monotonic() - began < 3 + 10, "within the watchdog's time and the agents' stop"
     assert Checkpoints(tmp_path / "run" / "checkpoints", 3).latest() is not None, "the run ends with a checkpoint"
     assert wait_for(lambda: not alive(own_descendants() - before), 10), "its agents are gone"

@@ -56,7 +56,7 @@ def assert_same_episodes(ros: list[dict], embedded: list[dict]) -> None:
         assert math.remainder(a["info"]["pose"][2] - b["info"]["pose"][2], math.tau) == pytest.approx(0, abs=1e-12)
         # LaserScan carries float32 ranges: the embedded ranges, rounded to float32, exactly.
         np.testing.assert_array_equal(a["info"]["lidar"], b["info"]["lidar"].astype(np.float32), err_msg=where)
-        assert a["info"]["distance"] == pytest.approx(b["info"]["path_m"], abs=1e-9), where
+        assert a["info"]["path_m"] == pytest.approx(b["info"]["path_m"], abs=1e-9), where
         if "reward" in b:
             assert a["reward"] == pytest.approx(b["reward"], abs=1e-6), where
             assert a["ended"] == b["ended"], where

@@ -7,7 +7,7 @@ from typing import Annotated
 
 import typer
 
-from navga3c.commands.common import JsonOption, fail
+from navga3c.commands.common import JsonOption, fail, parse_sets
 from navga3c.ros import DEFAULT_BASE_PORT
 
 bench_app = typer.Typer(help="Benchmarks: print a table and write JSON with --json.", no_args_is_help=True)
@@ -44,18 +44,35 @@ def bench_train(
     compare: Annotated[
         str | None, typer.Option(help="first benchmark this commit of the project (its default counts) for a ratio")
     ] = None,
+    minutes: Annotated[
+        int | None, typer.Option(help="instead: one run this long, measured minute by minute (kept in --run-dir)")
+    ] = None,
+    run_dir: Annotated[Path, typer.Option(help="folder of the --minutes run")] = Path("runs/bench-long"),
+    profile_at: Annotated[
+        list[float] | None, typer.Option(help="with --minutes: py-spy the server and an agent at this minute")
+    ] = None,
+    set_: Annotated[list[str] | None, typer.Option("--set", help="any other config field, KEY=VALUE")] = None,
     json_path: JsonOption = None,
 ) -> None:
-    """Training frames/s against the bound cores / (env + prediction + training ms per frame)."""
+    """Training frames/s against the bound cores / (env + prediction + training ms per frame); with
+    --minutes, one long run's frames/s and CPU per frame minute by minute, first quarter against last."""
     from pydantic import ValidationError
 
     from navga3c.bench.train_bench import COUNT_FIELDS, main
     from navga3c.ga3c.config import TrainConfig
 
-    config = TrainConfig(
-        model=model, image_size=image_size, agents=agents, predictors=predictors, trainers=trainers,
-        robots_per_agent=robots,
-    )  # fmt: skip
+    try:
+        config = TrainConfig(
+            model=model, image_size=image_size, agents=agents, predictors=predictors, trainers=trainers,
+            robots_per_agent=robots, **parse_sets(set_),
+        )  # fmt: skip
+    except ValidationError as err:
+        raise fail(f"invalid training config:\n{err}", 2) from None
+    if minutes is not None:
+        from navga3c.bench.long_bench import main as long_main
+
+        long_main(json_path, config, minutes, run_dir, profile_at or [])
+        return
     extra = []
     for item in try_counts or []:
         try:

@@ -182,7 +182,7 @@ class NetworkPolicy:
         predicted_depth = None if shown is None else guesses[shown.name][robot].reshape(true_depth.shape)
         cell = None if not self.positions else int(guesses[self.positions[0].name][robot, 0])
         probabilities = None if position_probs is None else position_probs[robot]
-        view = StepView(step, obs["rgb"], env.render(cell), true_depth, predicted_depth, probabilities,
+        view = StepView(step, obs["rgb"], env.unwrapped.render(cell), true_depth, predicted_depth, probabilities,
                         float(info["path_m"]))  # fmt: skip
         self.on_step(view)
 

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import matplotlib
 
@@ -166,7 +167,11 @@ STUDY_PANELS = {
 
 
 def plot_study(
-    rows: list[dict], presets: Sequence[str], families: list[str], baselines: dict[str, dict[str, dict]], out: Path
+    rows: list[dict[str, Any]],
+    presets: Sequence[str],
+    families: list[str],
+    baselines: dict[str, dict[str, dict[str, Any]]],
+    out: Path,
 ) -> Path:
     """The generalization study: success rate, collisions per km and grid cells covered per map family, a bar
     per preset (mean over seeds, the s.d. as an error bar, each seed a dot) and the baselines' bars in grey.

@@ -8,6 +8,7 @@ import lzma
 import math
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -72,13 +73,13 @@ def trained_frames(run_dir: Path) -> int:
         return int(read_trained(run_dir).get("frames", 0))
 
 
-def read_trained(run_dir: Path) -> dict:
+def read_trained(run_dir: Path) -> dict[str, Any]:
     """A finished run's ``trained.json`` (frames, updates, episodes, seconds); empty if it is not finished."""
     path = RunFolder(run_dir).trained
     return json.loads(path.read_text()) if path.is_file() else {}
 
 
-def write_trained(run_dir: Path, payload: dict) -> None:
+def write_trained(run_dir: Path, payload: dict[str, Any]) -> None:
     """Record a finished run: ``trained.json`` (frames, updates, seconds) and its final weights, ``model.pt``,
     so the run can be summarised, evaluated and plotted without its checkpoints. The weights are written
     first: ``trained.json`` marks the run finished only once they are there."""
@@ -89,12 +90,12 @@ def write_trained(run_dir: Path, payload: dict) -> None:
     )
 
 
-def write_study_rows(csv_path: Path, study: str, rows: list[dict], empty_fields: tuple[str, ...]) -> None:
+def write_study_rows(csv_path: Path, study: str, rows: list[dict[str, Any]], empty_fields: tuple[str, ...]) -> None:
     """Put ``rows`` (one per finished run) into ``csv_path`` as the rows of ``study``, keeping the other studies'
     rows; the columns are the union of all rows' (``study`` first), blank where a study has no such column.
     ``empty_fields`` are this study's columns when it has no finished run yet. Rows of a file written before
     the ``study`` column were Table I's."""
-    kept: list[dict] = []
+    kept: list[dict[str, Any]] = []
     if csv_path.is_file():
         with csv_path.open(newline="") as f:
             kept = [{"study": row.pop("study", None) or "table1", **row} for row in csv.DictReader(f)]
@@ -110,7 +111,7 @@ def write_study_rows(csv_path: Path, study: str, rows: list[dict], empty_fields:
         writer.writerows(sorted([*kept, *rows], key=lambda row: row["study"] != "table1"))  # Table I first
 
 
-def read_eval(run_dir: Path, name: str = EVAL_FILE) -> dict | None:
+def read_eval(run_dir: Path, name: str = EVAL_FILE) -> dict[str, Any] | None:
     path = run_dir / name
     return json.loads(path.read_text()) if path.is_file() else None
 

@@ -19,7 +19,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from navga3c.envs.fleets import Fleet, StepResult, make_fleet
+from navga3c.envs.fleets import Fleet, FleetFactory, StepResult
 from navga3c.ga3c.config import TrainConfig
 from navga3c.ga3c.link import AgentTransport, EpisodeReport, Observation, Rollout, State, StopEvent
 from navga3c.lifetime import die_with_parent
@@ -35,13 +35,15 @@ def zero_state(robots: int) -> State:
 @dataclass
 class AgentSpec:
     """What an agent process is to do: its key in the run, its seed (its sampler's and robots' streams are
-    spawned from it: :func:`robot_streams`), the run's config and the auxiliary tasks whose labels its
-    rollouts carry."""
+    spawned from it: :func:`robot_streams`), the run's config, the auxiliary tasks whose labels its
+    rollouts carry and the backend's fleet factory (both resolved from their registries by the server and
+    pickled by reference, so an agent process needs no registration of its own)."""
 
     key: int
     seed: int
     config: TrainConfig
     tasks: list[AuxTask]
+    backend: FleetFactory
 
     @property
     def first_robot(self) -> int:
@@ -50,8 +52,7 @@ class AgentSpec:
     def make_fleet(self) -> Fleet:
         """Its robots on the run's simulator backend."""
         config = self.config
-        return make_fleet(
-            config.backend,
+        return self.backend(
             config.robots_per_agent,
             self.first_robot,
             config.map,

@@ -23,6 +23,7 @@ from typing import Any
 
 import torch
 
+from navga3c.envs.fleets import BACKENDS
 from navga3c.ga3c.agent import AgentSpec
 from navga3c.ga3c.checkpoint import load_weights
 from navga3c.ga3c.config import TrainConfig, upper_bound
@@ -163,7 +164,8 @@ class GA3C:
         key = self._next_key
         self._next_key += 1
         seed = self.config.seed * 100_003 + key  # an agent's streams are spawned from it
-        return self.launcher.start(AgentSpec(key, seed, self.config, self.tasks), self.link.connect(key))
+        spec = AgentSpec(key, seed, self.config, self.tasks, BACKENDS.get(self.config.backend))
+        return self.launcher.start(spec, self.link.connect(key))
 
     def _stop_agents(self, handles: list[AgentHandle]) -> None:
         for handle in handles:

@@ -52,10 +52,13 @@ class SharedModel:
         self.version = 0  # optimiser steps so far
 
 
+ErrorHandler = Callable[[str, BaseException], None]  # (worker name, what it raised)
+
+
 class Worker(threading.Thread):
     """A thread that loops until told to stop and hands any exception to ``on_error``."""
 
-    def __init__(self, name: str, on_error: Callable[[str, BaseException], None]) -> None:
+    def __init__(self, name: str, on_error: ErrorHandler) -> None:
         super().__init__(name=name, daemon=True)
         self.stop_event = threading.Event()
         self._on_error = on_error
@@ -78,7 +81,13 @@ def _stack_states(states: list[tuple[np.ndarray, ...]], device: torch.device) ->
 
 class Predictor(Worker):
     def __init__(
-        self, name: str, shared: SharedModel, link: ServerTransport, max_batch: int, stats: Stats, on_error: Callable
+        self,
+        name: str,
+        shared: SharedModel,
+        link: ServerTransport,
+        max_batch: int,
+        stats: Stats,
+        on_error: ErrorHandler,
     ) -> None:
         super().__init__(name, on_error)
         self.shared, self.link, self.max_batch, self.stats = shared, link, max_batch, stats
@@ -179,7 +188,7 @@ class Trainer(Worker):
         link: ServerTransport,
         config: TrainConfig,
         stats: Stats,
-        on_error: Callable,
+        on_error: ErrorHandler,
     ) -> None:
         super().__init__(name, on_error)
         self.shared, self.link, self.stats = shared, link, stats

@@ -1,0 +1,49 @@
+"""Checkpoints: atomic, the last K kept, a damaged newest one skipped on resume, clear errors."""
+
+from pathlib import Path
+
+import pytest
+import torch
+
+from navga3c.ga3c.checkpoint import CheckpointError, Checkpoints, load_checkpoint
+from navga3c.ga3c.config import TrainConfig
+from navga3c.ga3c.server import GA3C
+
+SMALL = {"image_size": 32, "agents": 2, "robots_per_agent": 2, "unroll": 10}
+
+
+def test_missing_or_corrupt_checkpoint_gives_a_clear_error(tmp_path: Path):
+    with pytest.raises(CheckpointError, match="no checkpoint in"):
+        GA3C(TrainConfig(**SMALL), tmp_path / "empty", resume=True)
+    broken = tmp_path / "ckpt-000000000001.pt"
+    broken.write_bytes(b"not a checkpoint")
+    with pytest.raises(CheckpointError, match="cannot be read as a checkpoint"):
+        load_checkpoint(broken)
+    other = tmp_path / "other" / "checkpoints"
+    other.mkdir(parents=True)
+    Checkpoints(other, 3).save({"model": {"w": torch.ones(2)}}, 5)
+    with pytest.raises(CheckpointError, match="its weights do not fit this network"):
+        GA3C(TrainConfig(**SMALL), tmp_path / "other", resume=True)
+
+
+def test_resume_skips_a_damaged_newest_checkpoint_and_says_so(tmp_path: Path):
+    run = tmp_path / "run"
+    first = GA3C(TrainConfig(**SMALL), run)
+    first.save_checkpoint()
+    first.stats.frames = 500
+    newest = first.save_checkpoint()
+    first.link.close()
+    newest.write_bytes(newest.read_bytes()[:100])  # cut short, as by a full disk
+    resumed = GA3C(TrainConfig(**SMALL), run, resume=True)
+    assert resumed.stats.frames == 0, "the older checkpoint"
+    assert len(resumed.skipped_checkpoints) == 1 and newest.name in resumed.skipped_checkpoints[0]
+    resumed.link.close()
+
+
+def test_checkpoints_are_atomic_and_the_last_k_are_kept(tmp_path: Path):
+    checkpoints = Checkpoints(tmp_path, keep=2)
+    for frames in (10, 20, 30):
+        checkpoints.save({"frames": frames, "w": torch.ones(3)}, frames)
+    assert [p.name for p in checkpoints.paths()] == ["ckpt-000000000020.pt", "ckpt-000000000030.pt"]
+    assert not list(tmp_path.glob("*.tmp"))
+    assert load_checkpoint(checkpoints.latest())["frames"] == 30
