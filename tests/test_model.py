@@ -4,7 +4,7 @@ import torch
 
 from navga3c.ga3c.config import TrainConfig
 from navga3c.model.aux_tasks import AUX_TASKS
-from navga3c.model.losses import LossConfig, Targets, gae_advantages, navga3c_loss, nstep_returns
+from navga3c.model.losses import LossConfig, Targets, gae_advantages, navga3c_loss, nstep_returns, vtrace
 from navga3c.model.network import NavGA3CNet
 from navga3c.model.optim import GA3CRMSprop, make_optimizer
 from navga3c.model.presets import PRESETS
@@ -144,6 +144,35 @@ def test_gae_lambda_one_is_the_a3c_loss():
     a3c, _ = navga3c_loss(out, t, PRESETS["d2p"], LossConfig())
     gae, _ = navga3c_loss(out, t, PRESETS["d2p"], LossConfig(gae_lambda=0.999999))
     torch.testing.assert_close(a3c, gae, rtol=1e-4, atol=1e-4)
+
+
+def test_vtrace_by_hand_and_without_lag_the_a3c_loss():
+    rewards = torch.tensor([[1.0, 1.0], [2.0, 7.0], [3.0, 9.0]])
+    mask = torch.tensor([[1.0, 1.0], [1.0, 0.0], [1.0, 0.0]])
+    bootstrap, values = torch.tensor([4.0, 10.0]), torch.tensor([[1.0, 2.0], [0.5, 5.0], [2.0, 5.0]])
+    on_policy, advantage = vtrace(rewards, values, bootstrap, mask, 0.5, torch.ones(3, 2), 1.0, 1.0)
+    returns = nstep_returns(rewards, bootstrap, mask, 0.5)
+    torch.testing.assert_close(on_policy * mask, returns * mask)
+    torch.testing.assert_close(advantage * mask, (returns - values) * mask)
+    rhos = torch.tensor([[2.0, 0.5], [0.5, 1.0], [1.0, 1.0]])
+    v, a = vtrace(rewards, values, bootstrap, mask, 0.5, rhos, 1.0, 1.0)
+    # column 0, δ = ρ(r + γV' − V): δ2 = 1·(3 + 2 − 2) = 3, δ1 = .5·(2 + 1 − .5) = 1.25, δ0 = 1·(1 + .25 − 1) = .25
+    # v2 = 2 + 3 = 5; v1 = .5 + 1.25 + .5·.5·3 = 2.5; v0 = 1 + .25 + .5·1·(2.5 − .5) = 2.25
+    torch.testing.assert_close(v[:, 0], torch.tensor([2.25, 2.5, 5.0]))
+    # advantages ρ(r + γ v' − V): a0 = 1·(1 + 1.25 − 1) = 1.25, a1 = .5·(2 + 2.5 − .5) = 2, a2 = 3 + 2 − 2 = 3
+    torch.testing.assert_close(a[:, 0], torch.tensor([1.25, 2.0, 3.0]))
+    # column 1, one real step: ρ = .5: v0 = 2 + .5·(1 + 5 − 2) = 4, a0 = .5·(1 + 5 − 2) = 2
+    assert v[0, 1].item() == pytest.approx(4.0) and a[0, 1].item() == pytest.approx(2.0)
+    torch.manual_seed(4)
+    net = NavGA3CNet(SIZE, SIZE, aux=PRESETS["d2p"])
+    out, _ = net(*inputs(), net.initial_state(B))
+    t = targets()
+    t.behaviour_probs = torch.softmax(out.logits, -1).detach().gather(-1, t.actions.unsqueeze(-1)).squeeze(-1)
+    a3c, _ = navga3c_loss(out, t, PRESETS["d2p"], LossConfig())
+    corrected, _ = navga3c_loss(out, t, PRESETS["d2p"], LossConfig(correction="vtrace"))
+    torch.testing.assert_close(a3c, corrected, rtol=1e-5, atol=1e-5)
+    with pytest.raises(ValueError, match="needs the acting policy's probabilities"):
+        navga3c_loss(out, targets(), PRESETS["d2p"], LossConfig(correction="vtrace"))
 
 
 def test_padding_does_not_change_the_loss_or_its_gradients():

@@ -3,8 +3,11 @@ minute, to see whether (and where) the cost of a frame changes as the policy lea
 
 Each minute: frames, predictions and updates per second; CPU milliseconds per trained frame of the agent
 processes, the predictor threads, the trainer threads and the rest of the server; episodes that ended and
-their mean length; the server's and agents' memory. At the minutes given, ``py-spy`` samples the server
-(thread by thread) and the first agent for a while, and the functions that hold most samples are listed.
+their mean length; the server's and agents' memory; the CPU time the hypervisor gave to others (steal).
+The trainer's work per frame is fixed by construction (one network, one batch size), so its CPU time per
+frame moving with frames/s says the machine's speed moved, not the run's work. At the minutes given,
+``py-spy`` samples the server (thread by thread) and the first agent for a while, and the functions that
+hold most samples are listed.
 The summary sets the first quarter of the run beside the last.
 """
 
@@ -24,11 +27,17 @@ from typing import Any
 
 import numpy as np
 
-from navga3c.bench.train_bench import _cpu_seconds, _peak_rss_mb, _processes, _rss_mb, _threads
+from navga3c.bench.train_bench import CLOCK_TICKS, _cpu_seconds, _peak_rss_mb, _processes, _rss_mb, _threads
 from navga3c.ga3c.config import TrainConfig
 from navga3c.ga3c.server import GA3C
 
 PROFILE_RATE = 50  # py-spy samples per second
+
+
+def _steal_seconds() -> float:
+    """CPU time this machine's hypervisor gave to others, all cores (``steal`` of ``/proc/stat``)."""
+    fields = Path("/proc/stat").read_text().splitlines()[0].split()
+    return int(fields[8]) / CLOCK_TICKS if len(fields) > 8 else float("nan")
 
 
 def _snapshot(ga3c: GA3C) -> dict[str, Any]:
@@ -45,6 +54,7 @@ def _snapshot(ga3c: GA3C) -> dict[str, Any]:
         "predictor_cpu": _cpu_seconds(_threads(ga3c.predictors)),
         "trainer_cpu": _cpu_seconds(_threads(ga3c.trainers)),
         "lag": stats.summary().get("policy_lag", float("nan")),
+        "steal": _steal_seconds(),
     }
 
 
@@ -68,6 +78,7 @@ def _minute_row(minute: int, before: dict[str, Any], after: dict[str, Any]) -> d
         "trainer_ms": trainers * per_frame,
         "server_other_ms": (after["server_cpu"] - before["server_cpu"] - predictors - trainers) * per_frame,
         "lag": after["lag"],
+        "steal_s": after["steal"] - before["steal"],
         "server_rss_mb": _rss_mb(os.getpid()),
         "agent_rss_mb": float(sum(_rss_mb(pid) for pid in after["agents"])),
     }
@@ -113,7 +124,7 @@ def long_run(
 ) -> tuple[list[dict[str, Any]], dict[str, Any]]:
     """Train ``config`` for ``minutes`` in ``run_dir`` (kept: its episodes.csv and TensorBoard log) and
     measure every minute; profile at the minutes of ``profile_at``."""
-    run = config.model_copy(update={"time_limit": minutes * 60.0, "frames": 10**12})
+    run = config.model_copy(update={"time_limit": minutes * 60.0 + 120, "frames": 10**12})  # stopped here
     ga3c = GA3C(run, run_dir)
     thread = threading.Thread(target=ga3c.run, name="training")
     thread.start()
@@ -139,6 +150,8 @@ def long_run(
         after = _snapshot(ga3c)
         rows.append(_minute_row(minute, before, after))
         before = after
+    agent_peak = max((_peak_rss_mb(pid) for pid in before["agents"]), default=float("nan"))
+    ga3c.request_stop()
     thread.join(timeout=120)
     for name, out, spy in spies:
         spy.wait(timeout=profile_seconds + 30)
@@ -158,7 +171,7 @@ def long_run(
         **{f"first_quarter_{k}": v[0] for k, v in mean.items()},
         **{f"last_quarter_{k}": v[1] for k, v in mean.items()},
         "last_over_first_fps": mean["fps"][1] / mean["fps"][0],
-        "agent_peak_rss_mb": max((_peak_rss_mb(pid) for pid in before["agents"]), default=float("nan")),
+        "agent_peak_rss_mb": agent_peak,
         "profiles": profiles,
         "run_dir": str(run_dir),
     }

@@ -74,6 +74,7 @@ def synthetic_rollout(size: int, t: int, rng: np.random.Generator) -> Rollout:
         rewards=rng.random(t).astype(np.float32),
         labels={task.name: rng.integers(0, task.classes, (t, task.cells)) for task in AUX_TASKS.values()},
         versions=np.zeros(t, np.int64),
+        behaviour_probs=np.full(t, 1 / 21, np.float32),
         initial_state=cast(
             State, tuple(np.zeros(n, np.float32) for n in (LSTM1_SIZE, LSTM1_SIZE, LSTM2_SIZE, LSTM2_SIZE))
         ),

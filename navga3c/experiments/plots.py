@@ -42,15 +42,20 @@ def smooth(values: np.ndarray, window: int) -> np.ndarray:
     return (cumulative[1:] - cumulative[starts]) / (np.arange(1, len(values) + 1) - starts)
 
 
-def _by_frames(runs: list[Episodes], metric: str, grid: np.ndarray, window: int) -> np.ndarray:
-    curves = []
-    for run in runs:
-        values = smooth(getattr(run, metric), window)
-        index = np.searchsorted(run.frames, grid, side="right") - 1
+def _on_grid(xs: Sequence[np.ndarray], curves: Sequence[np.ndarray], grid: np.ndarray) -> np.ndarray:
+    """Each run's curve (values at its increasing ``x``) as a step function read at ``grid``; NaN before its
+    first point and after its last."""
+    out = []
+    for x, values in zip(xs, curves, strict=True):
+        index = np.searchsorted(x, grid, side="right") - 1
         curve = np.where(index >= 0, values[np.clip(index, 0, None)], np.nan)
-        curve[grid > run.frames[-1]] = np.nan
-        curves.append(curve)
-    return np.array(curves)
+        curve[grid > x[-1]] = np.nan
+        out.append(curve)
+    return np.array(out)
+
+
+def _by_frames(runs: list[Episodes], metric: str, grid: np.ndarray, window: int) -> np.ndarray:
+    return _on_grid([run.frames for run in runs], [smooth(getattr(run, metric), window) for run in runs], grid)
 
 
 def _by_episodes(runs: list[Episodes], metric: str, window: int) -> np.ndarray:
@@ -152,6 +157,33 @@ def plot_runs(run_dirs: Sequence[Path], out: Path, window: int = 50) -> Path:
     axes[-1, 1].set_xlabel("minutes of training")
     names = ", ".join(run.name for run in run_dirs)
     fig.suptitle(f"{names}: trailing mean of {window} episodes")
+    fig.tight_layout()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out
+
+
+def plot_groups(groups: dict[str, list[Path]], out: Path, window: int = 50) -> Path:
+    """Reward per episode of groups of runs (say, one setting's seeds) against frames and against minutes of
+    training: each group's mean ± s.d. over its runs of the trailing mean of ``window`` episodes."""
+    from navga3c.experiments.runs import read_seconds
+
+    fig, axes = plt.subplots(1, 2, figsize=(13, 4.8), sharey=True)
+    logs = {name: [(read_episodes(d), read_seconds(d) / 60) for d in dirs] for name, dirs in groups.items()}
+    top_frames = max(e.frames[-1] for runs in logs.values() for e, _ in runs)
+    top_minutes = max(m[-1] for runs in logs.values() for _, m in runs)
+    for name, runs in logs.items():
+        rewards = [smooth(e.reward, window) for e, _ in runs]
+        frames, minutes = np.linspace(0, top_frames, 300), np.linspace(0, top_minutes, 300)
+        _band(axes[0], frames, _on_grid([e.frames for e, _ in runs], rewards, frames), name)
+        _band(axes[1], minutes, _on_grid([m for _, m in runs], rewards, minutes), name)
+    axes[0].set_ylabel(METRICS["reward"])
+    for ax, xlabel in zip(axes, ("frames", "minutes of training"), strict=True):
+        ax.set_xlabel(xlabel)
+        ax.grid(alpha=0.3)
+    axes[1].legend(fontsize=8)
+    fig.suptitle(f"mean ± s.d. over runs, trailing mean of {window} episodes")
     fig.tight_layout()
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, dpi=110)

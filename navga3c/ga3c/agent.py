@@ -87,12 +87,16 @@ class _RolloutBuffer:
         self.rewards = np.empty(unroll, np.float32)
         self.labels = {task.name: np.empty((unroll, task.cells), np.int64) for task in tasks}
         self.versions = np.empty(unroll, np.int64)
+        self.behaviour_probs = np.empty(unroll, np.float32)
 
-    def add(self, obs: Observation, action: int, reward: float, info: dict[str, Any], version: int) -> None:
+    def add(
+        self, obs: Observation, action: int, probability: float, reward: float, info: dict[str, Any], version: int
+    ) -> None:
         t = self.length
         for k, v in obs.items():
             self.obs[k][t] = v
         self.actions[t], self.rewards[t], self.versions[t] = action, reward, version
+        self.behaviour_probs[t] = probability
         for task in self.tasks:
             self.labels[task.name][t] = task.label(info)
         self.length += 1
@@ -108,6 +112,7 @@ class _RolloutBuffer:
             rewards=self.rewards[:n],
             labels={name: labels[:n] for name, labels in self.labels.items()},
             versions=self.versions[:n],
+            behaviour_probs=self.behaviour_probs[:n],
             initial_state=self.initial_state,
             bootstrap=float(bootstrap),
             robot=self.robot,
@@ -207,17 +212,18 @@ class Agent:
             self.state = tuple(s.copy() for s in prediction.state)  # type: ignore[assignment]
             results = self.fleet.step(actions.tolist())
             for i, (robot, result) in enumerate(zip(self.robots, results, strict=True)):
-                if not self._record(robot, int(actions[i]), result, prediction.version, i):
+                action = int(actions[i])
+                if not self._record(robot, action, float(prediction.probs[i, action]), result, prediction.version, i):
                     return
                 if robot.episode_length == 0:  # the episode ended: the robot starts again from zero state
                     for s in self.state:
                         s[i] = 0
 
-    def _record(self, robot: _Robot, action: int, result: StepResult, version: int, i: int) -> bool:
+    def _record(self, robot: _Robot, action: int, probability: float, result: StepResult, version: int, i: int) -> bool:
         """Record the step of ``robot`` (row ``i`` of the state); hand in its rollout and episode report if
         the episode ended. False once stopping."""
         next_obs, reward, terminated, truncated, next_info = result
-        robot.buffer.add(robot.obs, action, reward, robot.info, version)
+        robot.buffer.add(robot.obs, action, probability, reward, robot.info, version)
         robot.obs, robot.info = next_obs, next_info
         robot.episode_reward += reward
         robot.episode_length += 1

@@ -39,7 +39,7 @@ SETTINGS: dict[str, dict[str, Any]] = {
     # GA3C as the paper ran it (the module docstring says where it departs from GA3C's Config.py).
     "paper": {
         "optimizer": "ga3c-rmsprop",
-        "loss": {"reduction": "sum", "log_floor": "max"},
+        "loss": {"reduction": "sum", "log_floor": "max", "gae_lambda": 1.0, "correction": "none"},
         "grad_clip": None,
         "lr": 5e-4,
         "rmsprop_alpha": 0.99,
@@ -83,7 +83,9 @@ class TrainConfig(BaseModel):
     image_size: int = Field(84, ge=20, le=256, description="square camera image side in pixels (the CNN needs 20)")
     max_steps: int = Field(2000, ge=1, description="episode step limit (2,000 steps of 0.1 s: 40 m)")
     random_start: bool = Field(False, description="start episodes at random clear poses instead of the map start")
-    backend: str = Field("embedded", description="simulator backend: embedded (in-process) or ros (one master each)")
+    backend: str = Field(
+        "embedded", description="simulator backend: embedded (in-process), ros (one master each) or one registered"
+    )
     sim: SimConfig = Field(default_factory=SimConfig, description="simulator, camera and lidar (size: image_size)")
     reward: RewardConfig = Field(default_factory=RewardConfig, description="terms and weights of the reward")
 

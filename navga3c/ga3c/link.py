@@ -46,6 +46,7 @@ class Rollout:
     rewards: np.ndarray  # (T,)
     labels: dict[str, np.ndarray]  # auxiliary task name → (T, cells) int64, the labels of each step's observation
     versions: np.ndarray  # (T,) weights version of each step's prediction
+    behaviour_probs: np.ndarray  # (T,) float32 μ(a_t | x_t): the acting policy's probability of each action taken
     initial_state: State  # LSTM state before the first step
     bootstrap: float  # V of the state after the last step; 0 if the episode ended there
     robot: int = 0  # which robot of the run (see EpisodeReport.robot)

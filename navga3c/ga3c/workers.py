@@ -166,6 +166,7 @@ def collate(rollouts: list[Rollout], device: torch.device) -> Batch:
         rewards=tensor(padded("rewards")),
         bootstrap=tensor(np.array([r.bootstrap for r in rollouts], dtype=np.float32)),
         mask=tensor(mask),
+        behaviour_probs=tensor(padded("behaviour_probs", fill=1)),
         labels={name: tensor(_padded_labels(rollouts, name, steps)) for name in rollouts[0].labels},
     )
     return Batch(

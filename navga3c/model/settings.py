@@ -26,3 +26,8 @@ class LossConfig(BaseModel):
         "add", description="log(π + ε) (add), or GA3C's log(max(π, ε)) (max), in the policy and entropy terms"
     )
     reduction: Literal["mean", "sum"] = Field("mean", description="each term averaged or summed (GA3C) over steps")
+    correction: Literal["none", "vtrace"] = Field(
+        "none", description="policy-lag correction: none (A3C), or V-trace's clipped importance weights (IMPALA)"
+    )
+    vtrace_rho: float = Field(1.0, gt=0, description="V-trace: clip ρ̄ of the importance weights of the targets")
+    vtrace_c: float = Field(1.0, gt=0, description="V-trace: clip c̄ of the traces")

@@ -1,0 +1,106 @@
+"""More learning per frame: the advantage estimators for GA3C's policy lag compared by learning curves.
+
+Trains each variant for ``--minutes`` with every seed, one run after another on this machine, seeds in
+the outer loop so that a change in the machine's load falls on every variant alike: A3C's n-step returns
+(the default and the paper's), GAE with λ = 0.95, and V-trace's clipped importance weights (ρ̄ = c̄ = 1).
+Everything else at the defaults (d2p, coverage reward, corridor). The table gives, per variant, mean ±
+s.d. over seeds of the trailing reward (50 episodes) at some minutes and at the end, the minutes until it
+first reaches 100 and 150, and the frames trained; the plot the curves against frames and minutes.
+
+    .venv/bin/python benchmarks/learning_corrections.py [--minutes 7] [--seeds 3] [--train]
+        [--runs runs/learning-corrections] [--out benchmarks/results/learning-corrections]
+"""
+
+from __future__ import annotations
+
+import argparse
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from navga3c.bench.report import report
+from navga3c.experiments.plots import plot_groups, smooth
+from navga3c.experiments.runs import read_episodes, read_seconds
+
+VARIANTS = {
+    "n-step (A3C)": [],
+    "GAE λ=0.95": ["--set", "loss.gae_lambda=0.95"],
+    "V-trace": ["--set", "loss.correction=vtrace"],
+}
+WINDOW = 50
+AT_MINUTES = (2, 4, 6)
+THRESHOLDS = (100, 150)
+
+
+def folder(runs: Path, variant: str, seed: int) -> Path:
+    slug = variant.split(" ")[0].lower().replace("-", "")
+    return runs / f"{slug}-s{seed}"
+
+
+def finished(run_dir: Path, minutes: float) -> bool:
+    """Whether the run trained (nearly) its minutes: its last episode ended in the last minute."""
+    return (run_dir / "episodes.csv").is_file() and read_seconds(run_dir)[-1] >= (minutes - 1) * 60
+
+
+def trailing_at(run_dir: Path, minute: float) -> float:
+    """The trailing reward at ``minute`` of training (NaN before the first window of episodes)."""
+    episodes, minutes = read_episodes(run_dir), read_seconds(run_dir) / 60
+    trailing = smooth(episodes.reward, WINDOW)
+    index = np.searchsorted(minutes, minute, side="right") - 1
+    return float(trailing[index]) if index >= WINDOW - 1 else float("nan")
+
+
+def minutes_to(run_dir: Path, threshold: float) -> float:
+    episodes, minutes = read_episodes(run_dir), read_seconds(run_dir) / 60
+    trailing = smooth(episodes.reward, WINDOW)
+    reached = np.flatnonzero((trailing >= threshold) & (np.arange(len(trailing)) >= WINDOW - 1))
+    return float(minutes[reached[0]]) if len(reached) else float("nan")
+
+
+def spread(values: list[float]) -> str:
+    known = [v for v in values if not np.isnan(v)]
+    if not known:
+        return "–"
+    text = f"{np.mean(known):.1f} ± {np.std(known, ddof=1):.1f}" if len(known) > 1 else f"{known[0]:.1f}"
+    return text if len(known) == len(values) else f"{text} ({len(known)} of {len(values)})"
+
+
+def row(variant: str, dirs: list[Path], minutes: float) -> dict[str, Any]:
+    out: dict[str, Any] = {"variant": variant, "runs": len(dirs)}
+    for at in (*AT_MINUTES, minutes):
+        out[f"reward_at_{at:g}_min"] = spread([trailing_at(d, at) for d in dirs])
+    for threshold in THRESHOLDS:
+        out[f"minutes_to_{threshold}"] = spread([minutes_to(d, threshold) for d in dirs])
+    out["frames"] = spread([float(read_episodes(d).frames[-1]) for d in dirs])
+    return out
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--minutes", type=float, default=7.0)
+    parser.add_argument("--seeds", type=int, default=3)
+    parser.add_argument("--train", action="store_true", help="train the runs that are missing first")
+    parser.add_argument("--runs", type=Path, default=Path("runs/learning-corrections"))
+    parser.add_argument("--out", type=Path, default=Path("benchmarks/results/learning-corrections"))
+    args = parser.parse_args()
+    for seed in range(args.seeds):
+        for variant, extra in VARIANTS.items():
+            run_dir = folder(args.runs, variant, seed)
+            if args.train and not finished(run_dir, args.minutes):
+                command = [sys.executable, "-m", "navga3c", "train", "--minutes", str(args.minutes), "--frames",
+                           str(10**9), "--seed", str(seed), "--run-dir", str(run_dir), *extra]  # fmt: skip
+                subprocess.run(command, check=True)
+    groups = {v: [folder(args.runs, v, s) for s in range(args.seeds)] for v in VARIANTS}
+    groups = {v: [d for d in dirs if (d / "episodes.csv").is_file()] for v, dirs in groups.items()}
+    groups = {v: dirs for v, dirs in groups.items() if dirs}
+    rows = [row(v, dirs, args.minutes) for v, dirs in groups.items()]
+    plot = plot_groups(groups, args.out / "curves.png", WINDOW)
+    summary = {"minutes": args.minutes, "seeds": args.seeds, "window": WINDOW, "plot": str(plot)}
+    report("learning per frame: advantage estimators", rows, summary, args.out / "learning-corrections.json")
+
+
+if __name__ == "__main__":
+    main()
