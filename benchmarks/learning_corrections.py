@@ -7,7 +7,7 @@ Everything else at the defaults (d2p, coverage reward, corridor). The table give
 s.d. over seeds of the trailing reward (50 episodes) at some minutes and at the end, the minutes until it
 first reaches 100 and 150, and the frames trained; the plot the curves against frames and minutes.
 
-    .venv/bin/python benchmarks/learning_corrections.py [--minutes 7] [--seeds 3] [--train]
+    .venv/bin/python benchmarks/learning_corrections.py [--minutes 6] [--seeds 3] [--train]
         [--runs runs/learning-corrections] [--out benchmarks/results/learning-corrections]
 """
 
@@ -80,7 +80,7 @@ def row(variant: str, dirs: list[Path], minutes: float) -> dict[str, Any]:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--minutes", type=float, default=7.0)
+    parser.add_argument("--minutes", type=float, default=6.0)
     parser.add_argument("--seeds", type=int, default=3)
     parser.add_argument("--train", action="store_true", help="train the runs that are missing first")
     parser.add_argument("--runs", type=Path, default=Path("runs/learning-corrections"))

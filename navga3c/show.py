@@ -81,3 +81,26 @@ def show_randomized(map_name: str, out: Path, views: int = 8, image_size: int = 
     out.parent.mkdir(parents=True, exist_ok=True)
     picture.resize((picture.width * 2, picture.height * 2), Image.Resampling.NEAREST).save(out)
     return out
+
+
+def show_families(out: Path, seeds: int = 3, first_seed: int = 1000) -> Path:
+    """One PNG with ``seeds`` maps of each procedural family (validation seeds by default: pictures are
+    not a use of the test maps), top-down, north up, at one scale."""
+    from navga3c.envs.topdown import map_image
+    from navga3c.sim.procedural import FAMILIES, GeneratorConfig, generate
+
+    fig, axes = plt.subplots(len(FAMILIES), seeds, figsize=(3.2 * seeds, 3.0 * len(FAMILIES)))
+    for row, family in enumerate(FAMILIES):
+        for col in range(seeds):
+            world = generate(first_seed + col, GeneratorConfig(family=family))
+            ax = axes[row, col]
+            ax.imshow(map_image(world, 4), extent=(0, world.width, 0, world.height))
+            ax.set_xlim(0, 20)
+            ax.set_ylim(0, 20)
+            ax.set_title(f"{world.name} ({world.width:.0f} × {world.height:.0f} m)", fontsize=8)
+            ax.tick_params(labelsize=6)
+    fig.tight_layout()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=80)
+    plt.close(fig)
+    return out

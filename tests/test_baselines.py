@@ -1,4 +1,5 @@
-"""The scripted baselines on lidar scans made by hand: what each does where, and clear errors."""
+"""The scripted baselines, the dynamic-window planner among them, on lidar scans made by hand: what each does
+where, and clear errors."""
 
 import math
 
@@ -14,6 +15,7 @@ from navga3c.envs.baselines import (
     nearest_action,
     wall_follower,
 )
+from navga3c.envs.dwa import LIDAR_RANGE, arc_points, dwa
 
 RAYS = 64
 FAR = 5.0
@@ -46,3 +48,26 @@ def test_trivial_baselines_and_names():
     assert ACTIONS[nearest_action(0.5)] == pytest.approx(0.525)
     with pytest.raises(ValueError, match="unknown baseline 'follow': choose one of random, spin, straight"):
         baseline("follow")
+
+
+def room_scan(ahead: float, left_open: bool) -> dict:
+    """A scan of a wall ``ahead`` metres in front, running across the whole view, with (optionally) the left
+    half of the view open beyond it (a corridor turning left)."""
+    angles = np.linspace(-math.pi / 4, math.pi / 4, RAYS)
+    ranges = ahead / np.cos(angles)
+    if left_open:
+        ranges[angles > 0.2] = LIDAR_RANGE
+    return {"lidar": ranges}
+
+
+def test_the_dynamic_window_goes_straight_in_the_open_and_turns_off_a_wall_towards_the_open_side():
+    rng = np.random.default_rng(0)
+    assert dwa({}, {"lidar": np.full(RAYS, LIDAR_RANGE)}, rng) == STRAIGHT, "nothing seen: straight on"
+    turn = dwa({}, room_scan(0.5, left_open=True), rng)
+    assert ACTIONS[turn] > 0.3, "a wall half a metre ahead and open ground to the left: a left turn"
+    corridor = np.full(RAYS, LIDAR_RANGE)
+    corridor[:6], corridor[-6:] = 0.85, 0.85  # walls 0.6 m either side, seen at the edges of the view
+    assert abs(ACTIONS[dwa({}, {"lidar": corridor}, rng)]) < 0.2, "down the middle of a corridor: about straight"
+    arcs = arc_points(ACTIONS, 0.2, 2.0, 0.1)
+    assert arcs.shape == (NUM_ACTIONS, 20, 2) and np.allclose(arcs[STRAIGHT, -1], [0.4, 0.0])
+    assert np.isclose(np.linalg.norm(arcs[0, -1]), 2 * 0.2 / 1.05 * math.sin(1.05), atol=1e-9), "a chord of its arc"

@@ -1,5 +1,6 @@
 """Procedural maps: deterministic, valid map files, every free cell reachable, different for each seed."""
 
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -9,12 +10,13 @@ import pytest
 from pydantic import ValidationError
 
 from navga3c.envs.mujoco_env import MujocoNavEnv
+from navga3c.evaluation.episodes import map_blocks
 from navga3c.experiments.runs import read_episodes
 from navga3c.ga3c.config import TrainConfig
 from navga3c.ga3c.server import GA3C
-from navga3c.sim.map_sources import MapSource
-from navga3c.sim.maps import load_map, parse_map
-from navga3c.sim.procedural import CELL_SIZE, GeneratorConfig, generate, generate_text, reachable
+from navga3c.sim.map_sources import FIRST_TRAINING_SEED, MapSource
+from navga3c.sim.maps import MapError, load_map, parse_map
+from navga3c.sim.procedural import CELL_SIZE, FAMILIES, GeneratorConfig, generate, generate_text, reachable
 
 
 def test_two_hundred_seeds_generate_load_are_reachable_and_differ():
@@ -104,3 +106,54 @@ def test_training_validation_and_test_maps_are_disjoint_and_validation_maps_are_
     assert [e["map"] for e in metrics["per_episode"]] == ["procedural-1000", "procedural-1001"]
     with pytest.raises(ValueError, match="1000 validation maps"):
         evaluate_baseline("spin", None, map="validation", episodes=1001)
+
+
+def _one_cell_wide(free: np.ndarray) -> int:
+    """Free cells with walls on both sides along a row or a column: gaps 0.4 m wide."""
+    inner = free[1:-1, 1:-1]
+    across = inner & ~free[1:-1, :-2] & ~free[1:-1, 2:]
+    along = inner & ~free[:-2, 1:-1] & ~free[2:, 1:-1]
+    return int((across | along).sum())
+
+
+def _widths(free: np.ndarray) -> set[int]:
+    """Lengths of the runs of free cells along every row and column."""
+    runs: set[int] = set()
+    for line in [*free, *free.T]:
+        edges = np.flatnonzero(np.diff(np.concatenate([[0], line.astype(np.int8), [0]])))
+        runs.update((edges[1::2] - edges[::2]).tolist())
+    return runs
+
+
+def test_every_family_generates_reachable_maps_of_its_own_kind():
+    for seed in range(25):
+        maps = {family: generate(seed, GeneratorConfig(family=family)) for family in FAMILIES}  # each checks reach
+        assert maps["corridors"].name == f"procedural-{seed}" and maps["halls"].name == f"procedural-halls-{seed}"
+        free = {family: world.free_mask() for family, world in maps.items()}
+        assert _one_cell_wide(free["slots"]) >= 3 and _one_cell_wide(free["corridors"]) == 0, "slots only there"
+        assert all(_one_cell_wide(free[f]) == 0 for f in ("halls", "rooms", "mixed")), "no gap is too narrow"
+        hall = free["halls"][1:-1, 1:-1]
+        assert 0.8 < hall.mean() < 1.0, "a hall: open, with pillars and blocks in it"
+        assert 2 in _widths(free["mixed"]) and max(_widths(free["mixed"])) >= 5, "narrow and wide corridors"
+        text = generate_text(seed, GeneratorConfig(family="rooms"))
+        assert re.search(r"\d+ rooms, \d+ doorways 0\.8 m wide", text), text.splitlines()[0]
+    assert generate_text(3, GeneratorConfig(family="halls")) == generate_text(3, GeneratorConfig(family="halls"))
+
+
+def test_family_map_arguments_train_on_training_seeds_and_evaluate_on_held_out_ones():
+    rng = np.random.default_rng(0)
+    halls = MapSource("procedural:halls")
+    drawn = [halls.draw(rng).name for _ in range(5)]
+    assert all(n.startswith("procedural-halls-") and int(n.rsplit("-", 1)[1]) >= FIRST_TRAINING_SEED for n in drawn)
+    mixture = {MapSource("procedural:all").draw(rng).name.split("-")[1] for _ in range(40)}
+    assert {"slots", "halls", "rooms", "mixed"} <= mixture, "procedural:all draws every family"
+    blocks = map_blocks("validation:slots", 3)
+    assert [world.name for world, _ in blocks] == [f"procedural-slots-{s}" for s in (1000, 1001, 1002)]
+    assert [world.name for world, _ in map_blocks("procedural:rooms", 2)] == [
+        "procedural-rooms-0",
+        "procedural-rooms-1",
+    ]
+    with pytest.raises(MapError, match="no procedural family 'caves': choose corridors, slots, halls, rooms, mixed"):
+        MapSource("procedural:caves")
+    with pytest.raises(ValueError, match="evaluate one family at a time"):
+        map_blocks("procedural:all", 2)

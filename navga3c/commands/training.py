@@ -114,8 +114,8 @@ def eval_(
     map: Annotated[
         str | None,
         typer.Option(
-            help="map name or .yaml path, procedural (episode i on test map i) or validation (on validation map i); "
-            "default: the run's, or corridor"
+            help="map name or .yaml path, procedural (episode i on test map i) or validation (on validation map i), "
+            "either as procedural:FAMILY for the slots, halls, rooms or mixed maps; default: the run's, or corridor"
         ),
     ] = None,
     max_steps: Annotated[int | None, typer.Option(help="episode step limit (default: the run's, or 2000)")] = None,

@@ -7,7 +7,8 @@ earn tells whether a reward or a score measures navigation.
 - ``wall-follower``: a reactive lidar controller, the classical baseline a roboticist compares against.
   It keeps the wall on its right at ``WALL_DISTANCE`` (the lidar's rightmost ray, 45° off the heading,
   reads ``WALL_DISTANCE / sin 45°`` off a straight wall), turns left when the way ahead is closer than
-  ``FRONT_CLEARANCE`` and turns right, towards the wall, where the wall ends (an open junction or corner).
+  ``FRONT_CLEARANCE`` and turns right, towards the wall, where the wall ends (an open junction or corner);
+- ``dwa``: the dynamic-window approach on the lidar (:mod:`navga3c.envs.dwa`), the classical local planner.
 
 Each takes the observation and ``info`` the environment gives (the lidar is in ``info["lidar"]``, ROS
 LaserScan order, right to left) and returns an action of ``Discrete(21)``.
@@ -21,13 +22,13 @@ from typing import Any, Protocol
 import numpy as np
 
 from navga3c.envs.base import ACTIONS, NUM_ACTIONS
+from navga3c.envs.dwa import LIDAR_FOV, dwa
 
 STRAIGHT = NUM_ACTIONS // 2
 WALL_DISTANCE = 0.5  # metres from the wall on the right
 FRONT_CLEARANCE = 0.5  # metres ahead below which the follower turns left
 STEER_GAIN = 4.0  # rad/s of turn per metre of error in the rightmost range
 PATH_HALF_WIDTH = 0.3  # metres either side of the heading that the robot sweeps, with a margin
-LIDAR_FOV = math.pi / 2  # the default lidar's field of view
 
 
 class Baseline(Protocol):
@@ -68,6 +69,7 @@ BASELINES: dict[str, Baseline] = {
     "spin": spin,
     "straight": straight,
     "wall-follower": wall_follower,
+    "dwa": dwa,
 }
 
 

@@ -15,12 +15,14 @@ import numpy as np
 from navga3c.envs.fleets import Fleet, make_fleet
 from navga3c.envs.metrics import EPISODE_METRICS, SUCCESS_CELLS, summarize
 from navga3c.evaluation.policies import Episode, FleetPolicy
+from navga3c.sim.map_sources import procedural_families
 from navga3c.sim.maps import Map
-from navga3c.sim.procedural import TEST_SEEDS, VALIDATION_SEEDS, generate
+from navga3c.sim.procedural import FAMILIES, TEST_SEEDS, VALIDATION_SEEDS, GeneratorConfig, generate
 
 PROCEDURAL = "procedural"  # the map argument for held-out procedural maps: episode i on test map i
 VALIDATION = "validation"  # episode i on validation map i (seed 1000 + i): the maps choices are made on
 GENERATED_SETS = {PROCEDURAL: ("test", TEST_SEEDS), VALIDATION: ("validation", VALIDATION_SEEDS)}
+# Either with ":FAMILY" (procedural:halls, validation:slots): the maps of that family (corridors without).
 
 
 def _pose(info: dict[str, Any]) -> tuple[float, float, float]:
@@ -71,13 +73,19 @@ def run_episodes(fleet: Fleet, policy: FleetPolicy, episodes: int, seed: int) ->
 
 
 def map_blocks(map: str | Map, episodes: int) -> list[tuple[str | Map, int]]:
-    """The maps an evaluation drives and how many episodes on each: ``procedural`` (``validation``) is one
-    episode on each of the first ``episodes`` test (validation) maps, any other map all episodes."""
-    if isinstance(map, str) and map in GENERATED_SETS:
-        name, seeds = GENERATED_SETS[map]
+    """The maps an evaluation drives and how many episodes on each: ``procedural[:FAMILY]``
+    (``validation[:FAMILY]``) is one episode on each of the first ``episodes`` test (validation) maps of the
+    family, any other map all episodes."""
+    kind, _, family = map.partition(":") if isinstance(map, str) else (None, "", "")
+    if kind in GENERATED_SETS:
+        name, seeds = GENERATED_SETS[kind]
+        families = procedural_families(f"{PROCEDURAL}:{family}" if family else PROCEDURAL)
+        if families is None or len(families) != 1:
+            raise ValueError(f"--map {map}: evaluate one family at a time ({', '.join(FAMILIES)})")
         if episodes > len(seeds):
             raise ValueError(f"--map {map} has {len(seeds)} {name} maps; asked for {episodes} episodes")
-        return [(generate(seed), 1) for seed in seeds[:episodes]]
+        config = GeneratorConfig(family=families[0])
+        return [(generate(seed, config), 1) for seed in seeds[:episodes]]
     return [(map, episodes)]
 
 

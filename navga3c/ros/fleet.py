@@ -19,7 +19,7 @@ from navga3c.ros import DEFAULT_BASE_PORT, RosError, robot_base_port
 from navga3c.ros.env import RosNavEnv
 from navga3c.ros.interface import Topics
 from navga3c.ros.launcher import RosSim
-from navga3c.sim.map_sources import PROCEDURAL
+from navga3c.sim.map_sources import procedural_families
 from navga3c.sim.maps import Map
 from navga3c.sim.scene import SimConfig
 
@@ -121,7 +121,7 @@ def ros_fleet(robots: int, first: int, map: str | Path | Map, **env_options: Any
     if not isinstance(map, str | Path):
         raise ValueError(f"the ros backend loads a map by name or file, not a map object ({map.name!r})")
     map = str(map)
-    if "," in map or map == PROCEDURAL or Path(map).is_dir():
+    if "," in map or procedural_families(map) is not None or Path(map).is_dir():
         raise ValueError(f"the ros backend drives one map, not {map!r}")
     ports = [robot_base_port(first + i) for i in range(robots)]
     return SeparateRobots([ManagedRosEnv(map, base_port=port, **env_options) for port in ports])

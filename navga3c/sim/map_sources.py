@@ -3,8 +3,10 @@
 :class:`MapSource` reads a map argument (``--map``, ``TrainConfig.map``):
 
 - a shipped map name or a map file: that map, always;
-- ``procedural``: procedural maps (:mod:`navga3c.sim.procedural`) of training seeds, 2000 and up, drawn
-  at random (the test seeds 0–999 and the validation seeds 1000–1999 never are);
+- ``procedural``: procedural corridor maps (:mod:`navga3c.sim.procedural`) of training seeds, 2000 and
+  up, drawn at random (the test seeds 0–999 and the validation seeds 1000–1999 never are);
+  ``procedural:FAMILY`` the same in another family (``slots``, ``halls``, ``rooms``, ``mixed``), and
+  ``procedural:all`` a family drawn at random for each map;
 - a folder of ``.yaml`` maps, or a comma-separated list of maps: one of them at random.
 
 Every map of a folder or list is loaded when the source is made, so a bad file is one clear error before
@@ -18,9 +20,10 @@ from pathlib import Path
 import numpy as np
 
 from navga3c.sim.maps import Map, MapError, load_map
-from navga3c.sim.procedural import VALIDATION_SEEDS, generate
+from navga3c.sim.procedural import FAMILIES, VALIDATION_SEEDS, Family, GeneratorConfig, generate
 
 PROCEDURAL = "procedural"
+EVERY_FAMILY = "all"
 FIRST_TRAINING_SEED = VALIDATION_SEEDS.stop  # 2000: after the test and the validation seeds
 TRAINING_SEEDS = 10**9  # training draws seeds from FIRST_TRAINING_SEED to FIRST_TRAINING_SEED + TRAINING_SEEDS
 
@@ -32,9 +35,12 @@ class MapSource:
         self.spec = spec if isinstance(spec, Map) else str(spec)
         self._maps: list[Map] = []
         self._first: Map | None = None
+        self._families: tuple[Family, ...] = ()
         if isinstance(spec, Map):
             self._maps = [spec]
-        elif str(spec) != PROCEDURAL:
+        elif (families := procedural_families(str(spec))) is not None:
+            self._families = families
+        else:
             self._maps = [load_map(name) for name in _names(str(spec))]
 
     @property
@@ -44,13 +50,34 @@ class MapSource:
     def first(self) -> Map:
         """The map before anything is drawn."""
         if self._first is None:
-            self._first = self._maps[0] if self._maps else generate(FIRST_TRAINING_SEED)
+            family = GeneratorConfig(family=self._families[0]) if self._families else None
+            self._first = self._maps[0] if self._maps else generate(FIRST_TRAINING_SEED, family)
         return self._first
 
     def draw(self, rng: np.random.Generator) -> Map:
         if not self._maps:
-            return generate(FIRST_TRAINING_SEED + int(rng.integers(TRAINING_SEEDS)))
+            family = self._families[int(rng.integers(len(self._families)))] if len(self._families) > 1 else None
+            seed = FIRST_TRAINING_SEED + int(rng.integers(TRAINING_SEEDS))
+            return generate(seed, GeneratorConfig(family=family or self._families[0]))
         return self._maps[int(rng.integers(len(self._maps)))]
+
+
+def procedural_families(spec: str) -> tuple[Family, ...] | None:
+    """The families a ``procedural[:FAMILY|:all]`` argument names, or None for any other argument.
+
+    :raises MapError: an unknown family
+    """
+    name, sep, family = spec.partition(":")
+    if name != PROCEDURAL:
+        return None
+    if not sep:
+        return ("corridors",)
+    if family == EVERY_FAMILY:
+        return FAMILIES
+    for known in FAMILIES:
+        if family == known:
+            return (known,)
+    raise MapError(f"{spec!r}: no procedural family {family!r}: choose {', '.join(FAMILIES)} or {EVERY_FAMILY}")
 
 
 def _names(spec: str) -> list[str | Path]:

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
+from typing import Literal
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
@@ -35,10 +36,19 @@ WALL_CELLS = 2  # the thinnest wall between two corridors
 PALETTE = "ABCDEFGHJKLMNPQRSTUWXYZ"  # wall characters (no '.', no start arrows)
 
 
+Family = Literal["corridors", "slots", "halls", "rooms", "mixed"]
+FAMILIES: tuple[Family, ...] = ("corridors", "slots", "halls", "rooms", "mixed")
+SAFE_MARGIN_M = 0.1  # a gap is safe to drive only if it is the robot's width plus this much on each side
+ROBOT_WIDTH_M = 0.3
+DOOR_CELLS = 2  # 0.8 m doorways between rooms
+
+
 class GeneratorConfig(BaseModel):
     """Settings of the map generator (metres unless said otherwise)."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
+
+    family: Family = Field("corridors", description="corridors, slots, halls, rooms or mixed (docs/maps.md)")
 
     min_size_m: float = Field(8.0, ge=4.0, le=40.0, description="smallest side of a map")
     max_size_m: float = Field(20.0, ge=4.0, le=40.0, description="largest side of a map")
@@ -127,11 +137,8 @@ def _start(free: np.ndarray, rng: np.random.Generator) -> tuple[int, int, str]:
     return r, c, max(runs, key=lambda a: runs[a])
 
 
-def generate_text(seed: int, config: GeneratorConfig | None = None) -> str:
-    """The map file (YAML) of ``seed``."""
-    config = config or GeneratorConfig()
-    rng = np.random.default_rng([seed, 20261215])
-    rows, cols = (round(rng.uniform(config.min_size_m, config.max_size_m) / CELL_SIZE) for _ in range(2))
+def _corridors(rows: int, cols: int, config: GeneratorConfig, rng: np.random.Generator) -> tuple[np.ndarray, str]:
+    """Corridors along a random graph on a lattice, some lattice points rooms (the module docstring)."""
     narrow, wide = math.ceil(config.min_corridor_m / CELL_SIZE - 1e-9), round(config.max_corridor_m / CELL_SIZE)
     width = int(rng.integers(narrow, wide + 1))
     band = min(width + 1, wide)  # corridors are `width` or one cell wider
@@ -153,6 +160,116 @@ def generate_text(seed: int, config: GeneratorConfig | None = None) -> str:
                 grow = int(rng.integers(1, room_margin + 1))
                 room_rows = slice(max(1, r - grow), min(rows - 1, r + band + grow))
                 free[room_rows, max(1, c - grow) : min(cols - 1, c + band + grow)] = True
+    return free, f"corridors {width * CELL_SIZE:.1f}-{band * CELL_SIZE:.1f} m wide"
+
+
+def _slots(rows: int, cols: int, config: GeneratorConfig, rng: np.random.Generator) -> tuple[np.ndarray, str]:
+    """Corridors with dead-end slots one cell (0.4 m) wide cut into their walls: wider than the robot, too
+    narrow to drive (the robot's width plus ``SAFE_MARGIN_M`` a side is 0.5 m)."""
+    free, corridors = _corridors(rows, cols, config, rng)
+    cut = 0
+    for _ in range(5000):
+        r, c = int(rng.integers(1, rows - 1)), int(rng.integers(1, cols - 1))
+        dr, dc = ((0, 1), (1, 0), (0, -1), (-1, 0))[int(rng.integers(4))]
+        length = int(rng.integers(2, 6))
+        cells = [(r + dr * k, c + dc * k) for k in range(1, length + 1)]
+        inside = all(0 < a < rows - 1 and 0 < b < cols - 1 for a, b in cells)
+        if not (free[r, c] and inside) or any(free[a, b] for a, b in cells):
+            continue
+        sides = [(a + dc * s, b + dr * s) for a, b in cells for s in (-1, 1)]  # the slot's walls
+        end = (r + dr * (length + 1), c + dc * (length + 1))
+        if any(free[a, b] for a, b in sides) or free[end]:
+            continue
+        for a, b in cells:
+            free[a, b] = True
+        cut += 1
+        if cut >= max(3, rows * cols // 150):
+            break
+    return free, f"{corridors}, {cut} slots {CELL_SIZE:.1f} m wide"
+
+
+def _halls(rows: int, cols: int, config: GeneratorConfig, rng: np.random.Generator) -> tuple[np.ndarray, str]:
+    """One open hall with pillars (one cell) and furniture-sized blocks (up to 3 × 2 cells), every free cell
+    still reachable and every block at least two cells from the next."""
+    free = np.zeros((rows, cols), dtype=bool)
+    free[1:-1, 1:-1] = True
+    placed = 0
+    for _ in range(rows * cols // 8):
+        h, w = ((1, 1), (1, 1), (1, 2), (2, 1), (2, 2), (2, 3), (3, 2))[int(rng.integers(7))]
+        r, c = int(rng.integers(3, rows - 3 - h + 1)), int(rng.integers(3, cols - 3 - w + 1))
+        if not free[r - 2 : r + h + 2, c - 2 : c + w + 2].all():  # two free cells around every block
+            continue
+        free[r : r + h, c : c + w] = False
+        placed += 1
+    return free, f"a hall with {placed} pillars and blocks"
+
+
+def _rooms(rows: int, cols: int, config: GeneratorConfig, rng: np.random.Generator) -> tuple[np.ndarray, str]:
+    """A grid of rooms 3-6 m on a side, one-cell walls between them, joined by doorways of ``DOOR_CELLS``
+    cells (0.8 m): a spanning tree of the rooms and, with ``loop_chance``, more doors."""
+
+    def cuts(length: int) -> list[int]:
+        edges, at = [0], 0
+        while length - 1 - at > 2 * 8:
+            at += int(rng.integers(8, 16))  # rooms of 8-15 cells between walls
+            edges.append(at)
+        edges.append(length - 1)
+        return edges
+
+    row_walls, col_walls = cuts(rows), cuts(cols)
+    free = np.zeros((rows, cols), dtype=bool)
+    for r0, r1 in zip(row_walls, row_walls[1:], strict=False):
+        for c0, c1 in zip(col_walls, col_walls[1:], strict=False):
+            free[r0 + 1 : r1, c0 + 1 : c1] = True
+    shape = (len(row_walls) - 1, len(col_walls) - 1)
+    doors = 0
+    for (i, j), (k, m) in _spanning_tree_and_loops(shape, config.loop_chance, rng):
+        if i != k:  # a door in the wall row between room rows i and k
+            wall, (c0, c1) = row_walls[max(i, k)], (col_walls[j], col_walls[j + 1])
+            at = int(rng.integers(c0 + 1, c1 - DOOR_CELLS + 1))
+            free[wall, at : at + DOOR_CELLS] = True
+        else:
+            wall, (r0, r1) = col_walls[max(j, m)], (row_walls[i], row_walls[i + 1])
+            at = int(rng.integers(r0 + 1, r1 - DOOR_CELLS + 1))
+            free[at : at + DOOR_CELLS, wall] = True
+        doors += 1
+    return free, f"{shape[0] * shape[1]} rooms, {doors} doorways {DOOR_CELLS * CELL_SIZE:.1f} m wide"
+
+
+def _mixed(rows: int, cols: int, config: GeneratorConfig, rng: np.random.Generator) -> tuple[np.ndarray, str]:
+    """Corridors of two kinds in one map: narrow (0.8 m) and wide (2.0-2.8 m), each edge one or the other."""
+    band = 7  # the widest corridor, in cells
+    spacing = band + WALL_CELLS + int(rng.integers(0, 3))
+    spacing = min(spacing, max(band + WALL_CELLS, (min(rows, cols) - 2 - band)))
+    row_points, col_points = _lattice(rows, band, spacing), _lattice(cols, band, spacing)
+    free = np.zeros((rows, cols), dtype=bool)
+    for (i, j), (k, m) in _spanning_tree_and_loops((len(row_points), len(col_points)), config.loop_chance, rng):
+        w = 2 if rng.random() < 0.5 else int(rng.integers(5, band + 1))
+        offset = (band - w) // 2
+        r0, r1 = sorted((row_points[i], row_points[k]))
+        c0, c1 = sorted((col_points[j], col_points[m]))
+        free[r0 + offset : r1 + offset + w, c0 + offset : c1 + offset + w] = True
+    return free, "corridors 0.8 m and 2.0-2.8 m wide"
+
+
+CARVERS = {"corridors": _corridors, "slots": _slots, "halls": _halls, "rooms": _rooms, "mixed": _mixed}
+MIN_SIDE_M = {"corridors": 0.0, "slots": 0.0, "halls": 8.0, "rooms": 8.0, "mixed": 12.0}  # what a family needs
+
+
+def map_name(seed: int, family: Family = "corridors") -> str:
+    """``procedural-SEED`` for corridors (as before the families), ``procedural-FAMILY-SEED`` for the others."""
+    return f"procedural-{seed}" if family == "corridors" else f"procedural-{family}-{seed}"
+
+
+def generate_text(seed: int, config: GeneratorConfig | None = None) -> str:
+    """The map file (YAML) of ``seed`` in ``config.family`` (each family draws from its own random stream)."""
+    config = config or GeneratorConfig()
+    family = config.family
+    stream = [seed, 20261215] if family == "corridors" else [seed, FAMILIES.index(family), 20261215]
+    rng = np.random.default_rng(stream)
+    low = max(config.min_size_m, MIN_SIDE_M[family])
+    rows, cols = (round(rng.uniform(low, max(low, config.max_size_m)) / CELL_SIZE) for _ in range(2))
+    free, description = CARVERS[family](rows, cols, config, rng)
 
     start_r, start_c, arrow = _start(free, rng)
     regions = config.regions
@@ -171,18 +288,17 @@ def generate_text(seed: int, config: GeneratorConfig | None = None) -> str:
         grid.append("".join(line))
     legend = "\n".join(f"  {ch}: [{', '.join(f'{v:.2f}' for v in colour)}]" for ch, colour in colours.items())
     body = "\n".join(f"  {line}" for line in grid)
-    header = (
-        f"# Generated by `navga3c maps generate --seed {seed}`: {cols * CELL_SIZE:.1f} x {rows * CELL_SIZE:.1f} m, "
-        f"corridors {width * CELL_SIZE:.1f}-{band * CELL_SIZE:.1f} m wide."
-    )
-    meta = f"name: procedural-{seed}\ncell_size: {CELL_SIZE}\nwall_height: 1.0"
+    command = f"navga3c maps generate --seed {seed}" + ("" if family == "corridors" else f" --set family={family}")
+    header = f"# Generated by `{command}`: {cols * CELL_SIZE:.1f} x {rows * CELL_SIZE:.1f} m, {description}."
+    meta = f"name: {map_name(seed, family)}\ncell_size: {CELL_SIZE}\nwall_height: 1.0"
     return f"{header}\n{meta}\nlegend:\n{legend}\ngrid: |\n{body}\n"
 
 
 def generate(seed: int, config: GeneratorConfig | None = None) -> Map:
     """The map of ``seed``, parsed and checked: every free cell is reachable from the start."""
-    world = parse_map(generate_text(seed, config), source=f"<procedural map {seed}>")
+    name = map_name(seed, (config or GeneratorConfig()).family)
+    world = parse_map(generate_text(seed, config), source=f"<{name}>")
     free = world.free_mask()
     if not reachable(free, world.start_cell)[free].all():
-        raise MapError(f"<procedural map {seed}>: not every free cell is reachable from the start")
+        raise MapError(f"<{name}>: not every free cell is reachable from the start")
     return world

@@ -1,0 +1,85 @@
+"""The dynamic-window approach (Fox, Burgard and Thrun 1997, "The Dynamic Window Approach to Collision
+Avoidance") on the robot's lidar: the classical local planner a roboticist holds a learned policy against.
+
+The robot's forward speed is fixed (``FORWARD_SPEED``), so the dynamic window is the 21 turn rates of the
+action space. For each, the arc it drives over ``HORIZON`` seconds is laid over the obstacle points of
+the current scan; an arc is admissible if the robot's disc, its radius plus ``MARGIN``, stays clear of
+every point along it. Among the admissible arcs the planner maximises
+
+    G(ω) = W_HEADING · heading(ω) + W_CLEARANCE · clearance(ω)
+
+with heading the agreement of the arc's final heading with the most open direction of the scan (there is
+no goal: the task is to keep going), and clearance the smallest distance of the arc to an obstacle, capped
+at ``CLEARANCE_CAP``. With no admissible arc it takes the one that drives furthest before a contact. It
+sees what the lidar sees (the camera's 90°): nothing beside or behind it, and keeps no map. The constants
+were chosen on the validation maps (docs/results.md says how).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from navga3c.envs.base import ACTIONS, FORWARD_SPEED
+
+HORIZON = 2.0  # seconds of each arc
+STEP = 0.1  # seconds between the arc's samples
+ROBOT_RADIUS = 0.15  # the default robot (SimConfig.robot_radius)
+MARGIN = 0.06  # metres kept beyond the radius
+CLEARANCE_CAP = 0.8  # metres: clearance beyond this counts the same
+OPEN_SMOOTHING = 5  # rays averaged when finding the most open direction
+W_HEADING, W_CLEARANCE = 1.0, 1.5
+LIDAR_FOV = math.pi / 2  # the default lidar (SimConfig.fov_deg)
+LIDAR_RANGE = 10.0  # what a ray that hits nothing reads (SimConfig.lidar_range)
+
+
+def arc_points(rates: np.ndarray, speed: float, horizon: float, step: float) -> np.ndarray:
+    """(actions, samples, 2) positions in the robot's frame along the arc of each turn rate (x ahead, y left)."""
+    t = np.arange(1, int(round(horizon / step)) + 1) * step
+    w = rates[:, None]
+    straight = np.abs(w) < 1e-9
+    safe = np.where(straight, 1.0, w)
+    x = np.where(straight, speed * t, speed / safe * np.sin(safe * t))
+    y = np.where(straight, 0.0, speed / safe * (1 - np.cos(safe * t)))
+    return np.stack([x, y], axis=-1)
+
+
+ARCS = arc_points(ACTIONS, FORWARD_SPEED, HORIZON, STEP)
+
+
+def scan_points(ranges: np.ndarray, fov: float = LIDAR_FOV) -> np.ndarray:
+    """The points where the rays hit something, in the robot's frame (a ray at ``LIDAR_RANGE`` hit nothing)."""
+    angles = np.linspace(-fov / 2, fov / 2, len(ranges))
+    hit = ranges < LIDAR_RANGE - 1e-6
+    return np.stack([ranges[hit] * np.cos(angles[hit]), ranges[hit] * np.sin(angles[hit])], axis=-1)
+
+
+def open_direction(ranges: np.ndarray, fov: float = LIDAR_FOV) -> float:
+    """The bearing (rad, left positive) of the scan's most open direction: the middle of the widest run of
+    rays that reach (within 5%) as far as the furthest, ranges averaged over ``OPEN_SMOOTHING`` neighbours."""
+    smoothed = np.convolve(np.pad(ranges, OPEN_SMOOTHING // 2, mode="edge"), np.ones(OPEN_SMOOTHING), "valid")
+    far = np.concatenate([[False], smoothed >= 0.95 * smoothed.max(), [False]])
+    edges = np.flatnonzero(np.diff(far.astype(np.int8)))
+    starts, ends = edges[::2], edges[1::2]  # each run of far rays is [start, end)
+    widest = int(np.argmax(ends - starts))
+    middle = (starts[widest] + ends[widest] - 1) / 2
+    return float(-fov / 2 + fov * middle / (len(ranges) - 1))
+
+
+def dwa(obs: dict[str, np.ndarray], info: dict[str, Any], rng: np.random.Generator) -> int:
+    """The action the dynamic-window approach chooses on this step's scan (``info["lidar"]``)."""
+    ranges = np.asarray(info["lidar"], dtype=np.float64)
+    points = scan_points(ranges)
+    if len(points) == 0:
+        return int(np.abs(ACTIONS).argmin())
+    distances = np.linalg.norm(ARCS[:, :, None, :] - points[None, None, :, :], axis=-1).min(axis=-1)
+    contact = distances < ROBOT_RADIUS + MARGIN  # (actions, samples)
+    admissible = ~contact.any(axis=1)
+    if not admissible.any():  # every arc touches: the one that drives furthest first
+        return int(np.where(contact.any(axis=1), contact.argmax(axis=1), contact.shape[1]).argmax())
+    heading = 1 - np.abs(ACTIONS * HORIZON - open_direction(ranges)) / math.pi
+    clearance = np.minimum(distances.min(axis=1), CLEARANCE_CAP) / CLEARANCE_CAP
+    score = np.where(admissible, W_HEADING * heading + W_CLEARANCE * clearance, -np.inf)
+    return int(score.argmax())
