@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from conftest import room_yaml
 
-from navga3c.envs.metrics import EpisodeTrack, is_success, summarize, track_of
+from navga3c.envs.metrics import EpisodeTrack, is_success, poisson_interval, summarize, track_of, wilson_interval
 from navga3c.envs.mujoco_env import MujocoNavEnv
 from navga3c.envs.signals import CoverageMemory, NoveltyMemory, RewardConfig
 from navga3c.evaluation.evaluate import evaluate_baseline
@@ -184,3 +184,26 @@ def test_unknown_baseline_or_map_names_what_is_allowed(tmp_path: Path):
     assert bad.returncode != 0 and "corridor, maze, office" in bad.stderr
     neither = run()
     assert neither.returncode == 2 and "--baseline" in neither.stderr
+
+
+def test_rates_and_collisions_per_km_come_with_their_95_percent_intervals():
+    assert wilson_interval(5, 10) == pytest.approx((0.2366, 0.7634), abs=1e-4)
+    assert wilson_interval(0, 10) == pytest.approx((0.0, 0.2775), abs=1e-4)
+    assert wilson_interval(50, 50)[1] == pytest.approx(1.0) and wilson_interval(50, 50)[0] == pytest.approx(
+        0.9287, abs=1e-4
+    )
+    known = [
+        (0, (0.0, 3.689)),
+        (1, (0.0253, 5.572)),
+        (10, (4.795, 18.39)),
+        (100, (81.36, 121.6)),
+        (1000, (939.0, 1064.0)),
+    ]
+    for count, exact in known:
+        low, high = poisson_interval(count)
+        assert low == pytest.approx(exact[0], rel=1e-3, abs=1e-9) and high == pytest.approx(exact[1], rel=1e-3)
+    episode = {"path_m": 250.0, "max_displacement_m": 9.0, "coverage_cells": 30, "collided": False, "steps": 100}
+    summary = summarize([episode] * 3 + [{**episode, "collided": True}], max_steps=100)
+    assert summary["collision_free_rate"] == 0.75 and summary["collisions_per_km"] == 1.0
+    assert summary["collisions_per_km_ci95"] == pytest.approx([poisson_interval(1)[0], poisson_interval(1)[1]])
+    assert summary["success_rate_ci95"] == pytest.approx(list(wilson_interval(3, 4)))

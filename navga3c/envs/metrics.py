@@ -13,7 +13,9 @@ corridors. So every episode is described by:
 Over several episodes: ``collisions_per_km`` (collisions per km of path) and ``success_rate``, the share
 of episodes that reach the step limit without a collision **and** visit at least ``SUCCESS_CELLS`` = 20
 cells, about 10 m of corridor driven into new ground on any map (a 1,000-step episode drives 20 m); a
-robot spinning in place visits 1–4.
+robot spinning in place visits 1–4. Each rate comes with its 95% interval (Wilson's score interval),
+and collisions per km with the exact interval of a Poisson count (Garwood's), so
+that two evaluations can be told apart only where their intervals say so.
 
 :class:`EpisodeTrack` computes them step by step; fed a recorded trajectory (``eval-trajectories.csv``)
 it gives the same numbers, which is how anyone can recompute them.
@@ -22,7 +24,7 @@ it gives the same numbers, which is how anyone can recompute them.
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from typing import Any
 
 COVERAGE_CELL = 0.5
@@ -94,22 +96,72 @@ def success_rule(coverage_cell_m: float | None, min_cells: int = SUCCESS_CELLS) 
     return f"the step limit without a collision and at least {min_cells} cells of {grid}"
 
 
-def summarize(episodes: Iterable[dict[str, Any]], max_steps: int, min_cells: int = SUCCESS_CELLS) -> dict[str, float]:
-    """Means of the per-episode metrics, ``collisions_per_km`` and ``success_rate`` over ``episodes``."""
+Z95 = 1.959964  # the standard normal's 97.5% quantile
+
+
+def wilson_interval(successes: int, trials: int, z: float = Z95) -> tuple[float, float]:
+    """The 95% score interval of a rate of ``successes`` in ``trials`` (Wilson 1927)."""
+    if trials <= 0:
+        return 0.0, 1.0
+    rate = successes / trials
+    centre = (rate + z * z / (2 * trials)) / (1 + z * z / trials)
+    half = z * math.sqrt(rate * (1 - rate) / trials + z * z / (4 * trials * trials)) / (1 + z * z / trials)
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
+def _poisson_cdf(count: int, mean: float) -> float:
+    """P(X ≤ count) for X Poisson with ``mean``."""
+    if mean <= 0:
+        return 1.0
+    logs = [k * math.log(mean) - mean - math.lgamma(k + 1) for k in range(count + 1)]  # in logs: no underflow
+    top = max(logs)
+    return min(1.0, math.exp(top) * sum(math.exp(v - top) for v in logs))
+
+
+def _solve(increasing: bool, goal: float, f: Callable[[float], float], high: float) -> float:
+    """The ``x`` in [0, high] where the monotone ``f`` meets ``goal``, by bisection."""
+    low = 0.0
+    for _ in range(100):
+        middle = (low + high) / 2
+        if (f(middle) < goal) == increasing:
+            low = middle
+        else:
+            high = middle
+    return (low + high) / 2
+
+
+def poisson_interval(count: int, confidence: float = 0.95) -> tuple[float, float]:
+    """The exact (Garwood) interval of the mean of a Poisson count observed as ``count``."""
+    tail = (1 - confidence) / 2
+    top = count + 20 * math.sqrt(count + 1) + 20
+    upper = _solve(False, tail, lambda mean: _poisson_cdf(count, mean), top)
+    lower = 0.0 if count == 0 else _solve(True, tail, lambda mean: 1 - _poisson_cdf(count - 1, mean), top)
+    return lower, upper
+
+
+def summarize(episodes: Iterable[dict[str, Any]], max_steps: int, min_cells: int = SUCCESS_CELLS) -> dict[str, Any]:
+    """Means of the per-episode metrics, ``collisions_per_km``, ``success_rate`` and ``collision_free_rate``
+    over ``episodes``, each of the last three with its 95% interval (``..._ci95``: [low, high])."""
     episodes = list(episodes)
     if not episodes:
         raise ValueError("no episodes to summarise")
     n = len(episodes)
     path = sum(e["path_m"] for e in episodes)
     collisions = sum(bool(e["collided"]) for e in episodes)
+    successes = sum(is_success(e, max_steps, min_cells) for e in episodes)
+    km = max(path / 1000.0, 1e-9)
     return {
         "mean_path_m": path / n,
         "mean_max_displacement_m": sum(e["max_displacement_m"] for e in episodes) / n,
         "mean_coverage_cells": sum(e["coverage_cells"] for e in episodes) / n,
         "mean_steps": sum(e["steps"] for e in episodes) / n,
         "collision_rate": collisions / n,
-        "collisions_per_km": collisions / max(path / 1000.0, 1e-9),
-        "success_rate": sum(is_success(e, max_steps, min_cells) for e in episodes) / n,
+        "collisions_per_km": collisions / km,
+        "collisions_per_km_ci95": [bound / km for bound in poisson_interval(collisions)],
+        "success_rate": successes / n,
+        "success_rate_ci95": list(wilson_interval(successes, n)),
+        "collision_free_rate": 1 - collisions / n,
+        "collision_free_rate_ci95": list(wilson_interval(n - collisions, n)),
         "success_cells": min_cells,
         "coverage_cell_m": COVERAGE_CELL,
     }
