@@ -46,9 +46,6 @@ def arc_points(rates: np.ndarray, speed: float, horizon: float, step: float) -> 
     return np.stack([x, y], axis=-1)
 
 
-ARCS = arc_points(ACTIONS, FORWARD_SPEED, HORIZON, STEP)
-
-
 def scan_points(ranges: np.ndarray, fov: float = LIDAR_FOV) -> np.ndarray:
     """The points where the rays hit something, in the robot's frame (a ray at ``LIDAR_RANGE`` hit nothing)."""
     angles = np.linspace(-fov / 2, fov / 2, len(ranges))
@@ -68,18 +65,36 @@ def open_direction(ranges: np.ndarray, fov: float = LIDAR_FOV) -> float:
     return float(-fov / 2 + fov * middle / (len(ranges) - 1))
 
 
-def dwa(obs: dict[str, np.ndarray], info: dict[str, Any], rng: np.random.Generator) -> int:
-    """The action the dynamic-window approach chooses on this step's scan (``info["lidar"]``)."""
-    ranges = np.asarray(info["lidar"], dtype=np.float64)
-    points = scan_points(ranges)
-    if len(points) == 0:
-        return int(np.abs(ACTIONS).argmin())
-    distances = np.linalg.norm(ARCS[:, :, None, :] - points[None, None, :, :], axis=-1).min(axis=-1)
-    contact = distances < ROBOT_RADIUS + MARGIN  # (actions, samples)
-    admissible = ~contact.any(axis=1)
-    if not admissible.any():  # every arc touches: the one that drives furthest first
-        return int(np.where(contact.any(axis=1), contact.argmax(axis=1), contact.shape[1]).argmax())
-    heading = 1 - np.abs(ACTIONS * HORIZON - open_direction(ranges)) / math.pi
-    clearance = np.minimum(distances.min(axis=1), CLEARANCE_CAP) / CLEARANCE_CAP
-    score = np.where(admissible, W_HEADING * heading + W_CLEARANCE * clearance, -np.inf)
-    return int(score.argmax())
+class DynamicWindow:
+    """The planner with its settings (the module's constants by default); a baseline: ``(obs, info, rng) →
+    action``, the scan read from ``info["lidar"]``."""
+
+    def __init__(
+        self,
+        horizon: float = HORIZON,
+        margin: float = MARGIN,
+        w_heading: float = W_HEADING,
+        w_clearance: float = W_CLEARANCE,
+        robot_radius: float = ROBOT_RADIUS,
+    ) -> None:
+        self.horizon, self.margin, self.w_heading, self.w_clearance = horizon, margin, w_heading, w_clearance
+        self.reach = robot_radius + margin
+        self.arcs = arc_points(ACTIONS, FORWARD_SPEED, horizon, STEP)
+
+    def __call__(self, obs: dict[str, np.ndarray], info: dict[str, Any], rng: np.random.Generator) -> int:
+        ranges = np.asarray(info["lidar"], dtype=np.float64)
+        points = scan_points(ranges)
+        if len(points) == 0:
+            return int(np.abs(ACTIONS).argmin())
+        distances = np.linalg.norm(self.arcs[:, :, None, :] - points[None, None, :, :], axis=-1).min(axis=-1)
+        contact = distances < self.reach  # (actions, samples)
+        admissible = ~contact.any(axis=1)
+        if not admissible.any():  # every arc touches: the one that drives furthest first
+            return int(np.where(contact.any(axis=1), contact.argmax(axis=1), contact.shape[1]).argmax())
+        heading = 1 - np.abs(ACTIONS * self.horizon - open_direction(ranges)) / math.pi
+        clearance = np.minimum(distances.min(axis=1), CLEARANCE_CAP) / CLEARANCE_CAP
+        score = np.where(admissible, self.w_heading * heading + self.w_clearance * clearance, -np.inf)
+        return int(score.argmax())
+
+
+dwa = DynamicWindow()
