@@ -10,8 +10,8 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-TREE_BUDGET_BYTES = 60 * 2**20
-FILE_LIMIT_BYTES = 7 * 2**20
+TREE_BUDGET_BYTES = 60 * 10**6  # 60 MB, as `git ls-files -z | xargs -0 du -cb` counts
+FILE_LIMIT_BYTES = 7 * 10**6
 
 
 def tracked() -> list[Path]:
@@ -25,7 +25,7 @@ def tracked() -> list[Path]:
 def test_the_tracked_tree_fits_its_budget_and_no_file_is_large():
     sizes = {path.relative_to(ROOT).as_posix(): path.stat().st_size for path in tracked()}
     largest = sorted(sizes.items(), key=lambda item: -item[1])[:5]
-    assert sum(sizes.values()) <= TREE_BUDGET_BYTES, f"{sum(sizes.values()) / 2**20:.1f} MB tracked; largest {largest}"
+    assert sum(sizes.values()) <= TREE_BUDGET_BYTES, f"{sum(sizes.values()) / 1e6:.1f} MB tracked; largest {largest}"
     assert max(sizes.values()) <= FILE_LIMIT_BYTES, f"over 7 MB: {largest[0]}"
 
 
