@@ -3,14 +3,17 @@ procedural family): each setting of a small grid drives the same episodes from r
 has the most episodes without a collision, then the fewest collisions per km, then the most ground
 covered. The test maps are not touched.
 
-    .venv/bin/python benchmarks/tune_dwa.py [--episodes 6] [--max-steps 1000]
+    .venv/bin/python benchmarks/tune_dwa.py [--episodes 4] [--max-steps 1000]
         [--json benchmarks/results/tune-dwa.json]
+
+Each setting's row is printed (and the rows so far written to the JSON) as soon as it is measured.
 """
 
 from __future__ import annotations
 
 import argparse
 import itertools
+import json
 from pathlib import Path
 from typing import Any
 
@@ -24,7 +27,7 @@ from navga3c.evaluation.evaluate import BASELINE_IMAGE_SIZE, EVAL_ROBOTS
 from navga3c.evaluation.policies import ScriptedPolicy
 from navga3c.sim.procedural import FAMILIES
 
-GRID = {"horizon": (1.5, 2.0, 3.0), "margin": (0.03, 0.06, 0.1), "w_clearance": (0.5, 1.5)}
+GRID = {"horizon": (1.5, 3.0), "margin": (0.03, 0.1), "w_clearance": (0.5, 1.5)}
 
 
 def drive(planner: DynamicWindow, episodes: int, max_steps: int) -> dict[str, Any]:
@@ -45,7 +48,7 @@ def drive(planner: DynamicWindow, episodes: int, max_steps: int) -> dict[str, An
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--episodes", type=int, default=6, help="episodes per family and setting")
+    parser.add_argument("--episodes", type=int, default=4, help="episodes per family and setting")
     parser.add_argument("--max-steps", type=int, default=1000)
     parser.add_argument("--json", type=Path, default=Path("benchmarks/results/tune-dwa.json"))
     args = parser.parse_args()
@@ -53,6 +56,9 @@ def main() -> None:
     for values in itertools.product(*GRID.values()):
         setting = dict(zip(GRID, values, strict=True))
         rows.append({**setting, **drive(DynamicWindow(**setting), args.episodes, args.max_steps)})
+        print(json.dumps(rows[-1]), flush=True)
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps({"rows": rows, "partial": True}, indent=2))
     best = max(rows, key=lambda r: (r["collision_free_rate"], -r["collisions_per_km"], r["mean_coverage_cells"]))
     summary = {"episodes_per_family": args.episodes, "max_steps": args.max_steps, "families": list(FAMILIES),
                "chosen": {k: best[k] for k in GRID}}  # fmt: skip

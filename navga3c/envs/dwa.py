@@ -12,7 +12,8 @@ with heading the agreement of the arc's final heading with the most open directi
 no goal: the task is to keep going), and clearance the smallest distance of the arc to an obstacle, capped
 at ``CLEARANCE_CAP``. With no admissible arc it takes the one that drives furthest before a contact. It
 sees what the lidar sees (the camera's 90°): nothing beside or behind it, and keeps no map. The constants
-were chosen on the validation maps (docs/results.md says how).
+were chosen on the validation maps of the five procedural families only (``benchmarks/tune_dwa.py``;
+benchmarks/results/tune-dwa.json).
 """
 
 from __future__ import annotations
@@ -24,13 +25,13 @@ import numpy as np
 
 from navga3c.envs.base import ACTIONS, FORWARD_SPEED
 
-HORIZON = 2.0  # seconds of each arc
+HORIZON = 3.0  # seconds of each arc
 STEP = 0.1  # seconds between the arc's samples
 ROBOT_RADIUS = 0.15  # the default robot (SimConfig.robot_radius)
-MARGIN = 0.06  # metres kept beyond the radius
+MARGIN = 0.03  # metres kept beyond the radius
 CLEARANCE_CAP = 0.8  # metres: clearance beyond this counts the same
 OPEN_SMOOTHING = 5  # rays averaged when finding the most open direction
-W_HEADING, W_CLEARANCE = 1.0, 1.5
+W_HEADING, W_CLEARANCE = 1.0, 0.5
 LIDAR_FOV = math.pi / 2  # the default lidar (SimConfig.fov_deg)
 LIDAR_RANGE = 10.0  # what a ray that hits nothing reads (SimConfig.lidar_range)
 
