@@ -27,7 +27,14 @@ from typing import Any
 
 import numpy as np
 
-from navga3c.bench.train_bench import CLOCK_TICKS, _cpu_seconds, _peak_rss_mb, _processes, _rss_mb, _threads
+from navga3c.bench.train_bench import (
+    CLOCK_TICKS,
+    cpu_seconds,
+    peak_rss_mb,
+    process_stat_files,
+    rss_mb,
+    thread_stat_files,
+)
 from navga3c.ga3c.config import TrainConfig
 from navga3c.ga3c.server import GA3C
 
@@ -49,10 +56,10 @@ def _snapshot(ga3c: GA3C) -> dict[str, Any]:
         "predictions": stats.predictions,
         "updates": stats.updates,
         "agents": agents,
-        "agent_cpu": _cpu_seconds(_processes(agents)),
-        "server_cpu": _cpu_seconds(_processes([os.getpid()])),
-        "predictor_cpu": _cpu_seconds(_threads(ga3c.predictors)),
-        "trainer_cpu": _cpu_seconds(_threads(ga3c.trainers)),
+        "agent_cpu": cpu_seconds(process_stat_files(agents)),
+        "server_cpu": cpu_seconds(process_stat_files([os.getpid()])),
+        "predictor_cpu": cpu_seconds(thread_stat_files(ga3c.predictors)),
+        "trainer_cpu": cpu_seconds(thread_stat_files(ga3c.trainers)),
         "lag": stats.summary().get("policy_lag", float("nan")),
         "steal": _steal_seconds(),
     }
@@ -79,8 +86,8 @@ def _minute_row(minute: int, before: dict[str, Any], after: dict[str, Any]) -> d
         "server_other_ms": (after["server_cpu"] - before["server_cpu"] - predictors - trainers) * per_frame,
         "lag": after["lag"],
         "steal_s": after["steal"] - before["steal"],
-        "server_rss_mb": _rss_mb(os.getpid()),
-        "agent_rss_mb": float(sum(_rss_mb(pid) for pid in after["agents"])),
+        "server_rss_mb": rss_mb(os.getpid()),
+        "agent_rss_mb": float(sum(rss_mb(pid) for pid in after["agents"])),
     }
 
 
@@ -150,7 +157,7 @@ def long_run(
         after = _snapshot(ga3c)
         rows.append(_minute_row(minute, before, after))
         before = after
-    agent_peak = max((_peak_rss_mb(pid) for pid in before["agents"]), default=float("nan"))
+    agent_peak = max((peak_rss_mb(pid) for pid in before["agents"]), default=float("nan"))
     ga3c.request_stop()
     thread.join(timeout=120)
     for name, out, spy in spies:

@@ -98,7 +98,7 @@ def training_ms_per_frame(config: TrainConfig, repeats: int = 20) -> tuple[float
     return (time.perf_counter() - start) / repeats / frames * 1e3, frames
 
 
-def _cpu_seconds(stat_files: list[Path]) -> float:
+def cpu_seconds(stat_files: list[Path]) -> float:
     """User + system CPU seconds of the processes or threads whose ``/proc`` stat files these are (0 when gone)."""
     total = 0.0
     for stat_file in stat_files:
@@ -110,11 +110,11 @@ def _cpu_seconds(stat_files: list[Path]) -> float:
     return total
 
 
-def _processes(pids: list[int]) -> list[Path]:
+def process_stat_files(pids: list[int]) -> list[Path]:
     return [Path(f"/proc/{pid}/stat") for pid in pids]
 
 
-def _threads(workers: Sequence[threading.Thread]) -> list[Path]:
+def thread_stat_files(workers: Sequence[threading.Thread]) -> list[Path]:
     """The stat files of threads of this process."""
     return [Path(f"/proc/{os.getpid()}/task/{worker.native_id}/stat") for worker in workers]
 
@@ -133,17 +133,17 @@ def training_run(config: TrainConfig, seconds: float, warmup: float, transport: 
         time.sleep(warmup)
         agents = [a.pid for a in ga3c.agents]  # type: ignore[attr-defined]
         measured = {
-            "server": _processes([os.getpid()]),
-            "agents": _processes(agents),
-            "predictors": _threads(ga3c.predictors),
-            "trainers": _threads(ga3c.trainers),
+            "server": process_stat_files([os.getpid()]),
+            "agents": process_stat_files(agents),
+            "predictors": thread_stat_files(ga3c.predictors),
+            "trainers": thread_stat_files(ga3c.trainers),
         }
         frames0, t0 = ga3c.stats.frames, time.monotonic()
-        cpu0 = {part: _cpu_seconds(files) for part, files in measured.items()}
+        cpu0 = {part: cpu_seconds(files) for part, files in measured.items()}
         time.sleep(seconds)
         frames1, t1 = ga3c.stats.frames, time.monotonic()
-        cpu = {part: _cpu_seconds(files) - cpu0[part] for part, files in measured.items()}
-        server_rss, agent_peaks = _rss_mb(os.getpid()), [_peak_rss_mb(pid) for pid in agents]
+        cpu = {part: cpu_seconds(files) - cpu0[part] for part, files in measured.items()}
+        server_rss, agent_peaks = rss_mb(os.getpid()), [peak_rss_mb(pid) for pid in agents]
         lag = ga3c.stats.summary().get("policy_lag", float("nan"))
         ga3c.request_stop()
         thread.join(timeout=60)
@@ -161,7 +161,7 @@ def training_run(config: TrainConfig, seconds: float, warmup: float, transport: 
     }
 
 
-def _status_mb(pid: int, field: str) -> float:
+def status_mb(pid: int, field: str) -> float:
     """A memory line of ``/proc/PID/status`` (``VmRSS``, ``VmHWM``: the peak) in MB; NaN if it is gone."""
     try:
         for line in Path(f"/proc/{pid}/status").read_text().splitlines():
@@ -172,12 +172,12 @@ def _status_mb(pid: int, field: str) -> float:
     return float("nan")
 
 
-def _rss_mb(pid: int) -> float:
-    return _status_mb(pid, "VmRSS")
+def rss_mb(pid: int) -> float:
+    return status_mb(pid, "VmRSS")
 
 
-def _peak_rss_mb(pid: int) -> float:
-    return _status_mb(pid, "VmHWM")
+def peak_rss_mb(pid: int) -> float:
+    return status_mb(pid, "VmHWM")
 
 
 def bench_train(

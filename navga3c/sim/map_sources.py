@@ -56,9 +56,10 @@ class MapSource:
 
     def draw(self, rng: np.random.Generator) -> Map:
         if not self._maps:
-            family = self._families[int(rng.integers(len(self._families)))] if len(self._families) > 1 else None
+            families = self._families  # one family draws nothing for it: corridor streams stay as they were
+            family = families[int(rng.integers(len(families)))] if len(families) > 1 else families[0]
             seed = FIRST_TRAINING_SEED + int(rng.integers(TRAINING_SEEDS))
-            return generate(seed, GeneratorConfig(family=family or self._families[0]))
+            return generate(seed, GeneratorConfig(family=family))
         return self._maps[int(rng.integers(len(self._maps)))]
 
 
