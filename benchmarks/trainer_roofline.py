@@ -57,7 +57,7 @@ def training_flops(net: NavGA3CNet, batch: Batch, config: TrainConfig) -> tuple[
     """Floating-point operations of the forward pass and of forward + backward on ``batch`` (the LSTMs'
     backward counted as twice their forward, as for the layers the counter sees)."""
     with FlopCounterMode(display=False) as forward:
-        out, _ = net(batch.rgb, batch.prev_reward, batch.velocity, batch.prev_action, batch.state)
+        out, _ = net(batch.rgb, batch.prev_reward, batch.velocity, batch.prev_action, batch.goal, batch.state)
     loss, _ = navga3c_loss(out, batch.targets, config.aux, config.loss)
     with FlopCounterMode(display=False) as backward:
         loss.backward()
@@ -73,7 +73,7 @@ def step_phases(
     times: dict[str, list[float]] = {k: [] for k in ("forward", "loss", "backward", "clip", "step")}
     for i in range(repeats + 3):
         marks = [time.perf_counter()]
-        out, _ = net(batch.rgb, batch.prev_reward, batch.velocity, batch.prev_action, batch.state)
+        out, _ = net(batch.rgb, batch.prev_reward, batch.velocity, batch.prev_action, batch.goal, batch.state)
         marks.append(time.perf_counter())
         loss, _ = navga3c_loss(out, batch.targets, config.aux, config.loss)
         marks.append(time.perf_counter())
@@ -91,7 +91,7 @@ def step_phases(
 
 
 def loss_and_grads(net: torch.nn.Module, batch: Batch, config: TrainConfig) -> tuple[float, list[torch.Tensor]]:
-    out, _ = net(batch.rgb, batch.prev_reward, batch.velocity, batch.prev_action, batch.state)
+    out, _ = net(batch.rgb, batch.prev_reward, batch.velocity, batch.prev_action, batch.goal, batch.state)
     loss, _ = navga3c_loss(out, batch.targets, config.aux, config.loss)
     net.zero_grad(set_to_none=True)
     loss.backward()

@@ -6,7 +6,6 @@ import math
 import numpy as np
 import pytest
 
-from navga3c.envs.base import ACTIONS, NUM_ACTIONS
 from navga3c.envs.baselines import (
     LIDAR_FOV,
     STRAIGHT,
@@ -16,6 +15,7 @@ from navga3c.envs.baselines import (
     wall_follower,
 )
 from navga3c.envs.dwa import LIDAR_RANGE, arc_points, dwa
+from navga3c.envs.tasks import ACTIONS, NUM_ACTIONS
 
 RAYS = 64
 FAR = 5.0

@@ -9,9 +9,9 @@ from gymnasium.utils.env_checker import check_env
 from pydantic import ValidationError
 
 from navga3c.envs import DEFAULT_ENV_ID, env_id
-from navga3c.envs.base import ACTIONS
 from navga3c.envs.mujoco_env import MujocoNavEnv
 from navga3c.envs.signals import DEPTH_BIN_EDGES, depth_cells, depth_label, position_label
+from navga3c.envs.tasks import ACTIONS
 from navga3c.sim.maps import MapError, load_map, shipped_maps
 
 

@@ -19,7 +19,7 @@ def inputs(steps: int = T, batch: int = B, seed: int = 0):
     prev_reward = torch.rand(steps, batch, 1, generator=g)
     velocity = torch.rand(steps, batch, 2, generator=g)
     prev_action = torch.nn.functional.one_hot(torch.randint(0, 21, (steps, batch), generator=g), 21).float()
-    return rgb, prev_reward, velocity, prev_action
+    return rgb, prev_reward, velocity, prev_action, torch.zeros(steps, batch, 0)
 
 
 def targets(steps: int = T, batch: int = B, seed: int = 0) -> Targets:

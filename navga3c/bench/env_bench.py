@@ -15,8 +15,8 @@ import gymnasium as gym
 import numpy as np
 
 from navga3c.envs import DEFAULT_ENV_ID
-from navga3c.envs.base import NUM_ACTIONS
 from navga3c.envs.fleets import RobotFleet, SeparateRobots
+from navga3c.envs.tasks import NUM_ACTIONS
 
 
 def _run_steps(robots: RobotFleet | SeparateRobots, ticks: int, rng: np.random.Generator) -> np.ndarray:

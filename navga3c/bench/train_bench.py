@@ -52,6 +52,7 @@ def prediction_ms_per_frame(net: NavGA3CNet, size: int, batch: int, repeats: int
         torch.zeros(1, batch, 1),
         torch.zeros(1, batch, 2),
         torch.zeros(1, batch, net.num_actions),
+        torch.zeros(1, batch, 0),  # the wander task's goal input: none
     ]
     state = net.initial_state(batch)
     with torch.inference_mode():
@@ -70,6 +71,7 @@ def synthetic_rollout(size: int, t: int, rng: np.random.Generator) -> Rollout:
         prev_reward=np.zeros((t, 1), np.float32),
         velocity=np.zeros((t, 2), np.float32),
         prev_action=np.eye(21, dtype=np.float32)[rng.integers(0, 21, t)],
+        goal=np.zeros((t, 0), np.float32),
         actions=rng.integers(0, 21, t),
         rewards=rng.random(t).astype(np.float32),
         labels={task.name: rng.integers(0, task.classes, (t, task.cells)) for task in AUX_TASKS.values()},

@@ -1,22 +1,27 @@
-"""Gymnasium environments of the paper's navigation task (§II-C): drive as far as possible, avoid walls.
+"""Gymnasium environments of the paper's robot: its navigation task (§II-C: drive as far as possible, avoid
+walls) or the PointNav task (reach a goal), over any source of sensor readings.
 
 :class:`NavEnvBase` holds everything that does not depend on where the sensors come from: spaces,
-actions, observation, reward, labels, episode end, top-down rendering.
+observation, labels, episode end, top-down rendering; the task (:mod:`navga3c.envs.tasks`) says what the
+actions are, where episodes start, what a step earns and when an episode ends.
 :class:`~navga3c.envs.mujoco_env.MujocoNavEnv` commands the embedded MuJoCo simulator; the ROS environment
 commands a simulator or robot over topics.
 
 Actions: ``Discrete(21)``, angular velocity ``ACTIONS[a]`` rad/s (``linspace(-1.05, 1.05, 21)``, positive
-turns left) at ``FORWARD_SPEED`` = 0.2 m/s.
+turns left) at ``FORWARD_SPEED`` = 0.2 m/s; PointNav adds a 22nd, stop.
 
 Observation (a ``Dict``):
   ``rgb``          uint8 (H, W, 3) camera image;
   ``prev_reward``  float32 (1,), the reward of the previous step (0 after reset);
   ``velocity``     float32 (2,), measured forward (m/s) and angular (rad/s) velocity;
-  ``prev_action``  float32 (21,), one-hot of the previous action (all zeros after reset).
+  ``prev_action``  float32 (actions,), one-hot of the previous action (all zeros after reset);
+  ``goal``         float32: empty for the wander task; PointNav's (3,) distance (m), cos and sin of the
+                   goal's bearing.
 
 ``info``: ``depth_label`` int64 (4, 16) in 0..7, ``position_label`` int in 0..255, ``pose`` float64
-(x, y, yaw), ``collision`` bool, ``lidar`` float64 ranges, and the episode's navigation metrics so far
-(:mod:`navga3c.envs.metrics`): ``path_m`` (metres driven), ``max_displacement_m``, ``coverage_cells``.
+(x, y, yaw), ``collision`` bool, ``lidar`` float64 ranges, the episode's navigation metrics so far
+(:mod:`navga3c.envs.metrics`): ``path_m`` (metres driven), ``max_displacement_m``, ``coverage_cells``, and
+the task's own (PointNav: :mod:`navga3c.envs.pointnav`).
 """
 
 from __future__ import annotations
@@ -31,22 +36,14 @@ import gymnasium as gym
 import numpy as np
 
 from navga3c.envs.metrics import EpisodeTrack
-from navga3c.envs.signals import (
-    RewardConfig,
-    depth_label,
-    position_label,
-    progress_memory,
-    reward_bounds,
-    step_reward,
-)
+from navga3c.envs.pointnav import PointNavConfig, PointNavTask
+from navga3c.envs.signals import RewardConfig, depth_label, position_label
+from navga3c.envs.tasks import FORWARD_SPEED, Task, WanderTask, task_shape
 from navga3c.envs.topdown import draw_topdown, map_image
 from navga3c.sim.map_sources import MapSource
 from navga3c.sim.maps import Map
 from navga3c.sim.scene import SimConfig
 
-NUM_ACTIONS = 21
-ACTIONS = np.linspace(-1.05, 1.05, NUM_ACTIONS)
-FORWARD_SPEED = 0.2
 MAX_SPEED = 5.0  # bound of the velocity observation, far above what the actuators reach
 
 
@@ -62,9 +59,12 @@ class Sensed:
     collided: bool = False
 
 
-def observation(rgb: np.ndarray, velocity: np.ndarray, reward: float, action: int | None) -> dict[str, np.ndarray]:
-    """The observation dict (see the module docstring) after ``action`` earned ``reward`` (None after reset)."""
-    prev_action = np.zeros(NUM_ACTIONS, dtype=np.float32)
+def observation(
+    rgb: np.ndarray, velocity: np.ndarray, reward: float, action: int | None, goal: np.ndarray, actions: int
+) -> dict[str, np.ndarray]:
+    """The observation dict (see the module docstring) after ``action`` of ``actions`` earned ``reward`` (None
+    after reset)."""
+    prev_action = np.zeros(actions, dtype=np.float32)
     if action is not None:
         prev_action[action] = 1.0
     return {
@@ -72,7 +72,19 @@ def observation(rgb: np.ndarray, velocity: np.ndarray, reward: float, action: in
         "prev_reward": np.array([reward], dtype=np.float32),
         "velocity": velocity.astype(np.float32),
         "prev_action": prev_action,
+        "goal": goal,
     }
+
+
+def make_task(
+    name: str, reward: RewardConfig, pointnav: PointNavConfig | dict[str, Any] | None, sim: SimConfig, step: float
+) -> Task:
+    """The task ``name`` with its settings (``reward``: the wander task's; ``pointnav``: PointNav's)."""
+    task_shape(name)
+    if name == "pointnav":
+        config = pointnav if isinstance(pointnav, PointNavConfig) else PointNavConfig(**(pointnav or {}))
+        return PointNavTask(config, sim.robot_radius)
+    return WanderTask(reward, sim.robot_radius, step)
 
 
 def make_sim_config(sim: SimConfig | dict[str, Any] | None, image_size: int | tuple[int, int] | None) -> SimConfig:
@@ -99,6 +111,8 @@ class NavEnvBase(gym.Env, ABC):
         random_start: bool = False,
         render_mode: str | None = None,
         map_every: int = 10,
+        task: str = "wander",
+        pointnav: PointNavConfig | dict[str, Any] | None = None,
     ) -> None:
         """
         :param map: a shipped map name (``corridor``, ``maze``, ``office``), a map file, a folder or comma list of
@@ -112,6 +126,8 @@ class NavEnvBase(gym.Env, ABC):
         :param random_start: start episodes at random clear poses instead of the map's start pose
         :param render_mode: ``"rgb_array"`` for :meth:`render`'s top-down view, or None
         :param map_every: episodes a robot drives one map before drawing the next (map distributions only)
+        :param task: ``wander`` (the paper's) or ``pointnav`` (:mod:`navga3c.envs.tasks`)
+        :param pointnav: the PointNav task's settings (:class:`~navga3c.envs.pointnav.PointNavConfig` or a dict)
         """
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
@@ -128,22 +144,24 @@ class NavEnvBase(gym.Env, ABC):
         self.max_steps = max_steps
         self.random_start = random_start
         self.render_mode = render_mode
+        self._nominal_step = FORWARD_SPEED * self.sim_config.control_period
+        self.task = make_task(task, self.reward_config, pointnav, self.sim_config, self._nominal_step)
+        actions, goal_size = self.task.shape.num_actions, self.task.shape.goal_size
         h, w = self.sim_config.image_height, self.sim_config.image_width
-        low_reward, high_reward = reward_bounds(self.reward_config)
+        low_reward, high_reward = self.task.reward_bounds()
         self.observation_space = gym.spaces.Dict(
             {
                 "rgb": gym.spaces.Box(0, 255, (h, w, 3), np.uint8),
                 "prev_reward": gym.spaces.Box(low_reward, high_reward, (1,), np.float32),
                 "velocity": gym.spaces.Box(-MAX_SPEED, MAX_SPEED, (2,), np.float32),
-                "prev_action": gym.spaces.Box(0.0, 1.0, (NUM_ACTIONS,), np.float32),
+                "prev_action": gym.spaces.Box(0.0, 1.0, (actions,), np.float32),
+                "goal": gym.spaces.Box(-np.inf, np.inf, (goal_size,), np.float32),
             }
         )
-        self.action_space = gym.spaces.Discrete(NUM_ACTIONS)
-        self._nominal_step = FORWARD_SPEED * self.sim_config.control_period
+        self.action_space = gym.spaces.Discrete(actions)
         self._start_cells = self._clear_cells()
         self._free = self.world.free_mask()
         self._map_picture: np.ndarray | None = None
-        self._progress = progress_memory(self.reward_config)
         self._track = EpisodeTrack(0.0, 0.0)
         self._last: Sensed | None = None
 
@@ -183,7 +201,8 @@ class NavEnvBase(gym.Env, ABC):
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
-        """Start an episode at the map's start pose, a random clear pose (``random_start``) or ``options['pose']``."""
+        """Start an episode at the map's start pose, a random clear pose (``random_start``) or ``options['pose']``
+        (a task may draw it again: PointNav, until a goal is in range)."""
         super().reset(seed=seed)
         if not self.maps.fixed and self._episodes_on_map >= self.map_every:
             self.world = self.maps.draw(self.np_random)
@@ -191,22 +210,21 @@ class NavEnvBase(gym.Env, ABC):
             self._start_cells, self._map_picture, self._episodes_on_map = self._clear_cells(), None, 0
             self._free = self.world.free_mask()
         self._episodes_on_map += 1
-        sensed = self._place(self._start_pose(options))
-        x, y = float(sensed.pose[0]), float(sensed.pose[1])
-        self._track = EpisodeTrack(x, y)
-        self._progress.reset(x, y, self._free, self.world.cell_size)
+        sensed = self._place(self.task.begin(self.world, lambda: self._start_pose(options), self.np_random))
+        self._track = EpisodeTrack(float(sensed.pose[0]), float(sensed.pose[1]))
+        self.task.placed(sensed.pose, self._free, self.world.cell_size)
         self._last = sensed
         return self._observation(sensed, 0.0, None), self._info(sensed)
 
     def step(self, action: Any) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
         action = self._check_action(action)
-        return self._complete_step(action, self._command(FORWARD_SPEED, float(ACTIONS[action])))
+        return self._complete_step(action, self._command(*self.task.velocities(action)))
 
     def _check_action(self, action: Any) -> int:
         if self._last is None:
             raise RuntimeError("call reset() before step()")
         if not self.action_space.contains(action):
-            raise ValueError(f"invalid action {action!r}: expected an integer in 0..{NUM_ACTIONS - 1}")
+            raise ValueError(f"invalid action {action!r}: expected an integer in 0..{self.task.shape.num_actions - 1}")
         return int(action)
 
     def _complete_step(
@@ -217,20 +235,14 @@ class NavEnvBase(gym.Env, ABC):
         x, y = float(sensed.pose[0]), float(sensed.pose[1])
         moved = self._track.advance(x, y, sensed.collided)
         self._last = sensed
-        reward = step_reward(
-            moved,
-            self._nominal_step,
-            self._progress.visit(x, y),
-            sensed.ranges,
-            sensed.collided,
-            self.sim_config.robot_radius,
-            self.reward_config,
-        )
-        truncated = self._track.steps >= self.max_steps and not sensed.collided
-        return self._observation(sensed, reward, action), reward, sensed.collided, truncated, self._info(sensed)
+        outcome = self.task.outcome(action, sensed.pose, moved, sensed.ranges, sensed.collided, self._track.path_m)
+        truncated = self._track.steps >= self.max_steps and not outcome.terminated
+        obs = self._observation(sensed, outcome.reward, action)
+        return obs, outcome.reward, outcome.terminated, truncated, self._info(sensed)
 
     def _observation(self, sensed: Sensed, reward: float, action: int | None) -> dict[str, np.ndarray]:
-        return observation(sensed.rgb, sensed.velocity, reward, action)
+        goal = self.task.goal(sensed.pose)
+        return observation(sensed.rgb, sensed.velocity, reward, action, goal, self.task.shape.num_actions)
 
     def _info(self, sensed: Sensed) -> dict[str, Any]:
         x, y = float(sensed.pose[0]), float(sensed.pose[1])
@@ -243,6 +255,7 @@ class NavEnvBase(gym.Env, ABC):
             "path_m": self._track.path_m,
             "max_displacement_m": self._track.max_displacement_m,
             "coverage_cells": self._track.coverage_cells,
+            **self.task.info(),
         }
 
     @property

@@ -8,8 +8,9 @@ every point along it. Among the admissible arcs the planner maximises
 
     G(ω) = W_HEADING · heading(ω) + W_CLEARANCE · clearance(ω)
 
-with heading the agreement of the arc's final heading with the most open direction of the scan (there is
-no goal: the task is to keep going), and clearance the smallest distance of the arc to an obstacle, capped
+with heading the agreement of the arc's final heading with the most open direction of the scan (the
+wander task has no goal: it is to keep going) or, on the PointNav task, with the goal's bearing (stopping
+within ``STOP_DISTANCE`` of it), and clearance the smallest distance of the arc to an obstacle, capped
 at ``CLEARANCE_CAP``. With no admissible arc it takes the one that drives furthest before a contact. It
 sees what the lidar sees (the camera's 90°): nothing beside or behind it, and keeps no map. The constants
 were chosen on the validation maps of the five procedural families only (``benchmarks/tune_dwa.py``;
@@ -23,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from navga3c.envs.base import ACTIONS, FORWARD_SPEED
+from navga3c.envs.tasks import ACTIONS, FORWARD_SPEED
 
 HORIZON = 3.0  # seconds of each arc
 STEP = 0.1  # seconds between the arc's samples
@@ -34,6 +35,7 @@ OPEN_SMOOTHING = 5  # rays averaged when finding the most open direction
 W_HEADING, W_CLEARANCE = 1.0, 0.5
 LIDAR_FOV = math.pi / 2  # the default lidar (SimConfig.fov_deg)
 LIDAR_RANGE = 10.0  # what a ray that hits nothing reads (SimConfig.lidar_range)
+STOP_DISTANCE = 0.25  # metres from a PointNav goal at which planners stop (inside the default success radius)
 
 
 def arc_points(rates: np.ndarray, speed: float, horizon: float, step: float) -> np.ndarray:
@@ -83,6 +85,9 @@ class DynamicWindow:
         self.arcs = arc_points(ACTIONS, FORWARD_SPEED, horizon, STEP)
 
     def __call__(self, obs: dict[str, np.ndarray], info: dict[str, Any], rng: np.random.Generator) -> int:
+        goal = obs["goal"]
+        if len(goal) and float(goal[0]) <= STOP_DISTANCE:
+            return len(ACTIONS)  # PointNav's stop
         ranges = np.asarray(info["lidar"], dtype=np.float64)
         points = scan_points(ranges)
         if len(points) == 0:
@@ -92,7 +97,12 @@ class DynamicWindow:
         admissible = ~contact.any(axis=1)
         if not admissible.any():  # every arc touches: the one that drives furthest first
             return int(np.where(contact.any(axis=1), contact.argmax(axis=1), contact.shape[1]).argmax())
-        heading = 1 - np.abs(ACTIONS * self.horizon - open_direction(ranges)) / math.pi
+        if len(goal):  # the angle between the arc's final heading and the goal's bearing
+            turned = ACTIONS * self.horizon - math.atan2(float(goal[2]), float(goal[1]))
+            off = np.abs((turned + math.pi) % (2 * math.pi) - math.pi)
+        else:
+            off = np.abs(ACTIONS * self.horizon - open_direction(ranges))
+        heading = 1 - off / math.pi
         clearance = np.minimum(distances.min(axis=1), CLEARANCE_CAP) / CLEARANCE_CAP
         score = np.where(admissible, self.w_heading * heading + self.w_clearance * clearance, -np.inf)
         return int(score.argmax())

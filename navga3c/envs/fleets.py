@@ -19,7 +19,6 @@ from typing import Any, Protocol
 import gymnasium as gym
 import numpy as np
 
-from navga3c.envs.base import ACTIONS, FORWARD_SPEED
 from navga3c.envs.mujoco_env import MujocoNavEnv
 from navga3c.registry import Registry
 from navga3c.sim.map_sources import MapSource
@@ -47,7 +46,7 @@ class RobotFleet:
         if len(actions) != len(self.envs):
             raise ValueError(f"expected {len(self.envs)} actions, one per robot, got {len(actions)}")
         checked = [env._check_action(a) for env, a in zip(self.envs, actions, strict=True)]
-        collided = [env.sim.step(FORWARD_SPEED, float(ACTIONS[a])) for env, a in zip(self.envs, checked, strict=True)]
+        collided = [env.sim.step(*env.task.velocities(a)) for env, a in zip(self.envs, checked, strict=True)]
         if self._shared:  # one model: every camera in one render pass
             images = self.envs[0].sim.camera.render_many([env.sim.data for env in self.envs])
         else:  # maps of their own: each robot its own camera

@@ -14,6 +14,7 @@ import numpy as np
 
 from navga3c.envs.fleets import Fleet, make_fleet
 from navga3c.envs.metrics import EPISODE_METRICS, SUCCESS_CELLS, summarize
+from navga3c.envs.pointnav import GOAL_METRICS, summarize_goals
 from navga3c.evaluation.policies import Episode, FleetPolicy
 from navga3c.sim.map_sources import procedural_families
 from navga3c.sim.maps import Map
@@ -66,10 +67,21 @@ def run_episodes(fleet: Fleet, policy: FleetPolicy, episodes: int, seed: int) ->
                         "collided": bool(info["collision"]),
                         "steps": len(episode.poses) - 1,
                         "poses": episode.poses,
+                        **_goal_result(info, terminated),
                     }
             if terminated or truncated:
                 start_next(robot)
     return [finished[i] for i in range(episodes)]
+
+
+def _goal_result(info: dict[str, Any], terminated: bool) -> dict[str, Any]:
+    """A PointNav episode's goal, its metrics and whether it ended with the stop action (nothing for the wander
+    task)."""
+    if "goal" not in info:
+        return {}
+    goal_x, goal_y = (float(v) for v in info["goal"])
+    stopped = terminated and not info["collision"]
+    return {"goal_x": goal_x, "goal_y": goal_y, "stopped": stopped, **{k: info[k] for k in GOAL_METRICS}}
 
 
 def map_blocks(map: str | Map, episodes: int) -> list[tuple[str | Map, int]]:
@@ -115,18 +127,22 @@ def measure(
             fleet.close()
         results += [{**r, "map": where.name, "map_width_m": where.width, "map_height_m": where.height} for r in block]
     max_steps = env_options["max_steps"]
-    keys = ("reward", *EPISODE_METRICS, "map", "map_width_m", "map_height_m")
+    pointnav = env_options.get("task") == "pointnav"
+    goal_keys = ("goal_x", "goal_y", "stopped", *GOAL_METRICS) if pointnav else ()
+    keys = ("reward", *EPISODE_METRICS, *goal_keys, "map", "map_width_m", "map_height_m")
     per_episode = [{k: r[k] for k in keys} for r in results]
     metrics: dict[str, Any] = {
         **header,
         "map": map if isinstance(map, str) else map.name,
         "max_steps": max_steps,
         "random_start": env_options["random_start"],
+        "task": env_options.get("task", "wander"),
         "reward_kind": env_options["reward"].kind,
         "episodes": episodes,
         "mean_reward": float(np.mean([r["reward"] for r in results])),
         "mean_distance": float(np.mean([r["path_m"] for r in results])),
         **summarize(per_episode, max_steps, SUCCESS_CELLS),
+        **(summarize_goals(per_episode) if pointnav else {}),
         "full_episode_rate": float(np.mean([not r["collided"] and r["steps"] >= max_steps for r in results])),
         "per_episode": per_episode,
     }

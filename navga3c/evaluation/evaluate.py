@@ -1,7 +1,8 @@
 """``navga3c eval``: drive episodes with a trained checkpoint (:func:`evaluate`) or a scripted baseline
 (:func:`evaluate_baseline`) and write what the paper reports (reward and distance per episode, collisions),
-the navigation metrics (path, largest displacement, coverage, collisions per km, success) and how well the
-auxiliary heads predict, as ``eval.json``, with every pose in the trajectories CSV beside it.
+the navigation metrics (path, largest displacement, coverage, collisions per km, success; PointNav's success,
+SPL and soft SPL) and how well the auxiliary heads predict, as ``eval.json``, with every pose in the
+trajectories CSV beside it.
 """
 
 from __future__ import annotations
@@ -12,8 +13,10 @@ from typing import Any
 
 import torch
 
-from navga3c.envs.baselines import baseline
+from navga3c.envs.baselines import GOAL_BASELINES, baseline
+from navga3c.envs.pointnav import PointNavConfig
 from navga3c.envs.signals import RewardConfig
+from navga3c.envs.tasks import task_shape
 from navga3c.evaluation.episodes import measure
 from navga3c.evaluation.policies import FleetPolicy, NetworkPolicy, ScriptedPolicy, StepObserver
 from navga3c.evaluation.trajectories import trajectories_path, write_trajectories
@@ -92,6 +95,8 @@ def evaluate(
         max_steps=max_steps or config.max_steps,
         random_start=config.random_start if random_start is None else random_start,
         reward=reward or config.reward,
+        task=config.task,
+        pointnav=config.pointnav,
     )
     if isinstance(policy, NetworkPolicy):
         per_episode = metrics.pop("per_episode")
@@ -113,17 +118,24 @@ def evaluate_baseline(
     robots: int = EVAL_ROBOTS,
     out_name: str = EVAL_FILE,
     backend: str = "embedded",
+    task: str = "wander",
+    pointnav: PointNavConfig | None = None,
 ) -> dict[str, Any]:
     """Drive ``episodes`` with a scripted baseline (no run folder needed); the metrics in the form of
     :func:`evaluate`'s.
 
     :param name: the baseline (:func:`navga3c.envs.baselines.baseline`)
+    :param task: ``wander`` or ``pointnav`` (``oracle`` and ``straight-to-goal`` need a goal)
+    :param pointnav: the PointNav task's settings (default :class:`~navga3c.envs.pointnav.PointNavConfig`'s)
     :param out: folder for ``out_name`` and its trajectories CSV, or None to write nothing
     :param reward: the reward to score by (default :class:`~navga3c.envs.signals.RewardConfig`'s)
     :param out_name: the JSON's file name in ``out``
 
     Other parameters as :func:`evaluate`'s.
     """
+    task_shape(task)
+    if name in GOAL_BASELINES and task != "pointnav":
+        raise ValueError(f"the {name} baseline drives to a goal: evaluate it on the pointnav task")
     metrics, results = measure(
         ScriptedPolicy(baseline(name)),
         episodes,
@@ -136,6 +148,8 @@ def evaluate_baseline(
         max_steps=max_steps,
         random_start=random_start,
         reward=reward or RewardConfig(),
+        task=task,
+        pointnav=pointnav or PointNavConfig(),
     )
     if out is not None:
         _write(out / out_name, metrics, results)

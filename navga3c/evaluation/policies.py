@@ -12,7 +12,6 @@ from typing import Any, Protocol
 import numpy as np
 import torch
 
-from navga3c.envs.base import NUM_ACTIONS
 from navga3c.envs.baselines import Baseline
 from navga3c.ga3c.link import OBSERVATION_KEYS
 from navga3c.model.aux_tasks import AuxTask
@@ -163,7 +162,7 @@ class NetworkPolicy:
             if self.greedy:
                 actions.append(int(probs[robot].argmax()))
             else:
-                actions.append(int(episode.rng.choice(NUM_ACTIONS, p=probs[robot] / probs[robot].sum())))
+                actions.append(int(episode.rng.choice(len(probs[robot]), p=probs[robot] / probs[robot].sum())))
         return actions
 
     def _show(

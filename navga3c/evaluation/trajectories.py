@@ -19,23 +19,38 @@ def trajectories_path(json_path: Path) -> Path:
 
 def write_trajectories(path: Path, results: Sequence[dict[str, Any]]) -> None:
     """``episode,step,x,y,yaw``, one row per pose of each result's ``poses``, the start pose as step 0
-    (floats written exactly)."""
+    (floats written exactly); PointNav episodes' goal too, on every row (``goal_x,goal_y``)."""
+    goals = bool(results) and "goal_x" in results[0]
     with path.open("w", newline="") as f:
         writer = csv.writer(f)
-        writer.writerow(("episode", "step", "x", "y", "yaw"))
+        writer.writerow(("episode", "step", "x", "y", "yaw") + (("goal_x", "goal_y") if goals else ()))
         for episode, result in enumerate(results):
+            goal = (repr(result["goal_x"]), repr(result["goal_y"])) if goals else ()
             writer.writerows(
-                (episode, step, repr(x), repr(y), repr(yaw)) for step, (x, y, yaw) in enumerate(result["poses"])
+                (episode, step, repr(x), repr(y), repr(yaw), *goal) for step, (x, y, yaw) in enumerate(result["poses"])
             )
+
+
+def _rows(path: Path) -> list[dict[str, str]]:
+    with lzma.open(path, "rt", newline="") if path.suffix == ".xz" else path.open(newline="") as f:
+        return list(csv.DictReader(f))
 
 
 def read_trajectories(path: Path) -> list[list[Pose]]:
     """The poses of each episode of a trajectories CSV, plain or xz-compressed (``.csv.xz``, as kept runs
     hold them in git)."""
     episodes: list[list[Pose]] = []
-    with lzma.open(path, "rt", newline="") if path.suffix == ".xz" else path.open(newline="") as f:
-        for row in csv.DictReader(f):
-            if int(row["episode"]) == len(episodes):
-                episodes.append([])
-            episodes[-1].append((float(row["x"]), float(row["y"]), float(row["yaw"])))
+    for row in _rows(path):
+        if int(row["episode"]) == len(episodes):
+            episodes.append([])
+        episodes[-1].append((float(row["x"]), float(row["y"]), float(row["yaw"])))
     return episodes
+
+
+def read_goals(path: Path) -> list[tuple[float, float]]:
+    """The goal of each PointNav episode of a trajectories CSV."""
+    goals: list[tuple[float, float]] = []
+    for row in _rows(path):
+        if int(row["episode"]) == len(goals):
+            goals.append((float(row["goal_x"]), float(row["goal_y"])))
+    return goals

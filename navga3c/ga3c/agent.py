@@ -61,6 +61,8 @@ class AgentSpec:
             random_start=config.random_start,
             reward=config.reward,
             map_every=config.map_every,
+            task=config.task,
+            pointnav=config.pointnav,
         )
 
 
@@ -108,6 +110,7 @@ class _RolloutBuffer:
             prev_reward=self.obs["prev_reward"][:n],
             velocity=self.obs["velocity"][:n],
             prev_action=self.obs["prev_action"][:n],
+            goal=self.obs["goal"][:n],
             actions=self.actions[:n],
             rewards=self.rewards[:n],
             labels={name: labels[:n] for name, labels in self.labels.items()},
@@ -146,6 +149,8 @@ class _Robot:
             info["max_displacement_m"],
             info["coverage_cells"],
             bool(info["collision"]),
+            info.get("success"),
+            info.get("spl"),
         )
 
 

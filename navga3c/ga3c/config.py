@@ -28,7 +28,9 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from navga3c.envs.fleets import backends
+from navga3c.envs.pointnav import PointNavConfig
 from navga3c.envs.signals import RewardConfig
+from navga3c.envs.tasks import TaskName
 from navga3c.model.presets import PRESETS, AuxWeights, preset
 from navga3c.model.settings import LossConfig, OptimizerName
 from navga3c.sim.scene import SimConfig
@@ -89,7 +91,11 @@ class TrainConfig(BaseModel):
         "embedded", description="simulator backend: embedded (in-process), ros (one master each) or one registered"
     )
     sim: SimConfig = Field(default_factory=SimConfig, description="simulator, camera and lidar (size: image_size)")
-    reward: RewardConfig = Field(default_factory=RewardConfig, description="terms and weights of the reward")
+    task: TaskName = Field("wander", description="wander (the paper's: go far, avoid walls) or pointnav (reach a goal)")
+    reward: RewardConfig = Field(default_factory=RewardConfig, description="terms and weights of the wander reward")
+    pointnav: PointNavConfig = Field(
+        default_factory=PointNavConfig, description="goals, success and reward of the pointnav task"
+    )
 
     agents: int = Field(2, ge=1, le=64, description="agent processes")
     robots_per_agent: int = Field(12, ge=1, le=64, description="robots (environments) each agent process drives")

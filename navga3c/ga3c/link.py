@@ -19,7 +19,7 @@ import numpy as np
 
 State = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]  # h1, c1, h2, c2: one robot (n,) or several (R, n)
 Observation = dict[str, np.ndarray]  # one robot's observation, or several robots' stacked on a first axis
-OBSERVATION_KEYS = ("rgb", "prev_reward", "velocity", "prev_action")  # in the order the network takes them
+OBSERVATION_KEYS = ("rgb", "prev_reward", "velocity", "prev_action", "goal")  # in the order the network takes them
 POLL_SECONDS = 0.2
 REQUEST, ROLLOUT, EPISODE = "request", "rollout", "episode"  # what an agent sends
 
@@ -42,6 +42,7 @@ class Rollout:
     prev_reward: np.ndarray  # (T, 1)
     velocity: np.ndarray  # (T, 2)
     prev_action: np.ndarray  # (T, actions) one-hot
+    goal: np.ndarray  # (T, goal size): the task's goal input (none for the wander task: (T, 0))
     actions: np.ndarray  # (T,) int64
     rewards: np.ndarray  # (T,)
     labels: dict[str, np.ndarray]  # auxiliary task name → (T, cells) int64, the labels of each step's observation
@@ -57,7 +58,8 @@ class Rollout:
 
 @dataclass
 class EpisodeReport:
-    """One finished episode: its return and navigation metrics (see :mod:`navga3c.envs.metrics`)."""
+    """One finished episode: its return and navigation metrics (see :mod:`navga3c.envs.metrics`); PointNav's
+    ``success`` and ``spl`` too (None for the wander task)."""
 
     robot: int  # the robot of the run: its agent's first robot number + its index in the agent
     reward: float
@@ -66,6 +68,8 @@ class EpisodeReport:
     max_displacement_m: float
     coverage_cells: int
     collided: bool
+    success: bool | None = None
+    spl: float | None = None
 
 
 class StopEvent(Protocol):

@@ -1,13 +1,23 @@
-"""A run's trained network, for whatever drives with it afterwards (evaluation, a ROS robot)."""
+"""A run's network: built for its config (:func:`network`), and trained, for whatever drives with it
+afterwards (evaluation, a ROS robot)."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
+from navga3c.envs.tasks import task_shape
 from navga3c.ga3c.checkpoint import CheckpointError, load_into
 from navga3c.ga3c.config import TrainConfig
 from navga3c.ga3c.run_folder import RunFolder
 from navga3c.model.network import NavGA3CNet
+
+
+def network(config: TrainConfig) -> NavGA3CNet:
+    """A fresh network for a run's camera, task (its actions and goal input) and auxiliary tasks."""
+    shape = task_shape(config.task)
+    return NavGA3CNet(
+        config.image_size, config.image_size, shape.num_actions, aux=config.aux, goal_size=shape.goal_size
+    )
 
 
 def load_trained(run_dir: Path, checkpoint: Path | None = None, device: str = "cpu") -> tuple[NavGA3CNet, TrainConfig]:
@@ -26,7 +36,7 @@ def load_trained(run_dir: Path, checkpoint: Path | None = None, device: str = "c
     if checkpoint is None and not checkpoints.paths() and folder.final_weights.is_file():
         checkpoint = folder.final_weights
     path = checkpoint or checkpoints.latest()
-    net = NavGA3CNet(config.image_size, config.image_size, aux=config.aux).to(device)
+    net = network(config).to(device)
     load_into(net, path, device)
     net.eval()
     return net, config

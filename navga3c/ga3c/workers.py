@@ -26,8 +26,9 @@ import torch
 from navga3c.ga3c.config import TrainConfig
 from navga3c.ga3c.link import OBSERVATION_KEYS, Prediction, Rollout, ServerTransport, State
 from navga3c.ga3c.stats import Stats
+from navga3c.ga3c.trained import network
 from navga3c.model.losses import Targets, navga3c_loss
-from navga3c.model.network import LSTMState, NavGA3CNet
+from navga3c.model.network import LSTMState
 from navga3c.model.optim import make_optimizer
 from navga3c.model.presets import AuxWeights
 
@@ -44,7 +45,7 @@ class SharedModel:
     def __init__(self, config: TrainConfig, device: torch.device) -> None:
         self.device = device
         self.aux: AuxWeights = config.aux
-        self.net = NavGA3CNet(config.image_size, config.image_size, aux=self.aux).to(device)
+        self.net = network(config).to(device)
         self.optimizer = make_optimizer(
             config.optimizer, self.net.parameters(), config.lr, config.rmsprop_alpha, config.rmsprop_eps
         )
@@ -130,6 +131,7 @@ class Batch:
     prev_reward: torch.Tensor
     velocity: torch.Tensor
     prev_action: torch.Tensor
+    goal: torch.Tensor
     state: LSTMState
     targets: Targets
     versions: np.ndarray  # (T, B), -1 on padding
@@ -174,6 +176,7 @@ def collate(rollouts: list[Rollout], device: torch.device) -> Batch:
         prev_reward=tensor(padded("prev_reward")),
         velocity=tensor(padded("velocity")),
         prev_action=tensor(padded("prev_action")),
+        goal=tensor(padded("goal")),
         state=_stack_states([r.initial_state for r in rollouts], device),
         targets=targets,
         versions=padded("versions", fill=-1),
@@ -214,7 +217,8 @@ class Trainer(Worker):
     def train(self, batch: Batch) -> None:
         shared = self.shared
         with shared.lock:
-            out, _ = shared.net(batch.rgb, batch.prev_reward, batch.velocity, batch.prev_action, batch.state)
+            inputs = (batch.rgb, batch.prev_reward, batch.velocity, batch.prev_action, batch.goal)
+            out, _ = shared.net(*inputs, batch.state)
             loss, parts = navga3c_loss(out, batch.targets, shared.aux, self.loss_config)
             if not torch.isfinite(loss):
                 raise NonFiniteLoss(f"loss is {loss.item()} at update {shared.version} ({parts})")

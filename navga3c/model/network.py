@@ -2,9 +2,12 @@
 
     rgb ─ conv 16×8×8/4 ─ conv 32×4×4/2 ─ fc 256 ─┬──────────────────────────── D1 (fc 128 → 64 × 8)
                                                   ├─ LSTM1 (64) ◀ r_{t-1}
-                                                  └─ LSTM2 (256) ◀ LSTM1, v_t, a_{t-1} ─┬─ π (21), V
-                                                                                        ├─ D2 (fc 128 → 64 × 8)
-                                                                                        └─ P  (fc 128 → 256)
+                                                  └─ LSTM2 (256) ◀ LSTM1, v_t, a_{t-1}, g ─┬─ π (21), V
+                                                                                           ├─ D2 (fc 128 → 64 × 8)
+                                                                                           └─ P  (fc 128 → 256)
+
+``g`` is the task's goal input (PointNav: the goal's distance and bearing; the paper's task has none, and
+the network is the paper's); PointNav's π has a 22nd action, stop.
 
 Inputs are time-major: (T, B, ...). The auxiliary heads are made from their task specs
 (:mod:`navga3c.model.aux_tasks`) and exist only when their β is non-zero; each is an attribute named after
@@ -54,6 +57,7 @@ class NavGA3CNet(nn.Module):
         num_actions: int = 21,
         velocity_size: int = 2,
         aux: AuxWeights | None = None,
+        goal_size: int = 0,
     ) -> None:
         super().__init__()
         self.num_actions = num_actions
@@ -66,7 +70,7 @@ class NavGA3CNet(nn.Module):
         # Each LSTM's inputs over the whole unroll are known before it runs (LSTM2 takes LSTM1's outputs),
         # so both run as whole-sequence nn.LSTM calls rather than a Python loop over steps.
         self.lstm1 = nn.LSTM(ENCODER_SIZE + 1, LSTM1_SIZE)
-        self.lstm2 = nn.LSTM(ENCODER_SIZE + LSTM1_SIZE + velocity_size + num_actions, LSTM2_SIZE)
+        self.lstm2 = nn.LSTM(ENCODER_SIZE + LSTM1_SIZE + velocity_size + num_actions + goal_size, LSTM2_SIZE)
         self.policy = nn.Linear(LSTM2_SIZE, num_actions)
         self.value = nn.Linear(LSTM2_SIZE, 1)
         self.aux_tasks: list[AuxTask] = tasks_of(aux or {})
@@ -91,6 +95,7 @@ class NavGA3CNet(nn.Module):
         prev_reward: torch.Tensor,
         velocity: torch.Tensor,
         prev_action: torch.Tensor,
+        goal: torch.Tensor,
         state: LSTMState,
         with_aux: bool = True,
     ) -> tuple[NetOutput, LSTMState]:
@@ -102,7 +107,7 @@ class NavGA3CNet(nn.Module):
         features = self.encode(rgb.reshape(steps * batch, *rgb.shape[2:])).view(steps, batch, -1)
         h1, c1, h2, c2 = (s.unsqueeze(0) for s in state)
         low, (h1, c1) = self.lstm1(torch.cat([features, prev_reward], dim=2), (h1, c1))
-        top, (h2, c2) = self.lstm2(torch.cat([features, low, velocity, prev_action], dim=2), (h2, c2))
+        top, (h2, c2) = self.lstm2(torch.cat([features, low, velocity, prev_action, goal], dim=2), (h2, c2))
         aux = {}
         if with_aux:
             inputs = {"encoder": features, "lstm": top}

@@ -28,8 +28,9 @@ from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
 from sensor_msgs.msg import Image, LaserScan, Range
 
-from navga3c.envs.base import ACTIONS, FORWARD_SPEED, NUM_ACTIONS, observation
+from navga3c.envs.base import observation
 from navga3c.envs.signals import RewardConfig, progress_memory, step_reward
+from navga3c.envs.tasks import ACTIONS, FORWARD_SPEED, NUM_ACTIONS
 from navga3c.ros import RosError
 from navga3c.ros.env import contact
 from navga3c.ros.interface import Topics, image_array, odom_pose_velocity, scan_ranges, twist_msg
@@ -37,6 +38,7 @@ from navga3c.ros.master import init_process_node
 from navga3c.ros.sync import SensorSync, lockstep_publisher
 from navga3c.sim.scene import SimConfig
 
+NO_GOAL = np.zeros(0, np.float32)  # the wander task has no goal
 DRIVE_AREA_M = 60.0  # the coverage reward's ground around the start when no map is known (beyond: its edge)
 
 Policy = Callable[[dict[str, np.ndarray], Any], tuple[int, Any]]
@@ -60,6 +62,8 @@ def load_policy(run_dir: Path, device: str = "cpu") -> TrainedPolicy:
     from navga3c.ga3c.trained import load_trained
 
     net, config = load_trained(run_dir, device=device)
+    if config.task != "wander":
+        raise ValueError(f"{run_dir}: a {config.task} run; the drive node drives wander-task runs (it has no goal)")
 
     def policy(obs: dict[str, np.ndarray], state: Any) -> tuple[int, Any]:
         with torch.inference_mode():
@@ -122,7 +126,7 @@ class RosDriver:
         if rgb.shape != expected:
             raise RosError(f"{self.topics.rgb}: a {rgb.shape} image; the policy was trained on {expected}")
         _, velocity = odom_pose_velocity(messages[self.topics.odom])
-        return observation(rgb, velocity, reward, action)
+        return observation(rgb, velocity, reward, action, NO_GOAL, NUM_ACTIONS)
 
     def drive(self, trained: TrainedPolicy, steps: int, period: float = 0.0) -> DriveResult:
         """Drive for at most ``steps`` control periods (see the module docstring); the robot is stopped after."""
