@@ -67,7 +67,8 @@ def _final_state(net, rollout) -> LSTMState:
 
     state = LSTMState(*(torch.from_numpy(s)[None] for s in rollout.initial_state))
     with torch.no_grad():
-        out, final = net(t(rollout.rgb), t(rollout.prev_reward), t(rollout.velocity), t(rollout.prev_action), t(rollout.goal), state)
+        inputs = (rollout.rgb, rollout.prev_reward, rollout.velocity, rollout.prev_action, rollout.goal)
+        out, final = net(*(t(x) for x in inputs), state)
     return out, final
 
 

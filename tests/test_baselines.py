@@ -18,6 +18,7 @@ from navga3c.envs.dwa import LIDAR_RANGE, arc_points, dwa
 from navga3c.envs.tasks import ACTIONS, NUM_ACTIONS
 
 RAYS = 64
+WANDER_OBS = {"prev_action": np.zeros(NUM_ACTIONS, np.float32), "goal": np.zeros(0, np.float32)}  # what they read
 FAR = 5.0
 
 
@@ -41,8 +42,8 @@ def test_the_wall_follower_keeps_the_wall_on_its_right_and_turns_away_from_what_
 
 def test_trivial_baselines_and_names():
     rng = np.random.default_rng(0)
-    assert baseline("spin")({}, {}, rng) == 0 and baseline("straight")({}, {}, rng) == STRAIGHT
-    draws = {baseline("random")({}, {}, rng) for _ in range(500)}
+    assert baseline("spin")(WANDER_OBS, {}, rng) == 0 and baseline("straight")(WANDER_OBS, {}, rng) == STRAIGHT
+    draws = {baseline("random")(WANDER_OBS, {}, rng) for _ in range(500)}
     assert draws == set(range(NUM_ACTIONS)), "every action, from the given generator"
     assert nearest_action(0.0) == STRAIGHT and nearest_action(10.0) == NUM_ACTIONS - 1
     assert ACTIONS[nearest_action(0.5)] == pytest.approx(0.525)
@@ -62,12 +63,13 @@ def room_scan(ahead: float, left_open: bool) -> dict:
 
 def test_the_dynamic_window_goes_straight_in_the_open_and_turns_off_a_wall_towards_the_open_side():
     rng = np.random.default_rng(0)
-    assert dwa({}, {"lidar": np.full(RAYS, LIDAR_RANGE)}, rng) == STRAIGHT, "nothing seen: straight on"
-    turn = dwa({}, room_scan(0.5, left_open=True), rng)
+    assert dwa(WANDER_OBS, {"lidar": np.full(RAYS, LIDAR_RANGE)}, rng) == STRAIGHT, "nothing seen: straight on"
+    turn = dwa(WANDER_OBS, room_scan(0.5, left_open=True), rng)
     assert ACTIONS[turn] > 0.3, "a wall half a metre ahead and open ground to the left: a left turn"
     corridor = np.full(RAYS, LIDAR_RANGE)
     corridor[:6], corridor[-6:] = 0.85, 0.85  # walls 0.6 m either side, seen at the edges of the view
-    assert abs(ACTIONS[dwa({}, {"lidar": corridor}, rng)]) < 0.2, "down the middle of a corridor: about straight"
+    turn = ACTIONS[dwa(WANDER_OBS, {"lidar": corridor}, rng)]
+    assert abs(turn) < 0.2, "down the middle of a corridor: about straight"
     arcs = arc_points(ACTIONS, 0.2, 2.0, 0.1)
     assert arcs.shape == (NUM_ACTIONS, 20, 2) and np.allclose(arcs[STRAIGHT, -1], [0.4, 0.0])
     assert np.isclose(np.linalg.norm(arcs[0, -1]), 2 * 0.2 / 1.05 * math.sin(1.05), atol=1e-9), "a chord of its arc"

@@ -10,7 +10,8 @@ import torch
 from navga3c.evaluation.evaluate import evaluate
 from navga3c.evaluation.pictures import prediction_frame
 from navga3c.evaluation.policies import StepView
-from navga3c.experiments.generalization import HeldOut, generalization
+from navga3c.experiments.generalization import generalization
+from navga3c.experiments.studies import HeldOut
 from navga3c.ga3c.checkpoint import FINAL_WEIGHTS, save_atomically
 from navga3c.ga3c.config import TrainConfig
 from navga3c.model.network import NavGA3CNet

@@ -77,23 +77,25 @@ def test_table_cells_round_the_mean_to_the_place_of_the_spread():
 
 
 def test_generalization_study_trains_on_procedural_maps_evaluates_held_out_and_summarises(tmp_path: Path):
-    from navga3c.experiments.generalization import RESULT_FILE, HeldOut, generalization, summarize_study, train_study
+    from navga3c.experiments.generalization import GENERALIZATION, RESULT_FILE, generalization
+    from navga3c.experiments.studies import HeldOut, summarize_study, train_study
 
     root, held_out = tmp_path / "generalization", HeldOut({"maze": 1, "procedural": 1}, max_steps=30)
-    trained, finished = train_study(root, 2, 300, TINY, ("none", "d2"), held_out=held_out)
+    trained, finished = train_study(GENERALIZATION, root, 2, 300, TINY, ("none", "d2"), held_out=held_out)
     assert trained == 4 and [f.name for f in finished] == ["none-s0", "d2-s0", "none-s1", "d2-s1"]
     config = TrainConfig.load(root / "d2-s0" / "config.yaml")
     assert config.map == "procedural" and config.random_start and config.sim.randomize.enabled
     results = json.loads((root / "d2-s0" / RESULT_FILE).read_text())
     assert set(results) == {"maze", "procedural"} and results["procedural"]["episodes"] == 1
-    assert train_study(root, 2, 300, TINY, ("none", "d2"), held_out=held_out)[0] == 0, "finished runs are skipped"
+    again = train_study(GENERALIZATION, root, 2, 300, TINY, ("none", "d2"), held_out=held_out)
+    assert again[0] == 0, "finished runs are skipped"
     table = generalization(finished, tmp_path / "table.md", held_out)
     assert "| d2-s0 | procedural (1 test maps) |" in table and "baseline: wall-follower" in table
 
     docs = tmp_path / "docs"
     docs.mkdir()
     (docs / "results.md").write_text("<!-- generated: generalization-study -->\n<!-- end: generalization-study -->\n")
-    rows = summarize_study(root, 2, 300, ("none", "d2"), docs, held_out)
+    rows = summarize_study(GENERALIZATION, root, 2, 300, ("none", "d2"), docs, held_out)
     assert [(r["preset"], r["seed"]) for r in rows] == [("none", 0), ("d2", 0), ("none", 1), ("d2", 1)]
     assert all(0 <= r["maze_success_rate"] <= 1 and r["procedural_collisions_per_km"] >= 0 for r in rows)
     study = (docs / "generalization-study.md").read_text()
@@ -123,7 +125,8 @@ def test_runs_csv_keeps_each_study_s_rows(tmp_path: Path):
 
 
 def test_study_compares_each_preset_with_navga3c_and_with_the_preset_before_it():
-    from navga3c.experiments.generalization import STUDY_PRESETS, HeldOut, comparison_pairs, study_markdown
+    from navga3c.experiments.generalization import GENERALIZATION, STUDY_PRESETS
+    from navga3c.experiments.studies import HeldOut, comparison_pairs, study_markdown
 
     assert comparison_pairs(STUDY_PRESETS) == [
         ("d2", "none"), ("d1d2", "none"), ("d1d2p", "none"), ("d1d2", "d2"), ("d1d2p", "d1d2"),
@@ -134,7 +137,7 @@ def test_study_compares_each_preset_with_navga3c_and_with_the_preset_before_it()
          "maze_collisions_per_km": 20.0 + seed, "maze_mean_coverage_cells": 25.0}
         for seed in range(3) for preset, rate in success.items()
     ]  # fmt: skip
-    table = study_markdown(rows, STUDY_PRESETS, {}, HeldOut({"maze": 1}), 1000)
+    table = study_markdown(GENERALIZATION, rows, STUDY_PRESETS, {}, HeldOut({"maze": 1}), 1000)
     verdicts = {line.split(" | ")[0][2:]: line.split(" | ")[-1][:-2] for line in table.splitlines() if "better" in line}
     assert verdicts["NavGA3C+D1D2 better than NavGA3C+D2, success"] == "agrees"
     assert verdicts["NavGA3C+D1D2P better than NavGA3C+D1D2, success"] == "contradicts"
@@ -144,11 +147,29 @@ def test_study_compares_each_preset_with_navga3c_and_with_the_preset_before_it()
 
 
 def test_the_kept_run_of_each_preset_is_chosen_on_validation_maps_alone():
-    from navga3c.experiments.generalization import chosen_runs
+    from navga3c.experiments.generalization import GENERALIZATION
+    from navga3c.experiments.studies import chosen_runs
 
     def row(preset, seed, validation, test):
         return {"preset": preset, "seed": seed, "validation_success_rate": validation,
                 "validation_collisions_per_km": 10.0 - seed, "procedural_success_rate": test}  # fmt: skip
 
     rows = [row("d2", 0, 0.4, 0.9), row("d2", 1, 0.6, 0.1), row("d2", 2, 0.6, 0.2), row("none", 0, None, 1.0)]
-    assert chosen_runs(rows, ("none", "d2")) == {"d2": "d2-s2"}, "validation success, then fewer collisions/km"
+    assert chosen_runs(GENERALIZATION, rows, ("none", "d2")) == {"d2": "d2-s2"}, "validation success, then fewer /km"
+
+
+def test_the_pointnav_study_judges_by_spl_and_keeps_the_run_best_on_validation_spl():
+    from navga3c.experiments.pointnav import POINTNAV
+    from navga3c.experiments.studies import chosen_runs, study_markdown
+
+    assert POINTNAV.settings["task"] == "pointnav" and POINTNAV.settings["max_steps"] == 1000
+    assert TrainConfig(**POINTNAV.settings).random_start and sum(POINTNAV.held_out.families.values()) >= 50
+    rows = [
+        {"preset": preset, "seed": seed, "hours": 3.0, "validation_spl": spl, "validation_collisions_per_km": 2.0,
+         "procedural_spl": spl, "procedural_collisions_per_km": 1.0, "procedural_success_rate": 0.9}
+        for preset, seed, spl in (("d2", 0, 0.5), ("d2", 1, 0.7), ("d2", 2, 0.6), ("none", 0, 0.4))
+    ]  # fmt: skip
+    assert chosen_runs(POINTNAV, rows, ("none", "d2")) == {"none": "none-s0", "d2": "d2-s1"}
+    table = study_markdown(POINTNAV, rows, ("none", "d2"), {}, POINTNAV.held_out.__class__({"procedural": 50}), 10)
+    assert "| NavGA3C+D2 | 3 | 0.60 ± 0.10 | 1.0 ± 0.0 | 0.90 ± 0.00 |" in table
+    assert "| NavGA3C+D2 better than NavGA3C, SPL | procedural |" in table and "stopping within 0.3 m" in table

@@ -44,7 +44,8 @@ def test_trains_checkpoints_resumes_and_leaves_no_process(tmp_path: Path):
     assert "frame budget" in reason
     assert (run / "config.yaml").is_file() and TrainConfig.load(run / "config.yaml") == config
     rows = (run / "episodes.csv").read_text().splitlines()
-    assert rows[0] == "episode,frames,seconds,robot,reward,path_m,max_displacement_m,coverage_cells,collided,steps"
+    header = "episode,frames,seconds,robot,reward,path_m,max_displacement_m,coverage_cells,collided,steps,success,spl"
+    assert rows[0] == header
     assert len(rows) > 1
     assert any((run / "tensorboard").iterdir())
     first = load_checkpoint(Checkpoints(run / "checkpoints", 3).latest())

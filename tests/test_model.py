@@ -221,7 +221,7 @@ def test_policy_gradient_learns_a_contextual_bandit():
         rgb = np.zeros((1, n, SIZE, SIZE, 3), dtype=np.uint8)
         rgb[0, colour == 0, ..., 0] = 255
         rgb[0, colour == 1, ..., 2] = 255
-        zeros = torch.zeros(1, n, 1), torch.zeros(1, n, 2), torch.zeros(1, n, 21)
+        zeros = torch.zeros(1, n, 1), torch.zeros(1, n, 2), torch.zeros(1, n, 21), torch.zeros(1, n, 0)
         return colour, (torch.from_numpy(rgb), *zeros)
 
     for _ in range(UPDATES):
@@ -267,7 +267,7 @@ def test_summed_losses_are_the_mean_times_the_real_steps():
     net = NavGA3CNet(SIZE, SIZE, aux=PRESETS["d2p"])
     steps, batch = 3, 2
     x = (torch.randint(0, 255, (steps, batch, SIZE, SIZE, 3), dtype=torch.uint8), torch.zeros(steps, batch, 1),
-         torch.zeros(steps, batch, 2), torch.zeros(steps, batch, 21))  # fmt: skip
+         torch.zeros(steps, batch, 2), torch.zeros(steps, batch, 21), torch.zeros(steps, batch, 0))  # fmt: skip
     mask = torch.tensor([[1.0, 1.0], [1.0, 1.0], [1.0, 0.0]])
     zeros = torch.zeros(steps, batch, 64, dtype=torch.long)
     labels = {"d2": zeros, "p": zeros[..., :1]}

@@ -6,11 +6,14 @@ from __future__ import annotations
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 
 from navga3c.commands.common import MapOption, fail, parse_sets
+
+if TYPE_CHECKING:
+    from navga3c.experiments.studies import Study
 
 experiment_app = typer.Typer(help="The paper's experiments: Table I models, Fig. 4 pictures.", no_args_is_help=True)
 RootOption = Annotated[Path, typer.Option(help="folder of the experiment's run folders")]
@@ -111,35 +114,51 @@ def experiment_generalization(
     summary: Annotated[
         Path, typer.Option(help="folder for the study's runs.csv rows, generalization-study.md and figure")
     ] = Path("docs"),
-    root: RootOption = Path("experiments/generalization-study"),
+    study: Annotated[
+        str,
+        typer.Option(
+            help="generalization (trained on corridors, judged on maze, office, corridor test maps) or safe-driving "
+            "(trained on every map family, judged on all of them, 50 episodes each)"
+        ),
+    ] = "generalization",
+    root: Annotated[
+        Path | None,
+        typer.Option(help="folder of the study's runs [experiments/generalization-study, experiments/generalization]"),
+    ] = None,
     seeds: SeedsOption = 3,
     frames: Annotated[int, typer.Option(help="frame budget of every study run (docs/results.md)")] = 1_500_000,
     presets: Annotated[
-        list[str] | None, typer.Option("--preset", help="study presets (repeatable) [none d2 d1d2 d1d2p]")
+        list[str] | None, typer.Option("--preset", help="study presets (repeatable) [none d2 d1d2 d1d2p; d1d2]")
     ] = None,
     max_runs: MaxRunsOption = None,
     set_: SetOption = None,
     ray: RayOption = None,
     cpus_per_run: CpusPerRunOption = None,
 ) -> None:
-    """Evaluate runs on maps they never trained on (maze, office, 20 procedural test maps), from random
-    starts, beside the wall-follower and random baselines: success, coverage, collisions/km, displacement.
-    With --train, first train (or resume) the study's runs into --root, evaluate its finished ones and
-    summarise the study (mean ± s.d. per preset and map family, each preset against NavGA3C, a figure)."""
-    from navga3c.experiments.generalization import STUDY_PRESETS, HeldOut, generalization, summarize_study, train_study
+    """Evaluate runs on maps they never trained on (maze, office and the test maps of every procedural family,
+    50 episodes each), from random starts, beside the dynamic-window planner, the wall-follower and random:
+    success, the collision-free rate, coverage, collisions/km, displacement, with 95% intervals. With --train,
+    first train (or resume) a study's runs into --root, evaluate its finished ones and summarise the study
+    (mean ± s.d. per preset and map family, each preset against NavGA3C, a figure)."""
+    from dataclasses import replace
+
+    from navga3c.experiments.generalization import BUILDINGS, GENERALIZATION, SAFE_DRIVING, generalization
     from navga3c.experiments.report import embed_generated
     from navga3c.ga3c.checkpoint import CheckpointError
 
-    chosen = _chosen_presets(presets, STUDY_PRESETS)
+    studies = {"generalization": (GENERALIZATION, "experiments/generalization-study"),
+               "safe-driving": (SAFE_DRIVING, "experiments/generalization")}  # fmt: skip
+    if study not in studies:
+        raise fail(f"--study {study}: choose one of {', '.join(studies)}", 2)
+    chosen_study, default_root = studies[study]
+    chosen = _chosen_presets(presets, chosen_study.presets)
     try:
-        if train and not summary_only:
-            with _executor(ray, cpus_per_run) as executor:
-                train_study(root, seeds, frames, parse_sets(set_), chosen, max_runs, executor)
         if train or summary_only:
-            rows = summarize_study(root, seeds, frames, chosen, summary)
-            typer.echo(f"{len(rows)} study runs summarised in {summary}: runs.csv, generalization-study.md, figures")
+            _study(chosen_study, train and not summary_only, summary, root or Path(default_root), seeds, frames,
+                   chosen, max_runs, set_, ray, cpus_per_run)  # fmt: skip
         if run_dirs:
-            typer.echo(generalization(list(run_dirs), out, HeldOut(greedy=greedy)))
+            held_out = replace(BUILDINGS, greedy=True, file="buildings-greedy.json") if greedy else BUILDINGS
+            typer.echo(generalization(list(run_dirs), out, held_out))
             typer.echo(f"wrote {out}")
             section = "generalization-greedy" if greedy else "generalization"
             if embed_generated(out.parent / "results.md", {section: out}):  # [] where there is none
@@ -148,6 +167,52 @@ def experiment_generalization(
             raise fail("no runs to evaluate: give run folders, --train or --summary-only", 2)
     except (CheckpointError, FileNotFoundError, ValueError) as err:
         raise fail(str(err)) from None
+
+
+@experiment_app.command("pointnav")
+def experiment_pointnav(
+    summary_only: Annotated[
+        bool, typer.Option(help="only summarise the study's finished runs (runs.csv, table, figure)")
+    ] = False,
+    summary: Annotated[
+        Path, typer.Option(help="folder for the study's runs.csv rows, pointnav-study.md and figure")
+    ] = Path("docs"),
+    root: RootOption = Path("experiments/pointnav"),
+    seeds: SeedsOption = 3,
+    frames: Annotated[int, typer.Option(help="frame budget of every run (docs/pointnav.md)")] = 4_000_000,
+    presets: Annotated[
+        list[str] | None, typer.Option("--preset", help="study presets (repeatable) [none d2 d1d2 d1d2p]")
+    ] = None,
+    max_runs: MaxRunsOption = None,
+    set_: SetOption = None,
+    ray: RayOption = None,
+    cpus_per_run: CpusPerRunOption = None,
+) -> None:
+    """Train (or resume) the PointNav study's runs into --root (presets × seeds on procedural maps), evaluate
+    each finished one on the validation maps and, once, on held-out test maps, maze and office, and summarise:
+    success, SPL, collisions/km, mean ± s.d. per preset beside the oracle and the classical baselines."""
+    from navga3c.experiments.pointnav import POINTNAV
+    from navga3c.ga3c.checkpoint import CheckpointError
+
+    chosen = _chosen_presets(presets, POINTNAV.presets)
+    try:
+        _study(POINTNAV, not summary_only, summary, root, seeds, frames, chosen, max_runs, set_, ray, cpus_per_run)
+    except (CheckpointError, FileNotFoundError, ValueError) as err:
+        raise fail(str(err)) from None
+
+
+def _study(
+    study: Study, train: bool, summary: Path, root: Path, seeds: int, frames: int, presets: tuple[str, ...],
+    max_runs: int | None, set_: list[str] | None, ray: str | None, cpus_per_run: float | None,
+) -> None:  # fmt: skip
+    """Train a study's unfinished runs (with ``train``), then summarise its finished ones into ``summary``."""
+    from navga3c.experiments.studies import summarize_study, train_study
+
+    if train:
+        with _executor(ray, cpus_per_run) as executor:
+            train_study(study, root, seeds, frames, parse_sets(set_), presets, max_runs, executor)
+    rows = summarize_study(study, root, seeds, frames, presets, summary)
+    typer.echo(f"{len(rows)} study runs summarised in {summary}: runs.csv, {study.name}-study.md, figures")
 
 
 def _chosen_presets(presets: list[str] | None, default: tuple[str, ...]) -> tuple[str, ...]:

@@ -25,6 +25,7 @@ def field_help(name: str) -> str:
 
 def train(
     model: Annotated[str | None, typer.Option(help=field_help("model"))] = None,
+    task: Annotated[str | None, typer.Option(help=field_help("task") + "; pointnav: 1,000-step episodes")] = None,
     map: Annotated[str | None, typer.Option(help=field_help("map"))] = None,
     random_start: Annotated[bool | None, typer.Option(help=field_help("random_start"))] = None,
     frames: Annotated[int | None, typer.Option(help=field_help("frames"))] = None,
@@ -59,13 +60,13 @@ def train(
     from pydantic import ValidationError
 
     from navga3c.ga3c.checkpoint import CheckpointError
-    from navga3c.ga3c.config import TrainConfig, merged
+    from navga3c.ga3c.config import TASK_SETTINGS, TrainConfig, merged
     from navga3c.ga3c.config import settings as named_settings
     from navga3c.ga3c.run_folder import RunFolder
     from navga3c.ga3c.server import GA3C, TrainingError
 
     given = {
-        "model": model, "map": map, "random_start": random_start, "frames": frames, "agents": agents,
+        "model": model, "task": task, "map": map, "random_start": random_start, "frames": frames, "agents": agents,
         "predictors": predictors, "trainers": trainers, "robots_per_agent": robots, "dynamic": dynamic,
         "image_size": image_size,
         "seed": seed, "device": device, "backend": backend, "time_limit": None if minutes is None else minutes * 60,
@@ -76,6 +77,8 @@ def train(
             {k: v for k, v in given.items() if v is not None},
             parse_sets(set_),
         )
+        if resume is None:
+            overrides = merged(TASK_SETTINGS.get(overrides.get("task", "wander"), {}), overrides)
         if resume is not None:
             folder = resume
             config = TrainConfig(**merged(TrainConfig.load(RunFolder(folder).config).model_dump(), overrides))
@@ -109,8 +112,13 @@ def eval_(
     run_dir: Annotated[Path | None, typer.Argument(help="run folder written by navga3c train")] = None,
     episodes: Annotated[int, typer.Option(help="episodes to drive")] = 20,
     baseline: Annotated[
-        str | None, typer.Option(help="drive a scripted baseline instead: random, spin, straight, wall-follower")
+        str | None,
+        typer.Option(
+            help="drive a scripted baseline instead: random, spin, straight, wall-follower, dwa; with --task "
+            "pointnav also oracle, straight-to-goal"
+        ),
     ] = None,
+    task: Annotated[str, typer.Option(help="a baseline's task: wander (the paper's) or pointnav")] = "wander",
     map: Annotated[
         str | None,
         typer.Option(
@@ -118,7 +126,9 @@ def eval_(
             "either as procedural:FAMILY for the slots, halls, rooms or mixed maps; default: the run's, or corridor"
         ),
     ] = None,
-    max_steps: Annotated[int | None, typer.Option(help="episode step limit (default: the run's, or 2000)")] = None,
+    max_steps: Annotated[
+        int | None, typer.Option(help="episode step limit (default: the run's, or 2000; pointnav 1000)")
+    ] = None,
     random_start: Annotated[bool | None, typer.Option(help="random start poses (default: as in training)")] = None,
     out: Annotated[Path | None, typer.Option(help="folder for a baseline's eval.json and trajectories")] = None,
     greedy: Annotated[bool, typer.Option(help="take the most likely action instead of sampling")] = False,
@@ -134,7 +144,7 @@ def eval_(
     from navga3c.evaluation.evaluate import evaluate, evaluate_baseline
     from navga3c.evaluation.pictures import PredictionVideo
     from navga3c.ga3c.checkpoint import CheckpointError
-    from navga3c.ga3c.config import TrainConfig
+    from navga3c.ga3c.config import TASK_SETTINGS, TrainConfig
     from navga3c.ga3c.run_folder import EVAL_FILE, RANDOM_POLICY_EVAL_FILE, RunFolder
 
     if (run_dir is None) == (baseline is None):
@@ -143,9 +153,10 @@ def eval_(
         if baseline is not None:
             if out is None:
                 raise fail("--baseline needs --out DIR for its eval.json", 2)
+            limit = max_steps or TASK_SETTINGS.get(task, {}).get("max_steps", 2000)
+            start = random_start if random_start is not None else task == "pointnav"
             metrics = evaluate_baseline(
-                baseline, out, map or "corridor", episodes, bool(random_start), seed, max_steps or 2000,
-                backend=backend,
+                baseline, out, map or "corridor", episodes, start, seed, limit, backend=backend, task=task,
             )  # fmt: skip
             written = out / EVAL_FILE
         else:

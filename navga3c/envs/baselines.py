@@ -145,6 +145,7 @@ BASELINES: dict[str, Baseline] = {
     "straight-to-goal": straight_to_goal,
 }
 GOAL_BASELINES = ("oracle", "straight-to-goal")  # PointNav only: they need a goal
+WANDER_BASELINES = tuple(name for name in BASELINES if name not in GOAL_BASELINES)
 
 
 def baseline(name: str) -> Baseline:

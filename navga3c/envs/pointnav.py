@@ -11,7 +11,10 @@
   stopping with the goal at most ``success_radius`` (geodesic) away.
 - **Reward**: ``distance_weight`` × the decrease of the geodesic distance to the goal, minus ``slack`` each
   step, plus ``success_reward`` on success; hitting a wall ends the episode with ``-collision_penalty``
-  (Habitat's shape, with weights for a robot that drives 2 cm a step).
+  (Habitat's shape, with weights for a robot that drives 2 cm a step), and so, by default, does stopping
+  away from the goal (``failed_stop_penalty``; Habitat: 0): an episode ended by stopping must not pay
+  more than one ended on a wall, else the first thing a young policy, which collides often, learns is
+  to stop at once.
 - **Metrics** (in ``info`` at every step, as if the episode ended there): ``success``, ``spl`` = success ×
   shortest / max(path, shortest), ``soft_spl`` = max(0, 1 − final / shortest) × shortest / max(path,
   shortest), ``goal_distance_m`` (geodesic, now) and ``shortest_m`` (geodesic, from the start).
@@ -50,6 +53,7 @@ class PointNavConfig(BaseModel):
     slack: float = Field(0.005, ge=0, description="taken off every step")
     success_reward: float = Field(5.0, ge=0, description="reward for stopping within the success radius")
     collision_penalty: float = Field(2.0, ge=0, description="reward of the step that hits a wall is minus this")
+    failed_stop_penalty: float = Field(2.0, ge=0, description="taken off for stopping outside the success radius")
 
     @model_validator(mode="after")
     def _range(self) -> PointNavConfig:
@@ -140,7 +144,8 @@ class PointNavTask(Task):
         self._distance = distance
         if action == STOP:
             self._success = distance <= config.success_radius
-            return StepOutcome(reward + config.success_reward * self._success, True, self._success)
+            verdict = config.success_reward if self._success else -config.failed_stop_penalty
+            return StepOutcome(reward + verdict, True, self._success)
         return StepOutcome(reward, False)
 
     def goal(self, pose: np.ndarray) -> np.ndarray:
@@ -164,7 +169,8 @@ class PointNavTask(Task):
     def reward_bounds(self) -> tuple[float, float]:
         config = self.config
         most_per_step = config.distance_weight * 0.5  # far more than a step of 0.1 s at 0.2 m/s closes
-        return -(config.collision_penalty + config.slack), config.success_reward + most_per_step
+        worst = max(config.collision_penalty, config.failed_stop_penalty + most_per_step)
+        return -(worst + config.slack), config.success_reward + most_per_step
 
 
 def summarize_goals(episodes: list[dict[str, Any]]) -> dict[str, Any]:
@@ -202,3 +208,22 @@ def recomputed(
         "goal_distance_m": final,
         "shortest_m": shortest,
     }
+
+
+def check_goal_range(world: Map, config: PointNavConfig, robot_radius: float) -> None:
+    """Refuse a goal range that ``world`` cannot hold: its longest geodesic distance (estimated by a double
+    sweep from the start: the point farthest from the start, then the point farthest from that) is below
+    ``goal_min_m``.
+
+    :raises MapError: the range is out of the map's reach
+    """
+    space = FreeSpace(world, robot_radius)
+    x, y, _ = world.start_pose
+    sweep = space.field(x, y)
+    row, col = np.unravel_index(np.where(np.isfinite(sweep.distances), sweep.distances, -1).argmax(), space.shape)
+    longest = space.field(*space.point(int(row), int(col))).farthest()
+    if longest < config.goal_min_m:
+        raise MapError(
+            f"map {world.name!r}: its longest path is {longest:.1f} m, shorter than the PointNav goal range "
+            f"{config.goal_min_m:g}–{config.goal_max_m:g} m (pointnav.goal_min_m)"
+        )

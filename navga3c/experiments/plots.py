@@ -191,28 +191,23 @@ def plot_groups(groups: dict[str, list[Path]], out: Path, window: int = 50) -> P
     return out
 
 
-STUDY_PANELS = {
-    "success_rate": "success rate",
-    "collisions_per_km": "collisions per km (log)",
-    "mean_coverage_cells": f"grid cells covered (dashed: the {SUCCESS_CELLS} success needs)",
-}
-
-
 def plot_study(
     rows: list[dict[str, Any]],
     presets: Sequence[str],
     families: list[str],
     baselines: dict[str, dict[str, dict[str, Any]]],
     out: Path,
+    panels: dict[str, str],
 ) -> Path:
-    """The generalization study: success rate, collisions per km and grid cells covered per map family, a bar
-    per preset (mean over seeds, the s.d. as an error bar, each seed a dot) and the baselines' bars in grey.
-    The cells panel marks the success threshold: few collisions with few cells is circling in place."""
+    """A study (:mod:`navga3c.experiments.studies`): one panel per metric (key → title), a bar per preset and
+    map family (mean over seeds, the s.d. as an error bar, each seed a dot) and the baselines' bars in grey.
+    Collisions per km are on a log scale; the cells panel marks the wander task's success threshold (few
+    collisions with few cells is circling in place)."""
     present = [p for p in presets if any(r["preset"] == p for r in rows)]
     bars = [*present, *baselines]
     width = 0.8 / len(bars)
-    fig, axes = plt.subplots(1, len(STUDY_PANELS), figsize=(16, 4.5))
-    for ax, (key, title) in zip(axes, STUDY_PANELS.items(), strict=True):
+    fig, axes = plt.subplots(1, len(panels), figsize=(16, 4.5))
+    for ax, (key, title) in zip(axes, panels.items(), strict=True):
         for i, bar in enumerate(bars):
             x = np.arange(len(families)) + (i - (len(bars) - 1) / 2) * width
             if bar in baselines:
@@ -226,16 +221,18 @@ def plot_study(
             for xi, seed_values in zip(x, seeds, strict=True):
                 ax.plot(np.full(len(seed_values), xi), seed_values, "k.", ms=4, alpha=0.7)
         ax.set_xticks(np.arange(len(families)), families)
-        ax.set_ylabel(title)
         ax.grid(alpha=0.3, axis="y")
         if key == "collisions_per_km":
             ax.set_yscale("symlog", linthresh=1.0)
             ax.set_ylim(bottom=0)
+            title += " (log)"
         elif key == "mean_coverage_cells":
             ax.axhline(SUCCESS_CELLS, color="k", ls="--", lw=1)
             ax.set_ylim(0, max(ax.get_ylim()[1], 1.15 * SUCCESS_CELLS))
+            title += f" (dashed: the {SUCCESS_CELLS} success needs)"
         else:
             ax.set_ylim(0, 1.05)
+        ax.set_ylabel(title)
     handles, labels = axes[0].get_legend_handles_labels()
     fig.legend(handles, labels, loc="lower center", ncol=len(labels), fontsize=8, frameon=False)
     fig.suptitle("driving maps never trained on: mean ± s.d. over seeds, dots: seeds")

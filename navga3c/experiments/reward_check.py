@@ -14,7 +14,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from navga3c.envs.baselines import BASELINES
+from navga3c.envs.baselines import WANDER_BASELINES
 from navga3c.envs.metrics import COVERAGE_CELL
 from navga3c.envs.signals import RewardConfig
 from navga3c.evaluation.evaluate import evaluate, evaluate_baseline
@@ -38,7 +38,7 @@ def reward_check(
     """One row per baseline and per run (the metrics under the default reward, the return under each), and
     the exploits' ratios per reward."""
     rows = []
-    for name in BASELINES:
+    for name in WANDER_BASELINES:
         drives = {
             kind: evaluate_baseline(name, None, map, episodes, random_start, seed, reward=RewardConfig(kind=kind))
             for kind in KINDS

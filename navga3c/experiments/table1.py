@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from navga3c.envs.baselines import BASELINES
+from navga3c.envs.baselines import WANDER_BASELINES
 from navga3c.envs.metrics import SUCCESS_CELLS
 from navga3c.evaluation.evaluate import evaluate, evaluate_baseline
 from navga3c.experiments.claims import write_claims
@@ -128,7 +128,7 @@ def evaluate_run(folder: Path, episodes: int, seed: int) -> None:
 def evaluate_baselines(root: Path, episodes: int, config: TrainConfig) -> None:
     """Evaluate every scripted baseline as the runs of ``config`` are (same map, step limit, episodes, seeds
     and start poses), once."""
-    for baseline in BASELINES:
+    for baseline in WANDER_BASELINES:
         folder = root / "baselines" / baseline
         for name, first_seed in EVAL_SEEDS.items():
             if read_eval(folder, name) is None:
@@ -217,7 +217,7 @@ def summarize(
     groups = [(model_name(preset), [r for r in rows if r["preset"] == preset], True) for preset in PRESETS]
     groups += [
         (f"baseline: {name}", [baseline_row(root / "baselines" / name)], False)
-        for name in BASELINES
+        for name in WANDER_BASELINES
         if read_eval(root / "baselines" / name) is not None
     ]
     for title, mine, trained in groups:

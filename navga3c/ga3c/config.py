@@ -51,6 +51,11 @@ SETTINGS: dict[str, dict[str, Any]] = {
 }
 
 
+# What a task changes in the defaults of a new run (under everything given): PointNav episodes of 1,000 steps
+# (20 m of driving, twice the longest goal distance) from random starts.
+TASK_SETTINGS: dict[str, dict[str, Any]] = {"pointnav": {"max_steps": 1000, "random_start": True}}
+
+
 def merged(*layers: dict[str, Any]) -> dict[str, Any]:
     """Config fields of several layers, later ones winning; nested groups (``reward``) merge field by field."""
     out: dict[str, Any] = {}

@@ -24,6 +24,7 @@ from typing import Any
 import torch
 
 from navga3c.envs.fleets import BACKENDS
+from navga3c.envs.pointnav import check_goal_range
 from navga3c.ga3c.agent import AgentSpec
 from navga3c.ga3c.checkpoint import load_weights
 from navga3c.ga3c.config import TrainConfig, upper_bound
@@ -127,7 +128,9 @@ class GA3C:
     ) -> None:
         self.config, self.run_dir = config, run_dir
         self.device = resolve_device(config.device)
-        MapSource(config.map).first()  # a bad map (or map list) is one clear error here, before any agent starts
+        first = MapSource(config.map).first()  # a bad map (or map list) is one clear error here, before any agent
+        if config.task == "pointnav":  # and so is a goal range it cannot hold
+            check_goal_range(first, config.pointnav, config.sim.robot_radius)
         torch.set_num_threads(config.torch_threads)
         torch.manual_seed(config.seed)
         self.shared = SharedModel(config, self.device)

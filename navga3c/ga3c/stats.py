@@ -30,7 +30,8 @@ from navga3c.ga3c.run_folder import RunFolder
 from navga3c.model.aux_tasks import AUX_TASKS
 
 EPISODE_WINDOW = 20
-EPISODE_FIELDS = ("episode", "frames", "seconds", "robot", "reward", *EPISODE_METRICS)
+EPISODE_FIELDS = ("episode", "frames", "seconds", "robot", "reward", *EPISODE_METRICS, "success", "spl")  # the last
+# two PointNav's (empty for the wander task)
 
 
 class Stats:
@@ -102,6 +103,10 @@ class Stats:
                 out["episode_coverage_cells"] = sum(e.coverage_cells for e in self.recent) / n
                 out["episode_steps"] = sum(e.steps for e in self.recent) / n
                 out["collision_rate"] = sum(e.collided for e in self.recent) / n
+                goals = [e for e in self.recent if e.spl is not None]
+                if goals:
+                    out["goal_success_rate"] = sum(bool(e.success) for e in goals) / len(goals)
+                    out["goal_spl"] = sum(e.spl or 0.0 for e in goals) / len(goals)
             return out
 
 
@@ -141,6 +146,8 @@ class RunLog:
         row: list[Any] = [number, self.stats.frames, round(self.stats.seconds, 2), report.robot]
         row += [round(report.reward, 4), round(report.path_m, 4), round(report.max_displacement_m, 4)]
         row += [report.coverage_cells, int(report.collided), report.steps]
+        row += ["" if report.success is None else int(report.success)]
+        row += ["" if report.spl is None else round(report.spl, 4)]
         self._csv.writerow(row)
 
     def budget(self) -> tuple[float, float]:
@@ -168,6 +175,8 @@ class RunLog:
             ("episode_max_displacement_m", "disp"),
             ("episode_coverage_cells", "cells"),
             ("collision_rate", "crash"),
+            ("goal_success_rate", "success"),
+            ("goal_spl", "SPL"),
             ("policy_loss", "π"),
             ("value_loss", "V"),
             ("entropy", "H"),

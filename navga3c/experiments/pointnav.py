@@ -1,0 +1,50 @@
+"""``navga3c experiment pointnav``: does depth (D1, D2) or position (P) help a camera-only robot find its way
+to a goal on maps it never trained on? The paper's question on the PointNav task (docs/pointnav.md).
+
+The study (:data:`POINTNAV`, run by :mod:`navga3c.experiments.studies`): NavGA3C, +D2, +D1D2 and +D1D2P ×
+seeds, one frame budget for all, trained on procedural training maps with domain randomization and random
+starts into ``experiments/pointnav/<preset>-s<seed>/``; each run is judged on the 20 procedural
+validation maps (every choice) and, once, on the held-out set: 50 procedural test maps, 25 episodes on
+``maze`` and 25 on ``office``, all of at most 1,000 steps; the shortest-path oracle, the dynamic-window
+planner, straight-to-goal and random as reference rows. Success, SPL and collisions per km, mean ± s.d.
+over seeds.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from navga3c.envs.pointnav import PointNavConfig
+from navga3c.evaluation.episodes import PROCEDURAL, VALIDATION
+from navga3c.experiments.studies import HeldOut, Study
+from navga3c.ga3c.config import TASK_SETTINGS, merged
+
+POINTNAV_STEPS = TASK_SETTINGS["pointnav"]["max_steps"]
+SETTINGS: dict[str, Any] = merged(
+    TASK_SETTINGS["pointnav"],
+    {"task": "pointnav", "map": PROCEDURAL, "sim": {"randomize": {"enabled": True}}},
+)
+
+
+def _success_note(rows: list[dict[str, Any]]) -> str:
+    return (
+        f"success: stopping within {PointNavConfig().success_radius} m of the goal (geodesic); SPL: success × "
+        "shortest / max(path, shortest)."
+    )
+
+
+POINTNAV = Study(
+    name="pointnav",
+    settings=SETTINGS,
+    presets=("none", "d2", "d1d2", "d1d2p"),
+    held_out=HeldOut({PROCEDURAL: 50, "maze": 25, "office": 25}, POINTNAV_STEPS, file="pointnav.json"),
+    validation=HeldOut({VALIDATION: 20}, POINTNAV_STEPS, file="pointnav-validation.json"),
+    metrics={
+        "spl": ("SPL", True, 2),
+        "collisions_per_km": ("collisions/km", False, 1),
+        "success_rate": ("success", True, 2),
+    },  # fmt: skip
+    baselines=("oracle", "dwa", "straight-to-goal", "random"),
+    task="pointnav",
+    footnote=_success_note,
+)

@@ -1,0 +1,281 @@
+"""Studies of how runs do on maps they never trained on: presets × seeds trained on procedural maps, each
+chosen on validation maps and judged once on held-out ones, summarised with the spread over seeds.
+
+A :class:`Study` says what is trained (settings, presets), where it is judged (:class:`HeldOut` sets:
+the validation maps for choices, the held-out maps for the table), by which metrics, and against which
+baselines. :func:`train_study` trains its unfinished runs (resumable, one sitting at a time, on a Ray
+cluster with the same executor as Table I) and evaluates each finished run on both sets, once;
+:func:`summarize_study` puts the finished runs into ``runs.csv`` (under the study's name), a table of
+mean ± s.d. over seeds per preset and map family with the baselines as reference rows, each preset
+compared with NavGA3C and with the preset before it by the statement checks' two-standard-error rule
+(:func:`navga3c.experiments.claims.compared`), and a figure. The studies:
+:data:`navga3c.experiments.generalization.GENERALIZATION` (the wander task) and
+:data:`navga3c.experiments.pointnav.POINTNAV`.
+"""
+
+from __future__ import annotations
+
+import json
+import multiprocessing as mp
+import os
+from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass, field
+from functools import partial
+from itertools import pairwise
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from navga3c.evaluation.episodes import PROCEDURAL
+from navga3c.evaluation.evaluate import evaluate, evaluate_baseline
+from navga3c.experiments.claims import compared
+from navga3c.experiments.report import embed_generated
+from navga3c.experiments.runs import read_episodes, read_trained, write_study_rows
+from navga3c.experiments.sweep import RunExecutor, record_finished, run_folder, runs_at_budget, train_and_evaluate
+from navga3c.ga3c.config import merged
+from navga3c.model.presets import model_name
+
+SEED = 30_000  # of the first held-out episode's start (and goal)
+
+
+@dataclass(frozen=True)
+class HeldOut:
+    """Maps to judge on (map → episodes; ``procedural`` and ``validation``: one episode per generated map), the
+    step limit, whether runs take their most likely action instead of sampling one, and the file each run's
+    results go to."""
+
+    families: dict[str, int] = field(default_factory=lambda: {"maze": 10, "office": 10, PROCEDURAL: 20})
+    max_steps: int = 1000
+    greedy: bool = False
+    file: str | None = None
+
+    @property
+    def result_file(self) -> str:
+        return self.file or ("generalization-greedy.json" if self.greedy else "generalization.json")
+
+
+def _summary(metrics: dict[str, Any]) -> dict[str, Any]:
+    return {key: value for key, value in metrics.items() if key != "per_episode"}
+
+
+def _run_family(run_dir: Path, held_out: HeldOut, family: str) -> dict[str, Any]:
+    episodes = held_out.families[family]
+    return _summary(evaluate(run_dir, episodes, greedy=held_out.greedy, random_start=True, seed=SEED, map=family,
+                             max_steps=held_out.max_steps, write=False))  # fmt: skip
+
+
+def _baseline_family(name: str, task: str, held_out: HeldOut, family: str) -> dict[str, Any]:
+    episodes = held_out.families[family]
+    return _summary(evaluate_baseline(name, None, family, episodes, random_start=True, seed=SEED,
+                                      max_steps=held_out.max_steps, task=task))  # fmt: skip
+
+
+def _each_family(job: Callable[[str], dict[str, Any]], families: list[str]) -> dict[str, dict[str, Any]]:
+    """``job`` for every family, in a process per core (spawned: each with its own GL context); alone in
+    this process where there is one family or one core. Each episode's result is its own however the
+    families are spread (:func:`navga3c.evaluation.episodes.run_episodes`)."""
+    workers = min(len(families), os.cpu_count() or 1)
+    if workers <= 1:
+        return {family: job(family) for family in families}
+    with ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn")) as pool:
+        return dict(zip(families, pool.map(job, families), strict=True))
+
+
+def run_results(run_dir: Path, held_out: HeldOut) -> dict[str, dict[str, Any]]:
+    """A run's metrics on each map of ``held_out``, evaluated once (then read from its file), the families in
+    parallel over the cores."""
+    path = run_dir / held_out.result_file
+    if not path.is_file():
+        results = _each_family(partial(_run_family, run_dir, held_out), list(held_out.families))
+        path.write_text(json.dumps(results, indent=2))
+    return json.loads(path.read_text())
+
+
+def baseline_results(name: str, folder: Path, held_out: HeldOut, task: str = "wander") -> dict[str, dict[str, Any]]:
+    """A baseline's metrics on each map of ``held_out``, evaluated once into ``folder/baselines/NAME-SET.json``
+    (SET: the stem of the held-out set's result file)."""
+    path = folder / "baselines" / f"{name}-{Path(held_out.result_file).stem}.json"
+    if not path.is_file():
+        results = _each_family(partial(_baseline_family, name, task, held_out), list(held_out.families))
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(results, indent=2))
+    return json.loads(path.read_text())
+
+
+Metric = tuple[str, bool, int]  # title, better when higher, decimals
+
+
+@dataclass(frozen=True)
+class Study:
+    """What a study trains, where it judges, by what, against what (see the module docstring)."""
+
+    name: str  # its rows in runs.csv, its table ``<name>-study.md`` and figure ``figures/<name>.png``
+    settings: dict[str, Any]  # config fields of every run
+    presets: tuple[str, ...]
+    held_out: HeldOut
+    validation: HeldOut  # the maps every choice is made on
+    metrics: dict[str, Metric]  # metrics key → how the table shows it (the first two choose the kept runs)
+    baselines: tuple[str, ...]
+    task: str = "wander"
+    footnote: Callable[[list[dict[str, Any]]], str] = lambda rows: ""  # what success means, for the table
+
+
+def held_out_evaluation(folder: Path, seed: int, study: Study, held_out: HeldOut) -> None:
+    """Record a finished study run and evaluate it on the validation maps and on the held-out set, once."""
+    record_finished(folder)
+    run_results(folder, study.validation)
+    run_results(folder, held_out)
+
+
+def chosen_runs(study: Study, rows: list[dict[str, Any]], presets: tuple[str, ...]) -> dict[str, str]:
+    """The run of each preset whose weights the study keeps, chosen on the validation maps alone: the best
+    validation value of the study's first metric, then of its second. Runs without validation results are
+    not candidates."""
+    (first, (_, first_higher, _)), (second, (_, second_higher, _)) = list(study.metrics.items())[:2]
+    signs = (1 if first_higher else -1), (1 if second_higher else -1)
+
+    def rank(row: dict[str, Any]) -> tuple[float, float]:
+        return signs[0] * row[f"validation_{first}"], signs[1] * row[f"validation_{second}"]
+
+    chosen = {}
+    for preset in presets:
+        candidates = [row for row in rows if row["preset"] == preset and row.get(f"validation_{first}") is not None]
+        if candidates:
+            chosen[preset] = f"{preset}-s{max(candidates, key=rank)['seed']}"
+    return chosen
+
+
+def train_study(
+    study: Study,
+    root: Path,
+    seeds: int,
+    frames: int,
+    overrides: dict[str, Any],
+    presets: tuple[str, ...] | None = None,
+    max_runs: int | None = None,
+    executor: RunExecutor | None = None,
+    held_out: HeldOut | None = None,
+) -> tuple[int, list[Path]]:
+    """Train the study's unfinished runs (at most ``max_runs`` now), evaluate the finished ones on the validation
+    and held-out sets; the number trained and the finished run folders."""
+    presets = presets or study.presets
+    held_out = held_out or study.held_out
+    evaluation = partial(held_out_evaluation, study=study, held_out=held_out)
+    trained, _ = train_and_evaluate(
+        root, seeds, frames, merged(study.settings, overrides), presets, evaluation, max_runs, executor
+    )
+    folders = [run_folder(root, preset, seed) for seed in range(seeds) for preset in presets]
+    return trained, [folder for folder in folders if (folder / held_out.result_file).is_file()]
+
+
+def study_rows(
+    study: Study, root: Path, seeds: int, frames: int, presets: tuple[str, ...], held_out: HeldOut
+) -> list[dict[str, Any]]:
+    """One row per study run that has trained ``frames`` and been evaluated on the held-out set: its
+    training counts and, per map family, the held-out metrics (``<family>_<metric>``), and the validation
+    ones (``validation_<metric>``: the mean over the validation set's families)."""
+    rows = []
+    for folder, seed in runs_at_budget(root, seeds, frames, presets):
+        path = folder / held_out.result_file
+        if not path.is_file():
+            continue
+        trained = read_trained(folder)
+        row: dict[str, Any] = {"preset": folder.name.rsplit("-s", 1)[0], "seed": seed,
+                               "frames": trained.get("frames"), "episodes": len(read_episodes(folder)),
+                               "hours": trained.get("seconds", float("nan")) / 3600}  # fmt: skip
+        for family, metrics in json.loads(path.read_text()).items():
+            row |= {f"{family}_{key}": metrics[key] for key in study.metrics}
+            row["coverage_cell_m"] = metrics.get("coverage_cell_m")
+        validation = folder / study.validation.result_file
+        families = list(json.loads(validation.read_text()).values()) if validation.is_file() else []
+        row |= {f"validation_{key}": float(np.mean([f[key] for f in families])) if families else None
+                for key in study.metrics}  # fmt: skip
+        rows.append(row)
+    return rows
+
+
+def _values(rows: list[dict[str, Any]], preset: str, column: str) -> np.ndarray:
+    return np.array([row[column] for row in rows if row["preset"] == preset], dtype=float)
+
+
+def comparison_pairs(presets: tuple[str, ...]) -> list[tuple[str, str]]:
+    """Each preset against NavGA3C, then each against the preset listed before it (what one more
+    auxiliary task adds: D1D2 against D2, D1D2P against D1D2)."""
+    pairs = [(preset, "none") for preset in presets if preset != "none"]
+    return pairs + [(later, earlier) for earlier, later in pairwise(presets) if earlier != "none"]
+
+
+def study_markdown(
+    study: Study, rows: list[dict[str, Any]], presets: tuple[str, ...],
+    baselines: dict[str, dict[str, dict[str, Any]]], held_out: HeldOut, frames: int,
+) -> str:  # fmt: skip
+    """The study's table (mean ± s.d. over seeds per preset and family, the baselines as reference rows)
+    and the comparisons of :func:`comparison_pairs` per family and metric."""
+    families = list(held_out.families)
+    header = [f"{family} {title}" for family in families for title, _, _ in study.metrics.values()]
+    lines = ["| model | runs | " + " | ".join(header) + " |", "|---|---|" + "---:|" * len(header)]
+    for preset in presets:
+        count = len(_values(rows, preset, "seed"))
+        if not count:
+            continue
+        cells = []
+        for family in families:
+            for key, (_, _, decimals) in study.metrics.items():
+                values = _values(rows, preset, f"{family}_{key}")
+                spread = f" ± {values.std(ddof=1):.{decimals}f}" if len(values) > 1 else ""
+                cells.append(f"{values.mean():.{decimals}f}{spread}")
+        lines.append(f"| {model_name(preset)} | {count} | " + " | ".join(cells) + " |")
+    for name, results in baselines.items():
+        cells = [f"{results[f][key]:.{d}f}" for f in families for key, (_, _, d) in study.metrics.items()]
+        lines.append(f"| baseline: {name} | – | " + " | ".join(cells) + " |")
+    hours = sum(row["hours"] for row in rows)
+    lines += ["", f"{len(rows)} finished runs of {frames:,} frames; {hours:.1f} hours of training in all. "
+              f"Held-out episodes of at most {held_out.max_steps} steps from random start poses, actions sampled; "
+              f"{study.footnote(rows)}", ""]  # fmt: skip
+    lines += ["| comparison | maps | first | second | difference ± s.e. | verdict |", "|---|---|---|---|---|---|"]
+    compared_metrics = list(study.metrics.items())[:2]
+    for preset, other in comparison_pairs(presets):
+        if not len(_values(rows, preset, "seed")) or not len(_values(rows, other, "seed")):
+            continue
+        for family in families:
+            for key, (title, higher, decimals) in compared_metrics:
+                first, second = _values(rows, preset, f"{family}_{key}"), _values(rows, other, f"{family}_{key}")
+                cells = compared(first, second, decimals=decimals, lower_is_better=not higher)
+                name = f"{model_name(preset)} better than {model_name(other)}, {title}"
+                lines.append(f"| {name} | {family} | " + " | ".join(cells) + " |")
+    (_, (first_title, _, _)), (_, (second_title, _, _)) = compared_metrics
+    lines += ["", "A comparison agrees when the difference of the means is more than two standard errors in the "
+              "stated direction, contradicts when it is that far the other way; `within the spread` means the "
+              "seeds cannot tell."]  # fmt: skip
+    chosen = chosen_runs(study, rows, presets)
+    kept = ", ".join(f"{model_name(p)}: `{run}`" for p, run in chosen.items()) or "none (no run has validation results)"
+    lines += ["", f"Chosen on {sum(study.validation.families.values())} validation episodes "
+              f"({first_title}, then {second_title} there), the run of each preset whose weights are kept: "
+              f"{kept}."]  # fmt: skip
+    return "\n".join(lines) + "\n"
+
+
+def summarize_study(
+    study: Study, root: Path, seeds: int, frames: int, presets: tuple[str, ...], out: Path,
+    held_out: HeldOut | None = None,
+) -> list[dict[str, Any]]:  # fmt: skip
+    """Write the study's rows into ``out/runs.csv``, its table and comparisons to ``out/<name>-study.md`` (and
+    into ``out/results.md`` where it has the section) and its figure to ``out/figures/<name>.png``; the
+    baselines are evaluated once into ``root/baselines/``. Returns the rows."""
+    from navga3c.experiments.plots import plot_study
+
+    held_out = held_out or study.held_out
+    rows = study_rows(study, root, seeds, frames, presets, held_out)
+    baselines = {name: baseline_results(name, root, held_out, study.task) for name in study.baselines}
+    families = (*held_out.families, "validation")
+    columns = [f"{family}_{key}" for family in families for key in study.metrics]
+    write_study_rows(out / "runs.csv", study.name, rows, ("preset", "seed", "frames", "episodes", "hours", *columns))
+    table = out / f"{study.name}-study.md"
+    table.write_text(study_markdown(study, rows, presets, baselines, held_out, frames))
+    if rows:
+        panels = {key: title for key, (title, _, _) in study.metrics.items()}
+        plot_study(rows, presets, list(held_out.families), baselines, out / "figures" / f"{study.name}.png", panels)
+    embed_generated(out / "results.md", {f"{study.name}-study": table})
+    return rows
