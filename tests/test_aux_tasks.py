@@ -66,3 +66,17 @@ def test_a_position_task_says_how_far_off_its_guess_is_measured():
     with pytest.raises(ValueError, match="predicts one cell of a square grid"):
         AuxTask("where", "W", heading_label, 1, 8, "lstm", "where_accuracy", "W acc", "position", "where_cells")
     assert AUX_TASKS["p"].distance_metric == "position_grid_distance" and AUX_TASKS["d2"].view == "depth"
+
+
+def test_the_nearness_head_labels_each_lidar_sector_by_its_nearest_range():
+    from navga3c.model.aux_tasks import AUX_TASKS, NEARNESS_SECTORS, nearness_label
+    from navga3c.model.network import NavGA3CNet
+    from navga3c.model.presets import model_name, preset
+
+    ranges = np.full(64, 10.0)
+    ranges[0], ranges[9], ranges[63] = 0.2, 0.45, 1.2  # first sector touching, second near, last farther
+    label = nearness_label({"lidar": ranges})
+    assert label.shape == (NEARNESS_SECTORS,) and list(label) == [0, 3, 7, 7, 7, 7, 7, 6]
+    assert model_name("d1d2n") == "NavGA3C+D1D2N" and AUX_TASKS["n"].classes == 8
+    net = NavGA3CNet(32, 32, aux=preset("d1d2n"))
+    assert [task.name for task in net.aux_tasks] == ["d1", "d2", "n"] and hasattr(net, "n")

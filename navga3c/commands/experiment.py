@@ -58,7 +58,7 @@ def experiment_table1(
     from navga3c.model.presets import PRESETS
 
     if not summary_only:
-        chosen = _chosen_presets(presets, tuple(PRESETS))
+        chosen = _chosen_presets(presets, tuple(PRESETS), table1=True)
         from navga3c.ga3c.config import merged
         from navga3c.ga3c.config import settings as named_settings
 
@@ -215,14 +215,16 @@ def _study(
     typer.echo(f"{len(rows)} study runs summarised in {summary}: runs.csv, {study.name}-study.md, figures")
 
 
-def _chosen_presets(presets: list[str] | None, default: tuple[str, ...]) -> tuple[str, ...]:
-    """The --preset values (or ``default``), each checked to be a Table I preset."""
-    from navga3c.model.presets import PRESETS
+def _chosen_presets(presets: list[str] | None, default: tuple[str, ...], table1: bool = False) -> tuple[str, ...]:
+    """The --preset values (or ``default``), each checked to be a Table I preset (or, outside Table I, one of the
+    presets beyond the paper)."""
+    from navga3c.model.presets import MORE_PRESETS, PRESETS
 
+    known = list(PRESETS) if table1 else [*PRESETS, *MORE_PRESETS]
     chosen = tuple(presets) if presets else default
-    unknown = sorted(set(chosen) - set(PRESETS))
+    unknown = sorted(set(chosen) - set(known))
     if unknown:
-        raise fail(f"--preset {', '.join(unknown)}: not a Table I preset ({' '.join(PRESETS)})", 2)
+        raise fail(f"--preset {', '.join(unknown)}: not a preset here ({' '.join(known)})", 2)
     return chosen
 
 

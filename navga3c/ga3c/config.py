@@ -31,7 +31,7 @@ from navga3c.envs.fleets import backends
 from navga3c.envs.pointnav import PointNavConfig
 from navga3c.envs.signals import RewardConfig
 from navga3c.envs.tasks import TaskName
-from navga3c.model.presets import PRESETS, AuxWeights, preset
+from navga3c.model.presets import MORE_PRESETS, PRESETS, AuxWeights, preset
 from navga3c.model.settings import LossConfig, OptimizerName
 from navga3c.sim.scene import SimConfig
 
@@ -82,7 +82,9 @@ class TrainConfig(BaseModel):
 
     model_config = ConfigDict(extra="forbid", validate_assignment=True)
 
-    model: str = Field("d2p", description="Table I preset: " + ", ".join(PRESETS))
+    model: str = Field(
+        "d2p", description="Table I preset: " + ", ".join(PRESETS) + "; beyond the paper: " + ", ".join(MORE_PRESETS)
+    )
     map: str = Field(
         "corridor",
         description="shipped map name, map .yaml path, folder or comma list of maps, procedural, "

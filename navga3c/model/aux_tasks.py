@@ -7,7 +7,10 @@ label fields, the evaluation accuracies, the logged losses and the Table I colum
 ``AUX_TASKS``, so a new task is one :func:`register_aux_task` call (and a preset that gives it a β).
 
 - D1: the 4 × 16 depth label from the CNN encoder; D2: the same from the top LSTM;
-- P: the robot's cell of the 16 × 16 grid over the map, from the top LSTM.
+- P: the robot's cell of the 16 × 16 grid over the map, from the top LSTM;
+- N (beyond the paper): nearness, a collision-risk head: the lidar's nearest range in each of
+  ``NEARNESS_SECTORS`` equal sectors of its 90°, quantised by ``NEARNESS_EDGES`` (finest where the robot,
+  0.15 m in radius and unable to stop, is about to touch), from the top LSTM.
 
 Free of PyTorch: agent processes read the labels through it.
 """
@@ -57,6 +60,16 @@ def position_cell_label(info: dict[str, Any]) -> np.ndarray:
     return np.array([info["position_label"]], dtype=np.int64)
 
 
+NEARNESS_SECTORS = 8
+NEARNESS_EDGES = np.array([0.25, 0.3, 0.4, 0.5, 0.75, 1.0, 1.5])  # metres: 8 classes
+
+
+def nearness_label(info: dict[str, Any]) -> np.ndarray:
+    """The class of the nearest lidar range in each sector, right to left (the scan's order)."""
+    sectors = np.array_split(np.asarray(info["lidar"], dtype=np.float64), NEARNESS_SECTORS)
+    return np.digitize([sector.min() for sector in sectors], NEARNESS_EDGES).astype(np.int64)
+
+
 AUX_TASKS: dict[str, AuxTask] = {}
 
 
@@ -90,6 +103,7 @@ for _task in (  # fmt: skip
         "position",
         "position_grid_distance",
     ),
+    AuxTask("n", "N", nearness_label, NEARNESS_SECTORS, len(NEARNESS_EDGES) + 1, "lstm", "nearness_accuracy", "N acc"),
 ):
     register_aux_task(_task)
 
