@@ -277,5 +277,6 @@ class NavEnvBase(gym.Env, ABC):
         x, y, yaw = (float(v) for v in self._last.pose)
         pose = (x, y, yaw)
         return draw_topdown(
-            self.world, self._map_picture, self._track.points, pose, self.sim_config.robot_radius, predicted_cell
-        )
+            self.world, self._map_picture, self._track.points, pose, self.sim_config.robot_radius, predicted_cell,
+            collided=self._last.collided, **self.task.drawing(),
+        )  # fmt: skip

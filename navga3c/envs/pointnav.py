@@ -87,6 +87,7 @@ class PointNavTask(Task):
         self._distance = self._shortest = 0.0
         self._path = 0.0
         self._success: bool | None = None
+        self._start = (0.0, 0.0)
 
     def space(self, world: Map) -> FreeSpace:
         """Where the robot's centre may be on ``world`` (kept while the map stays)."""
@@ -125,6 +126,7 @@ class PointNavTask(Task):
     def placed(self, pose: np.ndarray, free: np.ndarray, cell_size: float) -> None:
         self._distance = self._shortest = self.field.at(float(pose[0]), float(pose[1]))
         self._path, self._success = 0.0, None
+        self._start = (float(pose[0]), float(pose[1]))
 
     def velocities(self, action: int) -> tuple[float, float]:
         return (0.0, 0.0) if action == STOP else super().velocities(action)
@@ -165,6 +167,10 @@ class PointNavTask(Task):
             "soft_spl": soft_spl(self._distance, self._shortest, self._path),
             "geodesic": self.field,  # for the shortest-path oracle; not an observation
         }
+
+    def drawing(self) -> dict[str, Any]:
+        route = self.field.path_from(*self._start, math.inf)
+        return {"goal": self.field.goal, "route": route, "goal_radius": self.config.success_radius}
 
     def reward_bounds(self) -> tuple[float, float]:
         config = self.config

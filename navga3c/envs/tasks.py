@@ -95,6 +95,10 @@ class Task(ABC):
     def reward_bounds(self) -> tuple[float, float]:
         """The lowest and highest reward of one step."""
 
+    def drawing(self) -> dict[str, Any]:
+        """What the top-down view draws of the task (:func:`navga3c.envs.topdown.draw_topdown`'s options)."""
+        return {}
+
 
 class WanderTask(Task):
     """The paper's task: go far into new ground, avoid walls (the reward of :mod:`navga3c.envs.signals`)."""

@@ -1,4 +1,5 @@
-"""Top-down pictures of a map with the robot, its trajectory and, optionally, a predicted position (Fig. 4a)."""
+"""Top-down pictures of a map with the robot, its trajectory and, optionally, a predicted position (Fig. 4a), a
+PointNav goal with the shortest path to it, and a collision."""
 
 from __future__ import annotations
 
@@ -27,10 +28,16 @@ def draw_topdown(
     pose: tuple[float, float, float],
     robot_radius: float,
     predicted_cell: int | None = None,
+    goal: tuple[float, float] | None = None,
+    route: list[tuple[float, float]] | None = None,
+    goal_radius: float = 0.3,
+    collided: bool = False,
 ) -> np.ndarray:
     """``base`` (from :func:`map_image`) with the path so far, the robot and its heading drawn on it.
 
-    ``predicted_cell`` (a position label) is outlined as a white square, as in the paper's Fig. 4a.
+    ``predicted_cell`` (a position label) is outlined as a white square, as in the paper's Fig. 4a; a ``goal``
+    is a green disc of ``goal_radius`` and its ``route`` (the shortest path from the start) a thin green line;
+    ``collided`` marks the robot with a red ring.
     """
     scale = base.shape[1] / world.width
     image = Image.fromarray(base)
@@ -43,11 +50,19 @@ def draw_topdown(
         row, col = divmod(int(predicted_cell), POSITION_GRID)
         cw, ch = base.shape[1] / POSITION_GRID, base.shape[0] / POSITION_GRID
         draw.rectangle([col * cw, row * ch, (col + 1) * cw, (row + 1) * ch], outline=(255, 255, 255), width=2)
+    if route is not None and len(route) > 1:
+        draw.line([px(x, y) for x, y in route], fill=(20, 150, 60), width=1)
+    if goal is not None:
+        gx, gy = px(*goal)
+        gr = goal_radius * scale
+        draw.ellipse([gx - gr, gy - gr, gx + gr, gy + gr], outline=(20, 150, 60), width=2)
     if len(trajectory) > 1:
         draw.line([px(x, y) for x, y in trajectory], fill=(30, 90, 200), width=2)
     x, y, yaw = pose
     cx, cy = px(x, y)
     r = robot_radius * scale
+    if collided:
+        draw.ellipse([cx - 2.2 * r, cy - 2.2 * r, cx + 2.2 * r, cy + 2.2 * r], outline=(220, 30, 30), width=3)
     draw.ellipse([cx - r, cy - r, cx + r, cy + r], fill=(40, 40, 40))
     draw.line([(cx, cy), (cx + 1.6 * r * math.cos(yaw), cy - 1.6 * r * math.sin(yaw))], fill=(250, 250, 60), width=2)
     return np.asarray(image)
