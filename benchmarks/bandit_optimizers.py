@@ -31,7 +31,13 @@ def contexts(rng: np.random.Generator, n: int) -> tuple[np.ndarray, tuple[torch.
     rgb = np.zeros((1, n, SIZE, SIZE, 3), dtype=np.uint8)
     rgb[0, colour == 0, ..., 0] = 255
     rgb[0, colour == 1, ..., 2] = 255
-    return colour, (torch.from_numpy(rgb), torch.zeros(1, n, 1), torch.zeros(1, n, 2), torch.zeros(1, n, 21), torch.zeros(1, n, 0))
+    return colour, (
+        torch.from_numpy(rgb),
+        torch.zeros(1, n, 1),
+        torch.zeros(1, n, 2),
+        torch.zeros(1, n, 21),
+        torch.zeros(1, n, 0),
+    )
 
 
 def accuracies(optimizer: str, eps: float, reduction: str, updates: int) -> list[float]:

@@ -15,7 +15,7 @@ fi
 .venv/bin/python -m pip install --quiet --upgrade pip
 # torch first, pinned, so that nothing else can pull a CUDA build.
 .venv/bin/python -m pip install --quiet -c constraints.txt torch
-.venv/bin/python -m pip install --quiet -c constraints.txt -e ".[dev,cluster]"
+.venv/bin/python -m pip install --quiet -c constraints.txt -e ".[dev,cluster,ros2]"
 
 # ROS 1 from Debian (docs/ros.md): rospy is not on PyPI, so the Debian packages are installed (once; later runs
 # only check) and their dist-packages folder is appended to the venv's path by a .pth file, after the venv's
