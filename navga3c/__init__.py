@@ -18,6 +18,7 @@ from navga3c.ga3c.launch import register_transport  # noqa: E402
 
 register_envs()
 register_backend("ros", "navga3c.ros.fleet:ros_fleet")  # imports rospy only when a ROS fleet is built
+register_backend("ros2", "navga3c.ros2.fleet:ros2_fleet")  # imports Cyclone DDS only when a ROS 2 fleet is built
 register_transport("ray", "navga3c.cluster.agents:ray_agents")  # imports Ray only when a run uses it
 
 __version__ = "0.1.0"

@@ -9,12 +9,13 @@ import navga3c
 
 PACKAGE = Path(navga3c.__file__).parent
 FORBIDDEN = {  # layer → layers it must not import (commands, the command line, sits above them all)
-    "ga3c": {"ros", "bench", "experiments", "cluster", "evaluation", "commands"},
-    "evaluation": {"ros", "bench", "experiments", "cluster", "commands"},
-    "ros": {"bench", "experiments", "cluster", "commands"},
-    "envs": {"ga3c", "ros", "bench", "experiments", "model", "cluster", "evaluation", "commands"},
-    "sim": {"envs", "ga3c", "ros", "bench", "experiments", "model", "cluster", "evaluation", "commands"},
-    "model": {"ga3c", "ros", "bench", "experiments", "cluster", "evaluation", "commands"},
+    "ga3c": {"ros", "ros2", "bench", "experiments", "cluster", "evaluation", "commands"},
+    "evaluation": {"ros", "ros2", "bench", "experiments", "cluster", "commands"},
+    "ros": {"ros2", "bench", "experiments", "cluster", "commands"},
+    "ros2": {"bench", "experiments", "cluster", "commands"},
+    "envs": {"ga3c", "ros", "ros2", "bench", "experiments", "model", "cluster", "evaluation", "commands"},
+    "sim": {"envs", "ga3c", "ros", "ros2", "bench", "experiments", "model", "cluster", "evaluation", "commands"},
+    "model": {"ga3c", "ros", "ros2", "bench", "experiments", "cluster", "evaluation", "commands"},
     "experiments": {"cluster", "bench", "commands"},
     "cluster": {"bench", "commands"},
     "bench": {"commands"},
@@ -62,4 +63,12 @@ def test_agent_actors_need_no_pytorch():
 
 def test_ray_is_imported_only_with_ray():
     code = "import sys, navga3c.cli, navga3c.ga3c.server, navga3c.experiments.table1; sys.exit('ray' in sys.modules)"
+    assert subprocess.run([sys.executable, "-c", code]).returncode == 0
+
+
+def test_dds_is_imported_only_with_ros2():
+    code = (
+        "import sys, navga3c.cli, navga3c.ga3c.server, navga3c.commands.ros, navga3c.experiments.table1; "
+        "sys.exit('cyclonedds' in sys.modules)"
+    )
     assert subprocess.run([sys.executable, "-c", code]).returncode == 0

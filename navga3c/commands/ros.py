@@ -1,5 +1,6 @@
 """``navga3c ros-sim`` and ``navga3c ros-drive``: the simulator as a ROS node, and a trained policy driving a
-robot from live ROS topics. Nothing here imports rospy at import time, so ``navga3c --help`` works without ROS.
+robot from live ROS topics; ``navga3c ros2-sim``: the simulator as a ROS 2 participant. Nothing here imports
+rospy or DDS at import time, so ``navga3c --help`` works without either.
 """
 
 from __future__ import annotations
@@ -72,3 +73,25 @@ def ros_drive(
         f"drove {result.steps} steps, {result.distance:.2f} m, reward {sum(result.rewards):.2f}"
         + (", stopped at a wall" if result.collided else "")
     )
+
+
+def ros2_sim(
+    domain: Annotated[int, typer.Option(help="ROS_DOMAIN_ID to serve on (0..232)")] = 0,
+    map: MapOption = "corridor",
+    image_size: Annotated[int, typer.Option(help="camera image side in pixels")] = 84,
+) -> None:
+    """Run the simulator as a ROS 2 participant on one domain, lock-step, with DDS on this machine only unless
+    CYCLONEDDS_URI says otherwise (see docs/ros2.md). Ctrl-C stops it."""
+    from navga3c.ros import RosError
+    from navga3c.ros2.dds import domain_in_use
+    from navga3c.ros2.sim_node import Ros2SimSpec, run_sim_node
+    from navga3c.sim.scene import SimConfig
+
+    try:
+        spec = Ros2SimSpec(domain=domain, map=map, sim=SimConfig(image_width=image_size, image_height=image_size))
+        if domain_in_use(domain):
+            raise RosError(f"ROS_DOMAIN_ID {domain} is already in use on this machine: choose another --domain")
+        typer.echo(f"simulator on ROS_DOMAIN_ID {domain} (map {map}, {image_size}×{image_size} camera)")
+        run_sim_node(spec)
+    except (RosError, ValueError) as err:
+        raise fail(str(err)) from None

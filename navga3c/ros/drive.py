@@ -32,8 +32,8 @@ from navga3c.envs.base import observation
 from navga3c.envs.signals import RewardConfig, progress_memory, step_reward
 from navga3c.envs.tasks import ACTIONS, FORWARD_SPEED, NUM_ACTIONS
 from navga3c.ros import RosError
-from navga3c.ros.env import contact
-from navga3c.ros.interface import Topics, image_array, odom_pose_velocity, scan_ranges, twist_msg
+from navga3c.ros.fields import contact, image_array, odom_pose_velocity, scan_ranges
+from navga3c.ros.interface import Topics, twist_msg
 from navga3c.ros.master import init_process_node
 from navga3c.ros.sync import SensorSync, lockstep_publisher
 from navga3c.sim.scene import SimConfig

@@ -8,7 +8,8 @@ A step publishes the Twist and waits for the set of sensor messages stamped afte
 (:class:`~navga3c.ros.sync.SensorSync`); a reset publishes the start pose on ``/reset_pose`` and waits
 for the set that follows (any stamp: a fresh simulator's clock starts again). Collisions come from the
 bumper (contact, as in the embedded env); with ``topics.bumper=None`` (a robot without one) the robot is
-taken to have hit a wall when the nearest lidar range is within ``LIDAR_CONTACT_MARGIN`` of its radius.
+taken to have hit a wall when the nearest lidar range is within
+``navga3c.ros.fields.LIDAR_CONTACT_MARGIN`` of its radius.
 
 rospy allows one node per process, on one master: one :class:`RosNavEnv` lives in each process.
 """
@@ -19,7 +20,6 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import rospy
 from geometry_msgs.msg import Pose2D, Twist
 from nav_msgs.msg import Odometry
@@ -27,28 +27,13 @@ from sensor_msgs.msg import Image, LaserScan, Range
 
 from navga3c.envs.base import NavEnvBase, Sensed
 from navga3c.ros import RosError
-from navga3c.ros.interface import (
-    Topics,
-    bumper_contact,
-    image_array,
-    odom_pose_velocity,
-    pose2d_msg,
-    scan_ranges,
-    twist_msg,
-)
+from navga3c.ros.fields import sensed
+from navga3c.ros.interface import Topics, pose2d_msg, twist_msg
 from navga3c.ros.master import init_process_node
 from navga3c.ros.sync import SensorSync, lockstep_publisher
 from navga3c.sim.maps import Map
 
-LIDAR_CONTACT_MARGIN = 0.01  # metres: lidar-based collision when the nearest range ≤ radius + this
 _active: RosNavEnv | None = None  # the one open environment of this process
-
-
-def contact(messages: dict[str, Any], topics: Topics, ranges: np.ndarray, robot_radius: float) -> bool:
-    """Whether the robot touched a wall: the bumper's word, or the lidar's where there is no bumper."""
-    if topics.bumper:
-        return bumper_contact(messages[topics.bumper])
-    return bool(np.min(ranges) <= robot_radius + LIDAR_CONTACT_MARGIN)
 
 
 class RosNavEnv(NavEnvBase):
@@ -129,21 +114,7 @@ class RosNavEnv(NavEnvBase):
         publisher.publish(msg)
         messages = self._sensors.wait(self._after, self.timeout, self.watchdog)
         self._after = {name: m.header.stamp.to_nsec() for name, m in messages.items()}
-        return self._sensed(messages)
-
-    def _sensed(self, messages: dict[str, Any]) -> Sensed:
-        t, cfg = self.topics, self.sim_config
-        size = (cfg.image_height, cfg.image_width)
-        rgb = image_array(messages[t.rgb], t.rgb)
-        depth = image_array(messages[t.depth], t.depth)
-        for name, image in ((t.rgb, rgb), (t.depth, depth)):
-            if image.shape[:2] != size:
-                raise RosError(
-                    f"{name}: a {image.shape[1]}×{image.shape[0]} image; the environment expects {size[1]}×{size[0]}"
-                )
-        ranges = scan_ranges(messages[t.scan])
-        pose, velocity = odom_pose_velocity(messages[t.odom])
-        return Sensed(rgb, depth, ranges, pose, velocity, contact(messages, t, ranges, cfg.robot_radius))
+        return sensed(messages, self.topics, self.sim_config)
 
     def close(self) -> None:
         global _active

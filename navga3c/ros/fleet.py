@@ -1,38 +1,31 @@
 """The ``ros`` simulator backend: :class:`ManagedRosEnv`, what an agent process uses, is a
-:class:`~navga3c.ros.env.RosNavEnv` on its own :class:`~navga3c.ros.launcher.RosSim`. When the master or
-the simulator dies (noticed by the env's watchdog or a timeout), the step that failed ends the episode as
-truncated (``info["ros_error"]`` says why), and the next ``reset()`` starts a fresh master on the same port
-(rospy cannot change masters within a process) and a fresh simulator node, reconnects, and training goes on.
+:class:`~navga3c.ros.env.RosNavEnv` on its own :class:`~navga3c.ros.launcher.RosSim`, replaced when the
+master or the simulator dies (:class:`~navga3c.ros.supervised.SupervisedEnv`; the next ``reset()`` starts a
+fresh master on the same port, since rospy cannot change masters within a process, and a fresh node).
 """
 
 from __future__ import annotations
 
-import logging
 from pathlib import Path
 from typing import Any
 
-import gymnasium as gym
-
 from navga3c.envs.base import make_sim_config
 from navga3c.envs.fleets import SeparateRobots
-from navga3c.ros import DEFAULT_BASE_PORT, RosError, robot_base_port
+from navga3c.ros import DEFAULT_BASE_PORT, robot_base_port
 from navga3c.ros.env import RosNavEnv
 from navga3c.ros.interface import Topics
 from navga3c.ros.launcher import RosSim
-from navga3c.sim.map_sources import procedural_families
+from navga3c.ros.supervised import SupervisedEnv, one_map
 from navga3c.sim.maps import Map
 from navga3c.sim.scene import SimConfig
 
-log = logging.getLogger(__name__)
 
-
-class ManagedRosEnv(gym.Wrapper):
+class ManagedRosEnv(SupervisedEnv):
     """A :class:`~navga3c.ros.env.RosNavEnv` on its own master and simulator, replaced when they die.
 
     Keyword arguments: ``base_port``, ``root`` (folder for ROS homes and logs; a temporary one by
     default), ``topics`` and ``timeout`` (seconds, every wait), and those of the navigation env
     (``sim``, ``image_size``, ``reward``, ``max_steps``, ``random_start``, ``render_mode``).
-    ``restarts`` counts the recoveries.
     """
 
     def __init__(
@@ -63,53 +56,7 @@ class ManagedRosEnv(gym.Wrapper):
         except BaseException:
             self.ros.close()
             raise
-        super().__init__(env)
-        self.restarts = 0
-        self._failure: str | None = None
-        self._last: tuple[Any, dict[str, Any]] | None = None
-
-    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[Any, dict[str, Any]]:
-        if self._failure is not None:
-            self._recover()
-        try:
-            obs, info = self.env.reset(seed=seed, options=options)
-        except RosError as err:
-            self._failure = str(err)
-            self._recover()
-            obs, info = self.env.reset(seed=seed, options=options)
-        self._last = obs, info
-        return obs, info
-
-    def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
-        if self._failure is not None:
-            raise RuntimeError("the episode was truncated by a ROS failure: call reset()")
-        try:
-            self.ros.check()  # a dead master breaks nothing until the next connection: notice it now
-            obs, reward, terminated, truncated, info = self.env.step(action)
-        except RosError as err:
-            if self._last is None:
-                raise
-            self._failure = str(err)
-            log.warning("ROS environment on %s failed, episode truncated: %s", self.ros.uri, err)
-            obs, info = self._last
-            return obs, 0.0, False, True, {**info, "ros_error": self._failure}
-        self._last = obs, info
-        return obs, float(reward), terminated, truncated, info
-
-    def _recover(self) -> None:
-        log.warning("restarting the ROS master and simulator on %s after: %s", self.ros.uri, self._failure)
-        self.ros.restart()
-        env = self.env.unwrapped
-        assert isinstance(env, RosNavEnv)
-        env.connect()
-        self.restarts += 1
-        self._failure = None
-
-    def close(self) -> None:
-        try:
-            self.env.close()
-        finally:
-            self.ros.close()
+        super().__init__(env, self.ros, self.ros.uri)
 
 
 def ros_fleet(robots: int, first: int, map: str | Path | Map, **env_options: Any) -> SeparateRobots:
@@ -118,10 +65,6 @@ def ros_fleet(robots: int, first: int, map: str | Path | Map, **env_options: Any
 
     :raises ValueError: ``map`` is not one map's name or file (a simulator node loads its map by name)
     """
-    if not isinstance(map, str | Path):
-        raise ValueError(f"the ros backend loads a map by name or file, not a map object ({map.name!r})")
-    map = str(map)
-    if "," in map or procedural_families(map) is not None or Path(map).is_dir():
-        raise ValueError(f"the ros backend drives one map, not {map!r}")
+    name = one_map(map, "ros")
     ports = [robot_base_port(first + i) for i in range(robots)]
-    return SeparateRobots([ManagedRosEnv(map, base_port=port, **env_options) for port in ports])
+    return SeparateRobots([ManagedRosEnv(name, base_port=port, **env_options) for port in ports])

@@ -15,10 +15,11 @@ import time
 from collections.abc import Iterable
 from pathlib import Path
 
+from navga3c.lifetime import ChildProcess
 from navga3c.ros import DEFAULT_BASE_PORT, RosError
 from navga3c.ros.interface import Topics
 from navga3c.ros.master import MasterClient, master_uri, ros_environ
-from navga3c.ros.processes import RosProcess, free_ports, start_master
+from navga3c.ros.processes import free_ports, start_master
 from navga3c.ros.sim_node import READY_PARAM, SimNodeSpec
 from navga3c.sim.maps import load_map
 from navga3c.sim.scene import SimConfig
@@ -44,8 +45,8 @@ class RosSim:
         self._own_root = root is None
         self.root = Path(tempfile.mkdtemp(prefix="navga3c-ros-")) if root is None else root
         self.root.mkdir(parents=True, exist_ok=True)
-        self.master: RosProcess | None = None
-        self.node: RosProcess | None = None
+        self.master: ChildProcess | None = None
+        self.node: ChildProcess | None = None
         try:
             self._start(free_ports(base_port))
         except BaseException:
@@ -76,7 +77,7 @@ class RosSim:
     def _start_node(self) -> None:
         spec = SimNodeSpec(master_uri=self.uri, map=self.map, sim=self.sim, topics=self.topics)
         argv = [sys.executable, "-m", "navga3c.ros.sim_node", spec.model_dump_json()]
-        self.node = RosProcess("simulator node", argv, ros_environ(self.uri, self.home), self.home / "sim.log")
+        self.node = ChildProcess("simulator node", argv, ros_environ(self.uri, self.home), self.home / "sim.log")
         client = MasterClient(self.uri, timeout=0.5)
         deadline = time.monotonic() + self.timeout
         while time.monotonic() < deadline:

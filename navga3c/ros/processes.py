@@ -1,66 +1,20 @@
-"""The processes of ROS multimaster: each started in its own session (``setsid``) with
-``PR_SET_PDEATHSIG`` = SIGKILL, so none outlives the process that started it, even a SIGKILLed one, and
-stopped by its own process group id, never by name; ``rosmaster --core`` on the first free loopback port
-(a master is ours only if it reports our child's pid)."""
+"""The processes of ROS multimaster (:class:`~navga3c.lifetime.ChildProcess`: none outlives the process that
+started it, each stopped by its own process group id, never by name); ``rosmaster --core`` on the first free
+loopback port (a master is ours only if it reports our child's pid)."""
 
 from __future__ import annotations
 
-import os
 import shutil
-import signal
 import socket
-import subprocess
 import time
 from collections.abc import Iterable, Iterator
 from pathlib import Path
 
-from navga3c.lifetime import die_with_parent
+from navga3c.lifetime import ChildProcess
 from navga3c.ros import RosError
 from navga3c.ros.master import MasterClient, master_uri, ros_environ
 
 MAX_PORT_TRIES = 50
-STOP_TIMEOUT = 5.0
-
-
-class RosProcess:
-    """A child process in its own session, killed with its parent, stopped by its process group."""
-
-    def __init__(self, name: str, argv: list[str], env: dict[str, str], log_path: Path) -> None:
-        self.name, self.log_path = name, log_path
-        parent = os.getpid()
-        with log_path.open("ab") as out:
-            self.popen = subprocess.Popen(
-                argv,
-                env={**os.environ, **env},
-                stdin=subprocess.DEVNULL,
-                stdout=out,
-                stderr=subprocess.STDOUT,
-                start_new_session=True,
-                preexec_fn=lambda: die_with_parent(parent),
-            )
-        self.pid = self.popen.pid
-
-    def alive(self) -> bool:
-        return self.popen.poll() is None
-
-    def exit_report(self) -> str:
-        """How the process ended and the end of its log."""
-        code = self.popen.poll()
-        how = "is still running" if code is None else f"exited with code {code}"
-        report = f"the {self.name} (pid {self.pid}) {how}"
-        tail = self.log_path.read_text(errors="replace").strip().splitlines()[-5:] if self.log_path.exists() else []
-        return report + (f"; its log {self.log_path} ends: {' | '.join(tail)}" if tail else "")
-
-    def stop(self) -> None:
-        """SIGTERM to its process group, SIGKILL after ``STOP_TIMEOUT``; only while the leader is unreaped."""
-        for sig in (signal.SIGTERM, signal.SIGKILL):
-            if self.popen.poll() is not None:
-                return
-            os.killpg(self.pid, sig)
-            try:
-                self.popen.wait(STOP_TIMEOUT)
-            except subprocess.TimeoutExpired:
-                continue
 
 
 def port_is_free(port: int) -> bool:
@@ -82,7 +36,7 @@ def free_ports(start: int) -> Iterator[int]:
             yield port
 
 
-def _answers_as(uri: str, master: RosProcess, timeout: float) -> bool:
+def _answers_as(uri: str, master: ChildProcess, timeout: float) -> bool:
     """Wait until the master at ``uri`` answers: True if it is ``master``, False if it died or is another's."""
     client = MasterClient(uri, timeout=0.5)
     deadline = time.monotonic() + timeout
@@ -94,7 +48,7 @@ def _answers_as(uri: str, master: RosProcess, timeout: float) -> bool:
     return False
 
 
-def start_master(ports: Iterable[int], root: Path, timeout: float = 10.0) -> tuple[int, RosProcess]:
+def start_master(ports: Iterable[int], root: Path, timeout: float = 10.0) -> tuple[int, ChildProcess]:
     """``rosmaster --core`` on the first of ``ports`` where it comes up as ours; its home is ``root/ros-PORT``.
 
     A port another process takes first is skipped: ``rosmaster`` then hangs rather than exits, so a master
@@ -109,7 +63,7 @@ def start_master(ports: Iterable[int], root: Path, timeout: float = 10.0) -> tup
         (home / "log").mkdir(parents=True, exist_ok=True)
         uri = master_uri(port)
         argv = [rosmaster, "--core", "-p", str(port)]
-        master = RosProcess("ROS master", argv, ros_environ(uri, home), home / "master.log")
+        master = ChildProcess("ROS master", argv, ros_environ(uri, home), home / "master.log")
         if _answers_as(uri, master, timeout):
             return port, master
         master.stop()

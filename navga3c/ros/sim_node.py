@@ -1,10 +1,10 @@
 """The embedded simulator as a ROS node with a Gazebo turtlebot's interface (paper §II-B, Fig. 2).
 
-Lock-step: each ``/cmd_vel`` Twist drives the robot for one control period of simulated time, then one
-set of sensor messages goes out (camera RGB and depth, scan, odometry, bumper, clock), all with the same
-stamp. ``/reset_pose`` (geometry_msgs/Pose2D) and the ``/reset_simulation`` service place the robot at rest
-(at that pose, or at the map's start) and publish one set too. The clock never runs backwards: a reset
-also takes one control period. While ``/pause_physics`` is in force the latest command is held and is
+Lock-step (:class:`~navga3c.ros.lockstep.LockstepSim`): each ``/cmd_vel`` Twist drives the robot for one
+control period of simulated time, then one set of sensor messages goes out (camera RGB and depth, scan,
+odometry, bumper, clock), all with the same stamp. ``/reset_pose`` (geometry_msgs/Pose2D) and the
+``/reset_simulation`` service place the robot at rest (at that pose, or at the map's start) and publish one
+set too. While ``/pause_physics`` is in force the latest command is held and is
 executed at ``/unpause_physics``. Nothing is published without a command: a client waits for the set
 newer than its command (:class:`navga3c.ros.env.RosNavEnv`).
 
@@ -31,21 +31,12 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Image, LaserScan, Range
 from std_srvs.srv import Empty, EmptyResponse
 
-from navga3c.ros.interface import (
-    DEPTH_FRAME,
-    RGB_FRAME,
-    Topics,
-    bumper_msg,
-    image_msg,
-    odom_msg,
-    scan_msg,
-    stamp_of,
-)
+from navga3c.ros.fields import DEPTH_FRAME, RGB_FRAME
+from navga3c.ros.interface import Topics, bumper_msg, image_msg, odom_msg, scan_msg, stamp_of
+from navga3c.ros.lockstep import Frame, LockstepSim
 from navga3c.ros.master import init_process_node
 from navga3c.ros.sync import lockstep_publisher
-from navga3c.sim.maps import load_map
 from navga3c.sim.scene import SimConfig
-from navga3c.sim.simulator import Simulator
 
 NODE_NAME = "navga3c_sim"
 READY_PARAM = f"/{NODE_NAME}/pid"  # set to the node's pid once all its topics and services are up
@@ -67,11 +58,7 @@ class SimNode:
     """One simulator behind one ROS master (see the module docstring)."""
 
     def __init__(self, spec: SimNodeSpec) -> None:
-        self.world = load_map(spec.map)
-        self.config = spec.sim
-        self.sim = Simulator(self.world, self.config)
-        self._period_ns = round(self.config.control_period * 1e9)
-        self._time_ns = 0
+        self.sim = LockstepSim(spec.map, spec.sim)
         self._requests: queue.Queue[tuple[str, Any, threading.Event | None]] = queue.Queue()
         self._paused = False
         self._held: tuple[float, float] | None = None
@@ -86,7 +73,7 @@ class SimNode:
             rospy.Subscriber(t.cmd_vel, Twist, self._on_cmd_vel, tcp_nodelay=True),
             rospy.Subscriber(t.reset_pose, Pose2D, self._on_reset_pose, tcp_nodelay=True),
         ]
-        start = self.world.start_pose
+        start = self.sim.world.start_pose
         self._services = [
             rospy.Service(t.reset, Empty, lambda _: self._serve("place", start)),
             rospy.Service(t.pause, Empty, lambda _: self._serve("pause", None)),
@@ -134,32 +121,26 @@ class SimNode:
             if self._paused:
                 self._held = arg
                 return
-            self._publish(self.sim.step(*arg))
+            self._publish(self.sim.drive(*arg))
         elif kind == "place":
-            self.sim.reset(arg)
-            self._publish(self.sim.in_collision())
+            self._publish(self.sim.place(arg))
         elif kind == "pause":
             self._paused = True
         elif kind == "unpause":
             self._paused, held, self._held = False, self._held, None
             if held is not None:
-                self._publish(self.sim.step(*held))
+                self._publish(self.sim.drive(*held))
 
-    def _publish(self, collided: bool) -> None:
-        self._time_ns += self._period_ns
-        stamp = stamp_of(self._time_ns)
-        rgb, depth = self.sim.render()
-        cfg = self.config
+    def _publish(self, frame: Frame) -> None:
+        stamp, cfg = stamp_of(frame.stamp_ns), self.sim.config
         if self._pub_clock.get_num_connections():
             self._pub_clock.publish(Clock(clock=stamp))
-        self._pub_rgb.publish(image_msg(rgb, stamp, RGB_FRAME))
-        self._pub_depth.publish(image_msg(depth, stamp, DEPTH_FRAME))
-        ranges = self.sim.lidar()
-        fov = float(self.sim.lidar_angles[-1] - self.sim.lidar_angles[0])
-        self._pub_scan.publish(scan_msg(ranges, fov, cfg.lidar_range, cfg.control_period, stamp))
+        self._pub_rgb.publish(image_msg(frame.rgb, stamp, RGB_FRAME))
+        self._pub_depth.publish(image_msg(frame.depth, stamp, DEPTH_FRAME))
+        self._pub_scan.publish(scan_msg(frame.ranges, frame.fov, cfg.lidar_range, cfg.control_period, stamp))
         if self._pub_bumper is not None:
-            self._pub_bumper.publish(bumper_msg(collided, stamp))
-        self._pub_odom.publish(odom_msg(self.sim.pose, self.sim.velocity, stamp))
+            self._pub_bumper.publish(bumper_msg(frame.collided, stamp))
+        self._pub_odom.publish(odom_msg(frame.pose, frame.velocity, stamp))
 
 
 def run_sim_node(spec: SimNodeSpec, home: Path | None = None, timeout: float = 5.0) -> None:

@@ -59,6 +59,13 @@ class Twist(IdlStruct, typename="geometry_msgs::msg::dds_::Twist_"):
 
 
 @dataclass
+class Pose2D(IdlStruct, typename="geometry_msgs::msg::dds_::Pose2D_"):
+    x: float64 = 0.0
+    y: float64 = 0.0
+    theta: float64 = 0.0
+
+
+@dataclass
 class Pose(IdlStruct, typename="geometry_msgs::msg::dds_::Pose_"):
     position: Point = field(default_factory=Point)
     orientation: Quaternion = field(default_factory=Quaternion)
@@ -123,6 +130,17 @@ class Image(IdlStruct, typename="sensor_msgs::msg::dds_::Image_"):
 
 
 @dataclass
+class Range(IdlStruct, typename="sensor_msgs::msg::dds_::Range_"):
+    header: Header = field(default_factory=Header)
+    radiation_type: uint8 = 0
+    field_of_view: float32 = 0.0
+    min_range: float32 = 0.0
+    max_range: float32 = 0.0
+    range: float32 = 0.0
+    variance: float32 = 0.0
+
+
+@dataclass
 class TFMessage(IdlStruct, typename="tf2_msgs::msg::dds_::TFMessage_"):
     transforms: sequence[TransformStamped] = field(default_factory=list)
 
@@ -139,6 +157,7 @@ MESSAGES: dict[str, type[IdlStruct]] = {  # ROS 2 type name → its DDS type
     "geometry_msgs/msg/Point": Point,
     "geometry_msgs/msg/Quaternion": Quaternion,
     "geometry_msgs/msg/Twist": Twist,
+    "geometry_msgs/msg/Pose2D": Pose2D,
     "geometry_msgs/msg/Pose": Pose,
     "geometry_msgs/msg/PoseWithCovariance": PoseWithCovariance,
     "geometry_msgs/msg/TwistWithCovariance": TwistWithCovariance,
@@ -147,6 +166,7 @@ MESSAGES: dict[str, type[IdlStruct]] = {  # ROS 2 type name → its DDS type
     "nav_msgs/msg/Odometry": Odometry,
     "sensor_msgs/msg/LaserScan": LaserScan,
     "sensor_msgs/msg/Image": Image,
+    "sensor_msgs/msg/Range": Range,
     "tf2_msgs/msg/TFMessage": TFMessage,
     "rosgraph_msgs/msg/Clock": Clock,
 }

@@ -1,0 +1,136 @@
+"""ROS 2 over real Cyclone DDS on the loopback: the simulator as a participant per ROS_DOMAIN_ID, driven by a
+participant that is not the project's, the Gymnasium env over its topics equal to the embedded env step for
+step, a killed simulator replaced, clear errors; no process left behind."""
+
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from parity import assert_same_episodes, rollout
+from procs import alive, wait_for
+from ros_support import no_ros_process_survives, started, wait_gone  # noqa: F401
+
+from navga3c.envs.mujoco_env import MujocoNavEnv
+from navga3c.lifetime import ChildProcess
+from navga3c.ros import RosError
+from navga3c.ros2 import DdsError
+from navga3c.ros2.dds import domain_in_use
+from navga3c.ros2.env import Ros2NavEnv
+from navga3c.ros2.fleet import ManagedRos2Env
+from navga3c.ros2.launcher import Ros2Sim
+
+SIZE = 32
+PEER = Path(__file__).with_name("ros2_peer.py")
+# The foreign participant's own configuration: loopback, no multicast, unicast discovery on 127.0.0.1.
+PEER_CONFIG = """<CycloneDDS><Domain Id="any"><General><Interfaces><NetworkInterface address="127.0.0.1"
+multicast="false"/></Interfaces><AllowMulticast>false</AllowMulticast></General><Discovery><ParticipantIndex>auto
+</ParticipantIndex><Peers><Peer Address="127.0.0.1"/></Peers></Discovery></Domain></CycloneDDS>"""
+
+
+def sim_command(domain: int, log: Path) -> ChildProcess:
+    argv = [sys.executable, "-m", "navga3c", "ros2-sim", "--domain", str(domain), "--image-size", str(SIZE)]
+    return ChildProcess(f"ros2-sim on domain {domain}", argv, {}, log)
+
+
+def test_a_foreign_participant_drives_the_simulator_and_another_domain_is_not_seen(tmp_path: Path):
+    sims = [sim_command(domain, tmp_path / f"sim{domain}.log") for domain in (7, 8)]
+    started([s.pid for s in sims])
+    try:
+        assert wait_for(lambda: domain_in_use(7) and domain_in_use(8), 30), [s.exit_report() for s in sims]
+        config = tmp_path / "peer.xml"
+        config.write_text(PEER_CONFIG)
+        env = {**os.environ, "CYCLONEDDS_URI": f"file://{config}"}
+        out = subprocess.run([sys.executable, str(PEER), "7", "20"], env=env, capture_output=True, text=True,
+                             timeout=60, check=True).stdout  # fmt: skip
+        seen = json.loads(out.strip().splitlines()[-1])
+    finally:
+        for s in sims:
+            s.stop()
+    assert seen["odom_publishers"] == 1, "one simulator on domain 7: the one on domain 8 is not seen"
+    assert seen["cmd_subscribers"] == 1
+    poses = np.array(seen["poses"])
+    assert len(poses) == 20, "one odometry message answers each command (lock-step)"
+    assert np.all(np.diff(poses[:, 2] * 1e9 + poses[:, 3]) > 0), "stamps advance"
+    assert np.hypot(*(poses[-1, :2] - poses[0, :2])) > 0.1, "the odometry moved"
+    assert seen["scans"] and min(seen["scans"]) == max(seen["scans"]) > 0, "every scan has all its rays"
+
+
+def test_ros2_env_equals_embedded_env_step_for_step():
+    steps = 150
+    env = ManagedRos2Env("corridor", domain=21, image_size=SIZE, random_start=True, max_steps=40)
+    pids = started(env.ros2.pids())
+    try:
+        over_dds = rollout(env, 3, steps)
+    finally:
+        env.close()
+    embedded_env = MujocoNavEnv("corridor", image_size=SIZE, random_start=True, max_steps=40)
+    embedded = rollout(embedded_env, 3, steps)
+    embedded_env.close()
+    ends = [f["ended"] for f in embedded[1:]]
+    assert any(t for t, _ in ends) and any(t for _, t in ends), "the rollout covers collisions and truncations"
+    assert_same_episodes(over_dds, embedded)
+    assert not wait_gone(pids), "the simulator stopped with the env"
+
+
+def test_a_killed_simulator_is_reported_and_replaced():
+    env = ManagedRos2Env("corridor", domain=22, image_size=SIZE)
+    start_pose = {"pose": (1.0, 2.0, math.pi / 2)}
+    try:
+        first = started(env.ros2.pids())
+        env.reset(options=start_pose)
+        for _ in range(5):
+            assert not env.step(10)[3]
+        os.kill(first[0], signal.SIGKILL)
+        assert wait_for(lambda: not alive(set(first)), 5)
+        clock = time.monotonic()
+        _, reward, terminated, truncated, info = env.step(10)
+        noticed = time.monotonic() - clock
+        with pytest.raises(RuntimeError, match="call reset"):
+            env.step(10)
+        env.reset(options=start_pose)
+        second = started(env.ros2.pids())
+        after = [env.step(10) for _ in range(5)]
+    finally:
+        env.close()
+    assert (terminated, truncated, reward) == (False, True, 0.0), "the broken episode ends as truncated"
+    assert "ROS 2 simulator (pid" in info["ros_error"] and "exited with code -9" in info["ros_error"]
+    assert noticed < 0.5, "noticed at the next step, not at a timeout"
+    assert env.restarts == 1 and set(first).isdisjoint(second)
+    embedded = MujocoNavEnv("corridor", image_size=SIZE)
+    embedded.reset(options=start_pose)
+    for _, reward, terminated, truncated, step_info in after:
+        _, expected, *ends, expected_info = embedded.step(10)
+        assert (reward, terminated, truncated) == (pytest.approx(expected, abs=1e-6), *ends)
+        np.testing.assert_allclose(step_info["pose"], expected_info["pose"], atol=1e-12)
+    embedded.close()
+
+
+def test_no_simulator_a_busy_domain_and_a_bad_domain_are_clear_errors():
+    start = time.monotonic()
+    with pytest.raises(DdsError, match=r"after 1 s on ROS_DOMAIN_ID 23: no publisher of rt/camera/image_raw"):
+        Ros2NavEnv(domain=23, timeout=1.0)
+    assert time.monotonic() - start < 3.0
+    with Ros2Sim(24, sim=None) as sim:
+        started(sim.pids())
+        with pytest.raises(DdsError, match="ROS_DOMAIN_ID 24 is already in use"):
+            Ros2Sim(24)
+    with pytest.raises(DdsError, match="between 0 and 232, got 300"):
+        Ros2Sim(300)
+
+
+def test_camera_of_another_size_is_a_clear_error():
+    with Ros2Sim(25) as sim:  # renders 84×84
+        started(sim.pids())
+        env = Ros2NavEnv("corridor", domain=25, image_size=SIZE)
+        try:
+            with pytest.raises(RosError, match=r"/camera/image_raw: a 84×84 image; the environment expects 32×32"):
+                env.reset()
+        finally:
+            env.close()
