@@ -2,6 +2,7 @@
 participant that is not the project's, the Gymnasium env over its topics equal to the embedded env step for
 step, a killed simulator replaced, clear errors; no process left behind."""
 
+import contextlib
 import json
 import math
 import os
@@ -14,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from parity import assert_same_episodes, rollout
-from procs import alive, wait_for
+from procs import alive, descendants, wait_for
 from ros_support import no_ros_process_survives, started, wait_gone  # noqa: F401
 
 from navga3c.envs.mujoco_env import MujocoNavEnv
@@ -134,3 +135,48 @@ def test_camera_of_another_size_is_a_clear_error():
                 env.reset()
         finally:
             env.close()
+
+
+def ros2_simulators(pid: int) -> dict[int, int]:
+    """The ROS 2 simulator processes below ``pid``: domain → pid."""
+    found = {}
+    for child in alive(descendants(pid)):
+        with contextlib.suppress(OSError, ValueError):
+            argv = Path(f"/proc/{child}/cmdline").read_bytes().split(b"\0")
+            if b"navga3c.ros2.sim_node" in argv:
+                found[json.loads(argv[argv.index(b"navga3c.ros2.sim_node") + 1])["domain"]] = child
+    return found
+
+
+def robots_with_episodes(run: Path) -> set[str]:
+    path = run / "episodes.csv"
+    return {line.split(",")[3] for line in path.read_text().splitlines()[1:]} if path.is_file() else set()
+
+
+def test_training_over_ros2_replaces_a_killed_simulator_and_ctrl_c_leaves_nothing(tmp_path: Path):
+    run = tmp_path / "run"
+    argv = [sys.executable, "-m", "navga3c", "train", "--backend", "ros2", "--model", "d2", "--agents", "2",
+            "--robots", "1", "--image-size", str(SIZE), "--frames", "10000000", "--run-dir", str(run)]  # fmt: skip
+    log = (tmp_path / "train.log").open("wb")
+    train = subprocess.Popen(argv, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+    try:
+        assert wait_for(lambda: robots_with_episodes(run) == {"0", "1"}, 120), "both robots train over DDS"
+        first = ros2_simulators(train.pid)
+        assert sorted(first) == [100, 101], "one simulator per agent, each on its own domain"
+        every = set(started(list(first.values()))) | descendants(train.pid)
+        os.kill(first[100], signal.SIGKILL)
+        assert wait_for(lambda: ros2_simulators(train.pid).get(100, first[100]) != first[100], 60), "replaced"
+        every |= descendants(train.pid)
+        episodes = len((run / "episodes.csv").read_text().splitlines())
+        assert wait_for(lambda: len((run / "episodes.csv").read_text().splitlines()) > episodes + 2, 90), "and on"
+        every |= descendants(train.pid)
+        os.killpg(train.pid, signal.SIGINT)  # Ctrl-C in a terminal: SIGINT to the foreground process group
+        assert train.wait(60) is not None
+    finally:
+        if train.poll() is None:
+            os.killpg(train.pid, signal.SIGKILL)
+            train.wait()
+        log.close()
+    text = (tmp_path / "train.log").read_text()
+    assert "restarting the simulator on ROS_DOMAIN_ID 100" in text and "Traceback" not in text
+    assert not wait_gone(every), f"left behind after Ctrl-C: {sorted(alive(every))}"
