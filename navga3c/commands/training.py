@@ -136,7 +136,16 @@ def eval_(
     seed: Annotated[int, typer.Option(help="seed of starts and sampling")] = 12345,
     video: Annotated[Path | None, typer.Option(help="video of the first episode (.mp4 or .gif)")] = None,
     device: Annotated[str, typer.Option(help="torch device")] = "cpu",
-    backend: Annotated[str, typer.Option(help="simulator backend: embedded, ros, or one registered")] = "embedded",
+    backend: Annotated[
+        str, typer.Option(help="simulator backend: embedded, ros, ros2, or one registered")
+    ] = "embedded",
+    bag: Annotated[
+        Path | None,
+        typer.Option(
+            help="write each episode as a rosbag2 (MCAP) bag in this folder: camera, depth, scan, odom, tf, "
+            "cmd_vel, the heads' predictions (docs/ros2.md)"
+        ),
+    ] = None,  # fmt: skip
 ) -> None:
     """Drive episodes with a run's latest checkpoint (or a scripted --baseline); print and write eval.json
     (reward, path, displacement, coverage, collisions per km, success rate, depth and position accuracy)
@@ -149,6 +158,13 @@ def eval_(
 
     if (run_dir is None) == (baseline is None):
         raise fail("give a run folder or --baseline NAME (not both)", 2)
+    recorder = None
+    if bag is not None:
+        from navga3c.ros2.bag import EpisodeBags
+
+        if bag.exists() and any(bag.iterdir()):
+            raise fail(f"--bag {bag}: the folder is not empty", 2)
+        recorder = EpisodeBags(bag)
     try:
         if baseline is not None:
             if out is None:
@@ -157,6 +173,7 @@ def eval_(
             start = random_start if random_start is not None else task == "pointnav"
             metrics = evaluate_baseline(
                 baseline, out, map or "corridor", episodes, start, seed, limit, backend=backend, task=task,
+                recorder=recorder,
             )  # fmt: skip
             written = out / EVAL_FILE
         else:
@@ -169,7 +186,7 @@ def eval_(
             try:
                 metrics = evaluate(
                     run_dir, episodes, greedy, random_policy, random_start, seed, pictures, device,
-                    map=map, max_steps=max_steps, backend=backend,
+                    map=map, max_steps=max_steps, backend=backend, recorder=recorder,
                 )  # fmt: skip
             finally:
                 if pictures is not None:
@@ -177,9 +194,14 @@ def eval_(
             written = run_dir / (RANDOM_POLICY_EVAL_FILE if random_policy else EVAL_FILE)
     except (CheckpointError, FileNotFoundError, ValueError) as err:
         raise fail(str(err)) from None
+    finally:
+        if recorder is not None:
+            recorder.close()
     for key, value in metrics.items():
         if key != "per_episode":
             typer.echo(f"{key}: {value:.4f}" if isinstance(value, float) else f"{key}: {value}")
     typer.echo(f"wrote {written} and {written.with_name(written.stem + '-trajectories.csv')}")
     if video is not None:
         typer.echo(f"video: {video}")
+    if recorder is not None:
+        typer.echo(f"rosbag2 bags: {len(recorder.written)} in {bag}")

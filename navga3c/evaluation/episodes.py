@@ -3,12 +3,13 @@
 into the metrics of ``eval.json``.
 
 Episode ``i`` starts from ``reset(seed=seed + i)`` and samples its actions from its own generator, so its
-result does not depend on how many episodes are driven at once.
+result does not depend on how many episodes are driven at once. An :class:`EpisodeRecorder` may watch every
+step of every episode (the rosbag2 recorder of ``navga3c eval --bag`` is one).
 """
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -26,13 +27,42 @@ GENERATED_SETS = {PROCEDURAL: ("test", TEST_SEEDS), VALIDATION: ("validation", V
 # Either with ":FAMILY" (procedural:halls, validation:slots): the maps of that family (corridors without).
 
 
+class EpisodeRecorder(Protocol):
+    """Watches every episode of an evaluation, step by step (episodes of several robots interleave)."""
+
+    def begin(self, episode: int, env: Any, obs: dict[str, np.ndarray], info: dict[str, Any]) -> None:
+        """Episode ``episode`` starts on ``env`` with this observation."""
+
+    def step(
+        self,
+        episode: int,
+        env: Any,
+        action: int,
+        obs: dict[str, np.ndarray],
+        info: dict[str, Any],
+        predictions: dict[str, np.ndarray],
+    ) -> None:
+        """``action`` was taken; what followed, and what the policy's heads predicted before it."""
+
+    def end(self, episode: int) -> None:
+        """Episode ``episode`` is over."""
+
+
 def _pose(info: dict[str, Any]) -> tuple[float, float, float]:
     x, y, yaw = (float(v) for v in info["pose"])
     return x, y, yaw
 
 
-def run_episodes(fleet: Fleet, policy: FleetPolicy, episodes: int, seed: int) -> list[dict[str, Any]]:
-    """Drive ``episodes`` on the fleet; return each episode in order: its reward, navigation metrics and poses."""
+def run_episodes(
+    fleet: Fleet,
+    policy: FleetPolicy,
+    episodes: int,
+    seed: int,
+    recorder: EpisodeRecorder | None = None,
+    first: int = 0,
+) -> list[dict[str, Any]]:
+    """Drive ``episodes`` on the fleet; return each episode in order: its reward, navigation metrics and poses.
+    ``recorder`` sees them numbered from ``first`` (the evaluation's numbers, over all its maps)."""
     envs = fleet.envs
     upcoming = iter(range(episodes))
     running: list[Episode | None] = [None] * len(envs)
@@ -48,6 +78,8 @@ def run_episodes(fleet: Fleet, policy: FleetPolicy, episodes: int, seed: int) ->
             running[robot] = None
         else:
             running[robot] = Episode(index, np.random.default_rng([seed + index, 1]), poses=[_pose(infos[robot])])
+            if recorder is not None:
+                recorder.begin(first + index, envs[robot], observations[robot], infos[robot])
 
     for robot in range(len(envs)):
         start_next(robot)
@@ -60,6 +92,9 @@ def run_episodes(fleet: Fleet, policy: FleetPolicy, episodes: int, seed: int) ->
             if episode is not None:
                 episode.reward += reward
                 episode.poses.append(_pose(info))
+                if recorder is not None:
+                    heads = policy.predictions(robot)
+                    recorder.step(first + episode.index, envs[robot], actions[robot], obs, info, heads)
                 if terminated or truncated:
                     finished[episode.index] = {
                         "reward": episode.reward,
@@ -69,6 +104,8 @@ def run_episodes(fleet: Fleet, policy: FleetPolicy, episodes: int, seed: int) ->
                         "poses": episode.poses,
                         **_goal_result(info, terminated),
                     }
+                    if recorder is not None:
+                        recorder.end(first + episode.index)
             if terminated or truncated:
                 start_next(robot)
     return [finished[i] for i in range(episodes)]
@@ -109,11 +146,12 @@ def measure(
     header: dict[str, Any],
     map: str | Map,
     backend: str = "embedded",
+    recorder: EpisodeRecorder | None = None,
     **env_options: Any,
 ) -> tuple[dict[str, Any], list[dict[str, Any]]]:
     """Drive ``episodes`` with ``policy`` on ``backend`` fleets of up to ``robots`` robots with ``env_options``
-    over the maps of :func:`map_blocks`; the metrics (``header`` first, the episodes last) and each episode's
-    result with its poses."""
+    over the maps of :func:`map_blocks` (``recorder`` watching); the metrics (``header`` first, the episodes
+    last) and each episode's result with its poses."""
     if episodes < 1 or robots < 1:
         raise ValueError(f"episodes and robots must be at least 1, got {episodes} and {robots}")
     results: list[dict[str, Any]] = []
@@ -121,7 +159,7 @@ def measure(
         fleet = make_fleet(backend, min(robots, count), 0, world, render_mode="rgb_array", **env_options)
         policy.begin(len(fleet.envs))
         try:
-            block = run_episodes(fleet, policy, count, seed + len(results))
+            block = run_episodes(fleet, policy, count, seed + len(results), recorder, len(results))
             where = fleet.envs[0].unwrapped.world  # type: ignore[attr-defined]
         finally:  # a failing evaluation does not keep its GL contexts (or its simulators)
             fleet.close()

@@ -17,7 +17,7 @@ from navga3c.envs.baselines import GOAL_BASELINES, baseline
 from navga3c.envs.pointnav import PointNavConfig
 from navga3c.envs.signals import RewardConfig
 from navga3c.envs.tasks import task_shape
-from navga3c.evaluation.episodes import measure
+from navga3c.evaluation.episodes import EpisodeRecorder, measure
 from navga3c.evaluation.policies import FleetPolicy, NetworkPolicy, ScriptedPolicy, StepObserver
 from navga3c.evaluation.trajectories import trajectories_path, write_trajectories
 from navga3c.ga3c.run_folder import EVAL_FILE, RANDOM_POLICY_EVAL_FILE
@@ -52,6 +52,7 @@ def evaluate(
     max_steps: int | None = None,
     reward: RewardConfig | None = None,
     backend: str = "embedded",
+    recorder: EpisodeRecorder | None = None,
 ) -> dict[str, Any]:
     """Drive ``episodes`` with a run's network and return its metrics (written, with the trajectories CSV
     beside them, when ``write``).
@@ -75,6 +76,7 @@ def evaluate(
     :param max_steps: episode step limit; default the run's
     :param reward: the reward to score by; default the run's
     :param backend: the simulator backend (``navga3c.envs.fleets.backends()``)
+    :param recorder: watches every step of every episode (e.g. :class:`navga3c.ros2.bag.EpisodeBags`)
     """
     net, config = load_trained(run_dir, device=device)
     torch.set_num_threads(config.torch_threads)  # more threads than free cores make small batches crawl
@@ -91,6 +93,7 @@ def evaluate(
         {"policy": name, "model": config.model},
         map=map or config.map,
         backend=backend,
+        recorder=recorder,
         sim=config.sim.model_copy(update={"randomize": RandomizationConfig()}),  # evaluated as the world is
         max_steps=max_steps or config.max_steps,
         random_start=config.random_start if random_start is None else random_start,
@@ -120,6 +123,7 @@ def evaluate_baseline(
     backend: str = "embedded",
     task: str = "wander",
     pointnav: PointNavConfig | None = None,
+    recorder: EpisodeRecorder | None = None,
 ) -> dict[str, Any]:
     """Drive ``episodes`` with a scripted baseline (no run folder needed); the metrics in the form of
     :func:`evaluate`'s.
@@ -144,6 +148,7 @@ def evaluate_baseline(
         {"policy": name, "model": None},
         map=map,
         backend=backend,
+        recorder=recorder,
         image_size=BASELINE_IMAGE_SIZE,
         max_steps=max_steps,
         random_start=random_start,

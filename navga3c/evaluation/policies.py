@@ -13,6 +13,7 @@ import numpy as np
 import torch
 
 from navga3c.envs.baselines import Baseline
+from navga3c.envs.signals import DEPTH_ROWS
 from navga3c.ga3c.link import OBSERVATION_KEYS
 from navga3c.model.aux_tasks import AuxTask
 from navga3c.model.network import LSTMState, NavGA3CNet
@@ -47,6 +48,10 @@ class FleetPolicy(Protocol):
     ) -> list[int]:
         """An action for each robot (any action for robots whose ``running`` entry is None)."""
 
+    def predictions(self, robot: int) -> dict[str, np.ndarray]:
+        """What the policy's heads predicted for ``robot`` at the last :meth:`actions`, as uint8 pictures
+        (auxiliary task name → picture); none for a scripted policy."""
+
 
 class ScriptedPolicy:
     """A scripted baseline (:mod:`navga3c.envs.baselines`) for every robot."""
@@ -70,6 +75,9 @@ class ScriptedPolicy:
         return [
             0 if e is None else self.baseline(o, i, e.rng) for o, i, e in zip(observations, infos, running, strict=True)
         ]
+
+    def predictions(self, robot: int) -> dict[str, np.ndarray]:
+        return {}
 
 
 @dataclass(frozen=True)
@@ -120,6 +128,8 @@ class NetworkPolicy:
         self.grid_distances: dict[str, list[float]] = {str(task.distance_metric): [] for task in self.positions}
         depths = sorted((t for t in net.aux_tasks if t.view == "depth"), key=lambda t: t.source != "lstm")
         self.shown_depth: AuxTask | None = depths[0] if depths else None
+        self._guesses: dict[str, np.ndarray] = {}
+        self._probabilities: dict[str, np.ndarray] = {}
 
     def begin(self, robots: int) -> None:
         self.state = self.net.initial_state(robots, self.device)
@@ -139,10 +149,11 @@ class NetworkPolicy:
             out, self.state = self.net(*batch_tensors(observations, self.device), self.state)
         probs = torch.softmax(out.logits[0], -1).double().cpu().numpy()
         guesses = {name: logits[0].argmax(-1).cpu().numpy() for name, logits in out.aux.items()}  # (B, cells)
-        shown_position = self.positions[0] if self.positions else None
-        position_probs = (
-            None if shown_position is None else torch.softmax(out.aux[shown_position.name][0, :, 0], -1).cpu().numpy()
-        )
+        self._guesses = guesses
+        self._probabilities = {
+            task.name: torch.softmax(out.aux[task.name][0, :, 0], -1).cpu().numpy() for task in self.positions
+        }
+        position_probs = self._probabilities[self.positions[0].name] if self.positions else None
         actions = []
         for robot, episode in enumerate(running):
             if episode is None:
@@ -184,6 +195,23 @@ class NetworkPolicy:
         view = StepView(step, obs["rgb"], env.unwrapped.render(cell), true_depth, predicted_depth, probabilities,
                         float(info["path_m"]))  # fmt: skip
         self.on_step(view)
+
+    def predictions(self, robot: int) -> dict[str, np.ndarray]:
+        """Depth heads: the guessed class of each cell (rows × columns of the label, darker is nearer); position
+        heads: the probability of each grid cell (side × side, brightest the likeliest); any other head: its
+        guessed classes in a row."""
+        pictures = {}
+        for task in self.net.aux_tasks:
+            if task.name in self._probabilities:
+                side = math.isqrt(task.classes)
+                probabilities = self._probabilities[task.name][robot].reshape(side, side)
+                pictures[task.name] = (255 * probabilities / max(float(probabilities.max()), 1e-12)).astype(np.uint8)
+            else:
+                guess = self._guesses[task.name][robot]
+                rows = DEPTH_ROWS if task.view == "depth" else 1
+                scaled = 255 * guess.reshape(rows, -1) / max(task.classes - 1, 1)
+                pictures[task.name] = scaled.astype(np.uint8)
+        return pictures
 
     def metrics(self) -> dict[str, float]:
         """The mean of each head's measure over every step driven."""

@@ -42,9 +42,11 @@ class SensorTopics(Protocol):
 
 def image_fields(array: np.ndarray) -> dict[str, Any]:
     """``height``, ``width``, ``encoding``, ``is_bigendian``, ``step``, ``data`` of an ``rgb8`` image from uint8
-    H×W×3 or a ``32FC1`` image from float32 H×W."""
+    H×W×3, a ``mono8`` image from uint8 H×W or a ``32FC1`` image from float32 H×W."""
     if array.dtype == np.uint8 and array.ndim == 3 and array.shape[2] == 3:
         encoding, channels = "rgb8", 3
+    elif array.dtype == np.uint8 and array.ndim == 2:
+        encoding, channels = "mono8", 1
     elif array.dtype == np.float32 and array.ndim == 2:
         encoding, channels = "32FC1", 1
     else:
@@ -55,10 +57,13 @@ def image_fields(array: np.ndarray) -> dict[str, Any]:
 
 
 def image_array(msg: Any, topic: str) -> np.ndarray:
-    """uint8 H×W×3 from ``rgb8``, float32 H×W from ``32FC1`` (rows padded to ``step`` allowed)."""
-    formats: dict[str, tuple[np.dtype, int]] = {"rgb8": (np.dtype(np.uint8), 3), "32FC1": (np.dtype(np.float32), 1)}
+    """uint8 H×W×3 from ``rgb8``, uint8 H×W from ``mono8``, float32 H×W from ``32FC1`` (rows padded to ``step``
+    allowed)."""
+    formats: dict[str, tuple[np.dtype, int]] = {
+        "rgb8": (np.dtype(np.uint8), 3), "mono8": (np.dtype(np.uint8), 1), "32FC1": (np.dtype(np.float32), 1)
+    }  # fmt: skip
     if msg.encoding not in formats:
-        raise RosError(f"{topic}: image encoding {msg.encoding!r} is not supported (expected rgb8 or 32FC1)")
+        raise RosError(f"{topic}: image encoding {msg.encoding!r} is not supported (expected {', '.join(formats)})")
     dtype, channels = formats[msg.encoding]
     dtype = dtype.newbyteorder(">" if msg.is_bigendian else "<")
     row = msg.width * channels * dtype.itemsize
