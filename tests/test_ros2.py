@@ -6,6 +6,7 @@ import contextlib
 import json
 import math
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -17,15 +18,23 @@ import pytest
 from parity import assert_same_episodes, rollout
 from procs import alive, descendants, wait_for
 from ros_support import no_ros_process_survives, started, wait_gone  # noqa: F401
+from typer.testing import CliRunner
 
+from navga3c.cli import app
 from navga3c.envs.mujoco_env import MujocoNavEnv
+from navga3c.ga3c.checkpoint import FINAL_WEIGHTS, save_atomically
+from navga3c.ga3c.config import TrainConfig
 from navga3c.lifetime import ChildProcess
+from navga3c.model.network import NavGA3CNet
 from navga3c.ros import RosError
+from navga3c.ros.driving import TrainedPolicy
 from navga3c.ros2 import DdsError
 from navga3c.ros2.dds import domain_in_use
+from navga3c.ros2.drive import Ros2Driver
 from navga3c.ros2.env import Ros2NavEnv
 from navga3c.ros2.fleet import ManagedRos2Env
 from navga3c.ros2.launcher import Ros2Sim
+from navga3c.sim.scene import SimConfig
 
 SIZE = 32
 PEER = Path(__file__).with_name("ros2_peer.py")
@@ -180,3 +189,34 @@ def test_training_over_ros2_replaces_a_killed_simulator_and_ctrl_c_leaves_nothin
     text = (tmp_path / "train.log").read_text()
     assert "restarting the simulator on ROS_DOMAIN_ID 100" in text and "Traceback" not in text
     assert not wait_gone(every), f"left behind after Ctrl-C: {sorted(alive(every))}"
+
+
+def test_drive_node_drives_a_policy_over_ros2_until_a_wall():
+    turns = 15  # a quarter turn left: facing the corridor's west wall from the start, then straight into it
+    with Ros2Sim(26, sim=SimConfig(image_width=SIZE, image_height=SIZE)) as sim:
+        started(sim.pids())
+        driver = Ros2Driver(26, sim=sim.sim)
+        try:
+            policy = TrainedPolicy(lambda obs, n: (20 if n < turns else 10, n + 1), 0, sim=sim.sim)
+            run = driver.drive(policy, steps=200)
+        finally:
+            driver.close()
+    assert run.collided and turns < run.steps < 60 and run.state == run.steps
+    assert run.actions[:turns] == [20] * turns and set(run.actions[turns:]) == {10}
+    assert run.rewards[-1] == -2.0 and min(run.rewards[:-1]) > -0.1, "the lidar-based reward, the wall's penalty last"
+    assert run.distance == pytest.approx(0.02 * run.steps, rel=0.1)
+
+
+def test_ros2_drive_runs_a_checkpoint_and_names_a_missing_one(tmp_path: Path):
+    run = tmp_path / "run"
+    run.mkdir()
+    config = TrainConfig(model="d2p", image_size=SIZE)
+    config.save(run / "config.yaml")
+    save_atomically({"model": NavGA3CNet(SIZE, SIZE, aux=config.aux).state_dict()}, run / FINAL_WEIGHTS)
+    with Ros2Sim(27, sim=config.sim) as sim:
+        started(sim.pids())
+        result = CliRunner().invoke(app, ["ros2-drive", str(run), "--domain", "27", "--steps", "20"])
+    assert result.exit_code == 0, result.output
+    assert re.match(r"drove (20 steps|\d+ steps, .*stopped at a wall)", result.output), result.output
+    missing = CliRunner().invoke(app, ["ros2-drive", str(tmp_path / "nowhere"), "--domain", "27"])
+    assert missing.exit_code == 1 and "no such run folder" in missing.output

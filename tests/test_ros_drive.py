@@ -10,7 +10,8 @@ from typer.testing import CliRunner
 require_ros()
 
 from navga3c.cli import app  # noqa: E402
-from navga3c.ros.drive import RosDriver, TrainedPolicy  # noqa: E402
+from navga3c.ros.drive import RosDriver  # noqa: E402
+from navga3c.ros.driving import TrainedPolicy  # noqa: E402
 from navga3c.ros.launcher import RosSim  # noqa: E402
 from navga3c.sim.scene import SimConfig  # noqa: E402
 
@@ -74,7 +75,7 @@ def test_drive_node_runs_a_policy_on_live_topics_until_a_wall():
 
 
 def drive_trained(run_dir: Path) -> dict:
-    from navga3c.ros.drive import load_policy
+    from navga3c.ros.driving import load_policy
 
     trained = load_policy(run_dir)
     with RosSim("corridor", sim=trained.sim, base_port=11531) as sim:

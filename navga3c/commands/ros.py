@@ -1,17 +1,21 @@
 """``navga3c ros-sim`` and ``navga3c ros-drive``: the simulator as a ROS node, and a trained policy driving a
-robot from live ROS topics; ``navga3c ros2-sim``: the simulator as a ROS 2 participant. Nothing here imports
+robot from live ROS topics; ``navga3c ros2-sim`` and ``navga3c ros2-drive``: the same over ROS 2. Nothing here imports
 rospy or DDS at import time, so ``navga3c --help`` works without either.
 """
 
 from __future__ import annotations
 
 import tempfile
+from collections.abc import Callable
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 
 from navga3c.commands.common import MapOption, fail
+
+if TYPE_CHECKING:
+    from navga3c.ros.driving import Driver, TrainedPolicy
 
 MasterOption = Annotated[str, typer.Option(help="ROS master URI")]
 
@@ -51,28 +55,62 @@ def ros_sim(
             master.stop()
 
 
-def ros_drive(
-    run_dir: Annotated[Path, typer.Argument(help="run folder written by navga3c train")],
-    master: MasterOption = "http://localhost:11311",
-    steps: Annotated[int, typer.Option(help="control periods to drive at most")] = 1000,
-    period: Annotated[float, typer.Option(help="seconds per command on a robot; 0: lock-step with the sim")] = 0.0,
-    device: Annotated[str, typer.Option(help="torch device")] = "cpu",
-) -> None:
-    """Drive with a trained policy on live topics (camera, odometry, scan in; /cmd_vel out) until a wall is hit."""
+def _drive(connect: Callable[[TrainedPolicy], Driver], run_dir: Path, steps: int, period: float, device: str) -> None:
+    """Load the run's policy, drive with it, print what it did; every failure one clear error."""
     from navga3c.ga3c.checkpoint import CheckpointError
     from navga3c.ros import RosError
-    from navga3c.ros.drive import RosDriver, load_policy
+    from navga3c.ros.driving import load_policy
 
     try:
         trained = load_policy(run_dir, device)
-        driver = RosDriver(master, sim=trained.sim, reward=trained.reward)
-        result = driver.drive(trained, steps, period)
+        result = connect(trained).drive(trained, steps, period)
     except (RosError, CheckpointError, FileNotFoundError, ValueError) as err:
         raise fail(str(err)) from None
     typer.echo(
         f"drove {result.steps} steps, {result.distance:.2f} m, reward {sum(result.rewards):.2f}"
         + (", stopped at a wall" if result.collided else "")
     )
+
+
+RunDirArgument = Annotated[Path, typer.Argument(help="run folder written by navga3c train")]
+StepsOption = Annotated[int, typer.Option(help="control periods to drive at most")]
+PeriodOption = Annotated[float, typer.Option(help="seconds per command on a robot; 0: lock-step with the sim")]
+DeviceOption = Annotated[str, typer.Option(help="torch device")]
+
+
+def ros_drive(
+    run_dir: RunDirArgument,
+    master: MasterOption = "http://localhost:11311",
+    steps: StepsOption = 1000,
+    period: PeriodOption = 0.0,
+    device: DeviceOption = "cpu",
+) -> None:
+    """Drive with a trained policy on live topics (camera, odometry, scan in; /cmd_vel out) until a wall is hit."""
+
+    def driver(trained: TrainedPolicy) -> Driver:
+        from navga3c.ros.drive import RosDriver
+
+        return RosDriver(master, sim=trained.sim, reward=trained.reward)
+
+    _drive(driver, run_dir, steps, period, device)
+
+
+def ros2_drive(
+    run_dir: RunDirArgument,
+    domain: Annotated[int, typer.Option(help="ROS_DOMAIN_ID of the robot or simulator")] = 0,
+    steps: StepsOption = 1000,
+    period: PeriodOption = 0.0,
+    device: DeviceOption = "cpu",
+) -> None:
+    """Drive with a trained policy on live ROS 2 topics (camera, odometry, scan in; /cmd_vel out) until a wall is
+    hit; DDS on this machine only unless CYCLONEDDS_URI says otherwise (docs/ros2.md)."""
+
+    def driver(trained: TrainedPolicy) -> Driver:
+        from navga3c.ros2.drive import Ros2Driver
+
+        return Ros2Driver(domain, sim=trained.sim, reward=trained.reward)
+
+    _drive(driver, run_dir, steps, period, device)
 
 
 def ros2_sim(

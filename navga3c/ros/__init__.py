@@ -6,7 +6,8 @@
 - :mod:`navga3c.ros.processes`: ``rosmaster`` and node processes that never outlive their starter;
 - :mod:`navga3c.ros.launcher`: one ``rosmaster`` and one simulator node per environment, supervised;
 - :mod:`navga3c.ros.fleet`: the ``ros`` backend, an environment per robot that survives its simulator;
-- :mod:`navga3c.ros.drive`: a policy driving a robot (or the simulator node) from live topics.
+- :mod:`navga3c.ros.driving`: a policy driving a robot from live topics, over any middleware;
+- :mod:`navga3c.ros.drive`: its ROS 1 drive node (a robot or the simulator node).
 
 ROS 1 comes from Debian's packages (``scripts/setup.sh``), not from PyPI; :func:`require_ros` says so
 clearly where they are missing. See ``docs/ros.md``.

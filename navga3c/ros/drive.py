@@ -1,92 +1,24 @@
-"""The drive node: a trained policy driving a robot from live topics (the paper's reason for ROS, §I, §II-B).
-
-Camera, odometry and scan in, ``/cmd_vel`` out, as on a real turtlebot. Each control period the node
-assembles the observation the network was trained on (``rgb``, ``prev_reward``, ``velocity``,
-``prev_action``, the same layout and the same lidar-based reward as the environments), asks the policy
-for an action and publishes its Twist. It starts with a stop command and stops the robot when it ends:
-after ``steps`` periods, or at the first contact with a wall (bumper, or lidar without one).
-
-``period=0`` is lock-step: the next observation is the first set of sensor messages after the command
-(the simulator node's way). With ``period > 0`` (a robot), a command is held for that many seconds and
-the next observation takes the newest message of each topic.
-
-A policy is any callable ``policy(obs, state) -> (action, state)``; :func:`load_policy` makes one from
-a training run.
-"""
+"""The ROS 1 drive node: :class:`~navga3c.ros.driving.Driver` on rospy (camera, odometry, scan in; ``/cmd_vel``
+out, as on a real turtlebot)."""
 
 from __future__ import annotations
 
-import math
-import time
-from collections.abc import Callable
-from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
-import numpy as np
 from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
 from sensor_msgs.msg import Image, LaserScan, Range
 
-from navga3c.envs.base import observation
-from navga3c.envs.signals import RewardConfig, progress_memory, step_reward
-from navga3c.envs.tasks import ACTIONS, FORWARD_SPEED, NUM_ACTIONS
-from navga3c.ros import RosError
-from navga3c.ros.fields import contact, image_array, odom_pose_velocity, scan_ranges
+from navga3c.envs.signals import RewardConfig
+from navga3c.ros.driving import Driver
 from navga3c.ros.interface import Topics, twist_msg
 from navga3c.ros.master import init_process_node
 from navga3c.ros.sync import SensorSync, lockstep_publisher
 from navga3c.sim.scene import SimConfig
 
-NO_GOAL = np.zeros(0, np.float32)  # the wander task has no goal
-DRIVE_AREA_M = 60.0  # the coverage reward's ground around the start when no map is known (beyond: its edge)
 
-Policy = Callable[[dict[str, np.ndarray], Any], tuple[int, Any]]
-
-
-@dataclass
-class TrainedPolicy:
-    """A policy with its initial recurrent state and the settings it was trained with."""
-
-    policy: Policy
-    initial_state: Any
-    sim: SimConfig = field(default_factory=SimConfig)
-    reward: RewardConfig = field(default_factory=RewardConfig)
-
-
-def load_policy(run_dir: Path, device: str = "cpu") -> TrainedPolicy:
-    """The greedy policy of a training run's latest checkpoint, with the camera size it was trained on."""
-    import torch
-
-    from navga3c.evaluation.policies import batch_tensors
-    from navga3c.ga3c.trained import load_trained
-
-    net, config = load_trained(run_dir, device=device)
-    if config.task != "wander":
-        raise ValueError(f"{run_dir}: a {config.task} run; the drive node drives wander-task runs (it has no goal)")
-
-    def policy(obs: dict[str, np.ndarray], state: Any) -> tuple[int, Any]:
-        with torch.inference_mode():
-            out, state = net(*batch_tensors([obs], device), state)
-        return int(out.logits[0, 0].argmax()), state
-
-    return TrainedPolicy(policy, net.initial_state(1, device), sim=config.sim, reward=config.reward)
-
-
-@dataclass
-class DriveResult:
-    """What a drive did: control periods, metres, whether it ended at a wall, actions and rewards, policy state."""
-
-    steps: int
-    distance: float
-    collided: bool
-    actions: list[int]
-    rewards: list[float]
-    state: Any
-
-
-class RosDriver:
-    """Subscriptions and the command publisher of a drive node on the master at ``master_uri``."""
+class RosDriver(Driver):
+    """A drive node on the ROS master at ``master_uri``: subscriptions and the ``/cmd_vel`` publisher."""
 
     def __init__(
         self,
@@ -96,75 +28,23 @@ class RosDriver:
         reward: RewardConfig | None = None,
         timeout: float = 5.0,
     ) -> None:
-        self.topics, self.sim, self.reward = topics or Topics(), sim or SimConfig(), reward or RewardConfig()
-        self.timeout = timeout
+        t = topics or Topics()
         init_process_node(master_uri, "navga3c_drive", timeout=timeout)
-        t = self.topics
-        sensors: dict[str, type] = {t.rgb: Image, t.odom: Odometry, t.scan: LaserScan}
+        kinds: dict[str, type] = {t.rgb: Image, t.odom: Odometry, t.scan: LaserScan}
         if t.bumper:
-            sensors[t.bumper] = Range
-        self._sensors = SensorSync(sensors, master_uri)
+            kinds[t.bumper] = Range
+        self._sync = SensorSync(kinds, master_uri)
+        super().__init__(t, self._sync, sim, reward, timeout)
         self._cmd = lockstep_publisher(t.cmd_vel, Twist)
-        self._sensors.wait_connected([self._cmd], timeout)
-        self._after: dict[str, int] = {}
+        self._sync.wait_connected([self._cmd], timeout)
 
-    def _act(self, linear: float, angular: float, period: float) -> dict[str, Any]:
-        """Publish a command and return the sensor messages that follow it: the next lock-step set
-        (``period=0``), or once the command has been held ``period`` s, the newest message of each topic."""
-        sent = time.monotonic()
-        if period == 0:
-            self._sensors.clear()  # only what answers this command
+    def _command(self, linear: float, angular: float) -> None:
         self._cmd.publish(twist_msg(linear, angular))
-        time.sleep(max(0.0, sent + period - time.monotonic()))
-        messages = self._sensors.wait(self._after, self.timeout, same_stamp=False)
-        self._after = {name: m.header.stamp.to_nsec() for name, m in messages.items()}
-        return messages
 
-    def _observation(self, messages: dict[str, Any], reward: float, action: int | None) -> dict[str, np.ndarray]:
-        rgb = image_array(messages[self.topics.rgb], self.topics.rgb)
-        expected = (self.sim.image_height, self.sim.image_width, 3)
-        if rgb.shape != expected:
-            raise RosError(f"{self.topics.rgb}: a {rgb.shape} image; the policy was trained on {expected}")
-        _, velocity = odom_pose_velocity(messages[self.topics.odom])
-        return observation(rgb, velocity, reward, action, NO_GOAL, NUM_ACTIONS)
-
-    def drive(self, trained: TrainedPolicy, steps: int, period: float = 0.0) -> DriveResult:
-        """Drive for at most ``steps`` control periods (see the module docstring); the robot is stopped after."""
-        if steps < 1 or period < 0:
-            raise ValueError(f"steps must be ≥ 1 and period ≥ 0, got steps={steps}, period={period}")
-        t, nominal = self.topics, FORWARD_SPEED * self.sim.control_period
-        state, actions, rewards, distance, collided = trained.initial_state, [], [], 0.0, False
-        try:
-            messages = self._act(0.0, 0.0, period)
-            obs = self._observation(messages, 0.0, None)
-            pose, _ = odom_pose_velocity(messages[t.odom])
-            progress = progress_memory(trained.reward)  # no map here: a square of ground around the start
-            ox, oy = pose[0] - DRIVE_AREA_M / 2, pose[1] - DRIVE_AREA_M / 2
-            progress.reset(pose[0] - ox, pose[1] - oy, np.ones((1, 1), bool), DRIVE_AREA_M)
-            for _ in range(steps):
-                action, state = trained.policy(obs, state)
-                if not 0 <= int(action) < NUM_ACTIONS:
-                    raise ValueError(f"the policy chose action {action!r}; actions are 0..{NUM_ACTIONS - 1}")
-                action = int(action)
-                messages = self._act(FORWARD_SPEED, ACTIONS[action], period)
-                actions.append(action)
-                before, (pose, _) = pose, odom_pose_velocity(messages[t.odom])
-                moved = math.hypot(pose[0] - before[0], pose[1] - before[1])
-                ranges = scan_ranges(messages[t.scan])
-                collided = contact(messages, t, ranges, self.sim.robot_radius)
-                reward = step_reward(
-                    moved, nominal, progress.visit(pose[0] - ox, pose[1] - oy), ranges, collided, self.sim.robot_radius,
-                    trained.reward,
-                )  # fmt: skip
-                rewards.append(reward)
-                distance += moved
-                obs = self._observation(messages, reward, action)
-                if collided:
-                    break
-        finally:
-            self._cmd.publish(twist_msg(0.0, 0.0))
-        return DriveResult(len(actions), distance, collided, actions, rewards, state)
+    @staticmethod
+    def _stamp_ns(msg: Any) -> int:
+        return int(msg.header.stamp.to_nsec())
 
     def close(self) -> None:
-        self._sensors.unregister()
+        self._sync.unregister()
         self._cmd.unregister()
