@@ -75,6 +75,7 @@ def assert_same(dds: Any, ros: Any, where: str) -> None:
             for a, b in zip(mine, theirs, strict=True):
                 assert_same(a, b, f"{where}.{item.name}[]")
         else:
+            mine = np.frombuffer(mine, np.uint8) if isinstance(mine, bytes) else mine  # uint8[] as bytes
             assert np.array_equal(np.asarray(mine), np.asarray(theirs)), f"{where}.{item.name}: {mine} != {theirs}"
 
 

@@ -9,6 +9,7 @@ import typer
 
 from navga3c.commands.common import JsonOption, fail, parse_sets
 from navga3c.ros import DEFAULT_BASE_PORT
+from navga3c.ros2 import DEFAULT_BASE_DOMAIN
 
 bench_app = typer.Typer(help="Benchmarks: print a table and write JSON with --json.", no_args_is_help=True)
 
@@ -122,3 +123,18 @@ def bench_ros(
     from navga3c.bench.ros_bench import main
 
     main(json_path, image_size=image_size, processes=processes, seconds=seconds, base_port=base_port)
+
+
+@bench_app.command("ros2")
+def bench_ros2(
+    image_size: Annotated[int, typer.Option(help="camera image side in pixels")] = 84,
+    processes: Annotated[int, typer.Option(help="environment processes (ROS 2: one domain each)")] = 3,
+    seconds: Annotated[float, typer.Option(help="duration of each run")] = 10.0,
+    base_domain: Annotated[int, typer.Option(help="ROS_DOMAIN_ID of the first simulator")] = DEFAULT_BASE_DOMAIN,
+    json_path: JsonOption = None,
+) -> None:
+    """Steps/s over ROS 2 (one DDS domain per env) against the embedded env, same processes, in one run."""
+    from navga3c.bench.ros_bench import main
+
+    main(json_path, image_size=image_size, processes=processes, seconds=seconds, base_domain=base_domain,
+         backend="ros2")  # fmt: skip

@@ -15,6 +15,8 @@ from __future__ import annotations
 
 from navga3c.ros import RosError
 
+DEFAULT_BASE_DOMAIN = 100  # robot n of a run: ROS_DOMAIN_ID 100 + n (ROS 2's default domain 0 stays the user's)
+
 
 class DdsError(RosError):
     """A DDS domain, simulator or topic that does not answer as it should; the message says which."""

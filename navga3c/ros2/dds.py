@@ -36,7 +36,7 @@ MAX_DOMAIN_ID = 232  # ROS 2: 0..232 (the last whose ports fit below 65,536)
 MAX_PARTICIPANTS = 32  # per domain on this machine (unicast discovery probes this many indices)
 LOOPBACK_CONFIG = f"""<CycloneDDS xmlns="https://cdds.io/config"><Domain Id="any">
 <General><Interfaces><NetworkInterface address="127.0.0.1" multicast="false"/></Interfaces>
-<AllowMulticast>false</AllowMulticast></General>
+<AllowMulticast>false</AllowMulticast><MaxMessageSize>65500B</MaxMessageSize><FragmentSize>62000B</FragmentSize></General>
 <Discovery><ParticipantIndex>auto</ParticipantIndex><MaxAutoParticipantIndex>{MAX_PARTICIPANTS}</MaxAutoParticipantIndex>
 <Peers><Peer Address="127.0.0.1"/></Peers></Discovery>
 </Domain></CycloneDDS>"""

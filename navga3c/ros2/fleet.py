@@ -13,9 +13,10 @@ import gymnasium as gym
 from navga3c.envs.base import make_sim_config
 from navga3c.envs.fleets import SeparateRobots
 from navga3c.ros.supervised import SupervisedEnv, one_map
+from navga3c.ros2 import DEFAULT_BASE_DOMAIN
 from navga3c.ros2.env import Ros2NavEnv
 from navga3c.ros2.interface import Ros2Topics
-from navga3c.ros2.launcher import DEFAULT_BASE_DOMAIN, Ros2Sim
+from navga3c.ros2.launcher import Ros2Sim
 from navga3c.sim.maps import Map
 from navga3c.sim.scene import SimConfig
 

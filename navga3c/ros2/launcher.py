@@ -23,8 +23,6 @@ from navga3c.ros2.sim_node import Ros2SimSpec
 from navga3c.sim.maps import load_map
 from navga3c.sim.scene import SimConfig
 
-DEFAULT_BASE_DOMAIN = 100  # robot n of a run: ROS_DOMAIN_ID 100 + n (ROS 2's default domain 0 stays the user's)
-
 
 class Ros2Sim:
     """One simulator process on one DDS domain (see the module docstring)."""

@@ -10,6 +10,7 @@ No ``from __future__ import annotations`` here: Cyclone DDS reads the field type
 from dataclasses import dataclass, field
 
 from cyclonedds.idl import IdlStruct
+from cyclonedds.idl._machinery import BytesMachine, StructMachine
 from cyclonedds.idl.types import array, float32, float64, int32, sequence, uint8, uint32
 
 
@@ -126,7 +127,7 @@ class Image(IdlStruct, typename="sensor_msgs::msg::dds_::Image_"):
     encoding: str = ""
     is_bigendian: uint8 = 0
     step: uint32 = 0
-    data: sequence[uint8] = field(default_factory=bytes)
+    data: sequence[uint8] = field(default_factory=bytes)  # bytes on both sides: see _bytes_block
 
 
 @dataclass
@@ -149,6 +150,22 @@ class TFMessage(IdlStruct, typename="tf2_msgs::msg::dds_::TFMessage_"):
 class Clock(IdlStruct, typename="rosgraph_msgs::msg::dds_::Clock_"):
     clock: Time = field(default_factory=Time)
 
+
+def _bytes_block(kind: type[IdlStruct], name: str) -> None:
+    """(De)serialize ``kind``'s ``uint8[]`` field ``name`` as one block of ``bytes``, not element by element.
+
+    The CDR of a ``sequence<uint8>`` is a length and the bytes: Cyclone's machine for ``bytes`` writes exactly
+    that, some 15 times faster for an image than its per-element one, and reads ``bytes`` back instead of a
+    list of ints. The declared type, and with it the type information sent in discovery, stays
+    ``sequence<uint8>``; tests/test_ros2_messages.py checks the bytes against rosbags'.
+    """
+    kind.__idl__.populate()
+    for machine in (kind.__idl__.v1_machine, kind.__idl__.v2_machine):
+        assert isinstance(machine, StructMachine), f"{kind.__name__}: a struct machine expected, got {machine}"
+        machine.members_machines[name] = BytesMachine()
+
+
+_bytes_block(Image, "data")
 
 MESSAGES: dict[str, type[IdlStruct]] = {  # ROS 2 type name → its DDS type
     "builtin_interfaces/msg/Time": Time,
