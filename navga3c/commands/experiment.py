@@ -187,15 +187,28 @@ def experiment_pointnav(
     set_: SetOption = None,
     ray: RayOption = None,
     cpus_per_run: CpusPerRunOption = None,
-) -> None:
+    keep: Annotated[
+        Path | None,
+        typer.Option(help="instead: keep this run (trained with --minutes): its checkpoint chosen on validation "
+                     "maps, copied into --root, judged once on the held-out set"),
+    ] = None,
+    checkpoints: Annotated[
+        Path | None, typer.Option(help="with --keep: folder of the checkpoints to choose from [RUN/checkpoints]")
+    ] = None,
+) -> None:  # fmt: skip
     """Train (or resume) the PointNav study's runs into --root (presets × seeds on procedural maps), evaluate
     each finished one on the validation maps and, once, on held-out test maps, maze and office, and summarise:
     success, SPL, collisions/km, mean ± s.d. per preset beside the oracle and the classical baselines."""
-    from navga3c.experiments.pointnav import POINTNAV
+    from navga3c.experiments.pointnav import POINTNAV, keep_run
     from navga3c.ga3c.checkpoint import CheckpointError
 
     chosen = _chosen_presets(presets, POINTNAV.presets)
     try:
+        if keep is not None:
+            found = sorted((checkpoints or keep / "checkpoints").glob("ckpt-*.pt"))
+            kept = keep_run(keep, found, root, summary / "figures" / "pointnav-curve.png")
+            typer.echo(f"kept {kept} ({len(found)} checkpoints judged on the validation maps)")
+            return
         _study(POINTNAV, not summary_only, summary, root, seeds, frames, chosen, max_runs, set_, ray, cpus_per_run)
     except (CheckpointError, FileNotFoundError, ValueError) as err:
         raise fail(str(err)) from None

@@ -53,6 +53,7 @@ def evaluate(
     reward: RewardConfig | None = None,
     backend: str = "embedded",
     recorder: EpisodeRecorder | None = None,
+    checkpoint: Path | None = None,
 ) -> dict[str, Any]:
     """Drive ``episodes`` with a run's network and return its metrics (written, with the trajectories CSV
     beside them, when ``write``).
@@ -61,7 +62,7 @@ def evaluate(
     episode ``i`` starts from ``reset(seed=seed + i)`` and samples from its own generator, so its result
     does not depend on how many are driven together. The world is evaluated as it is (no randomization).
 
-    :param run_dir: a run folder written by ``navga3c train`` (its latest checkpoint is driven)
+    :param run_dir: a run folder written by ``navga3c train``
     :param episodes: episodes to drive
     :param greedy: take the most likely action instead of sampling
     :param random_policy: drive uniformly random actions on the run's task instead (the baseline)
@@ -77,8 +78,9 @@ def evaluate(
     :param reward: the reward to score by; default the run's
     :param backend: the simulator backend (``navga3c.envs.fleets.backends()``)
     :param recorder: watches every step of every episode (e.g. :class:`navga3c.ros2.bag.EpisodeBags`)
+    :param checkpoint: the checkpoint to drive (default: the latest, else the run's ``model.pt``)
     """
-    net, config = load_trained(run_dir, device=device)
+    net, config = load_trained(run_dir, checkpoint, device=device)
     torch.set_num_threads(config.torch_threads)  # more threads than free cores make small batches crawl
     policy: FleetPolicy
     if random_policy:

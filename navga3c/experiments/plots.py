@@ -241,3 +241,30 @@ def plot_study(
     fig.savefig(out, dpi=110)
     plt.close(fig)
     return out
+
+
+def plot_goal_curve(run_dir: Path, curve: list[dict[str, Any]], chosen: str, out: Path, window: int = 200) -> Path:
+    """A PointNav run against minutes of training: SPL and success on its training episodes (trailing mean of
+    ``window``, actions sampled) and each checkpoint's on the validation maps, the ``chosen`` one marked."""
+    from navga3c.experiments.runs import read_column, read_seconds
+
+    minutes = read_seconds(run_dir) / 60
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4.2), sharex=True)
+    for ax, (key, column, title) in zip(
+        axes, (("spl", "spl", "SPL"), ("success_rate", "success", "success")), strict=True
+    ):
+        ax.plot(minutes, smooth(read_column(run_dir, column), window), lw=1.5, label=f"training episodes ({window})")
+        ax.plot([r["minutes"] for r in curve], [r[key] for r in curve], "o-", label="checkpoints on validation maps")
+        best = next(r for r in curve if r["checkpoint"] == chosen)
+        ax.plot([best["minutes"]], [best[key]], "r*", ms=14, label="kept (best validation SPL)")
+        ax.set_xlabel("minutes of training")
+        ax.set_ylabel(title)
+        ax.set_ylim(0, 1.02)
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=8, loc="upper left")
+    fig.suptitle(f"{run_dir.name}: PointNav on procedural training maps, judged on validation maps")
+    fig.tight_layout()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out

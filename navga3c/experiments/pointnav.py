@@ -12,12 +12,24 @@ over seeds.
 
 from __future__ import annotations
 
+import shutil
+from pathlib import Path
 from typing import Any
 
 from navga3c.envs.pointnav import PointNavConfig
 from navga3c.evaluation.episodes import PROCEDURAL, VALIDATION
-from navga3c.experiments.studies import HeldOut, Study
-from navga3c.ga3c.config import TASK_SETTINGS, merged
+from navga3c.experiments.plots import plot_goal_curve
+from navga3c.experiments.studies import (
+    CHECKPOINT_CURVE,
+    HeldOut,
+    Study,
+    checkpoint_curve,
+    keep_checkpoint,
+    run_results,
+)
+from navga3c.ga3c.checkpoint import FINAL_WEIGHTS
+from navga3c.ga3c.config import TASK_SETTINGS, TrainConfig, merged
+from navga3c.ga3c.run_folder import RunFolder
 
 POINTNAV_STEPS = TASK_SETTINGS["pointnav"]["max_steps"]
 SETTINGS: dict[str, Any] = merged(
@@ -48,3 +60,25 @@ POINTNAV = Study(
     task="pointnav",
     footnote=_success_note,
 )
+
+
+def keep_run(run_dir: Path, checkpoints: list[Path], root: Path, figure: Path, study: Study = POINTNAV) -> Path:
+    """Keep a PointNav run trained outside the study's frame budget (one sitting, ``--minutes``): each of
+    ``checkpoints`` judged on the validation maps, the best (SPL, then collisions/km) made its ``model.pt``;
+    the run copied without checkpoints into ``root/<preset>-s<seed>``, judged there once on the held-out
+    set; ``figure``: SPL and success against minutes of training. The kept folder."""
+    config = TrainConfig.load(RunFolder(run_dir).config)
+    if config.task != "pointnav":
+        raise ValueError(f"{run_dir}: a {config.task} run, not a PointNav one")
+    if not checkpoints:
+        raise ValueError(f"{run_dir}: no checkpoints to choose from")
+    curve = checkpoint_curve(run_dir, study, checkpoints)
+    chosen = keep_checkpoint(run_dir, study, curve, {c.name: c for c in checkpoints})
+    kept = root / f"{config.model}-s{config.seed}"
+    kept.mkdir(parents=True, exist_ok=True)
+    for name in ("config.yaml", "episodes.csv", "trained.json", FINAL_WEIGHTS, CHECKPOINT_CURVE):
+        shutil.copy2(run_dir / name, kept / name)
+    run_results(kept, study.validation)
+    run_results(kept, study.held_out)
+    plot_goal_curve(kept, curve, chosen, figure)
+    return kept

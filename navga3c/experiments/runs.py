@@ -58,10 +58,15 @@ def read_episodes(run_dir: Path) -> Episodes:
     return Episodes(**{field: column(names) for field, names in _COLUMNS.items()})
 
 
+def read_column(run_dir: Path, name: str) -> np.ndarray:
+    """One column of ``episodes.csv`` as floats (an empty cell, as the wander task's ``spl``, is NaN)."""
+    with RunFolder(run_dir).episodes.open() as f:
+        return np.array([float(r[name]) if r[name] else math.nan for r in csv.DictReader(f)])
+
+
 def read_seconds(run_dir: Path) -> np.ndarray:
     """Wall-clock seconds of training at the end of each episode."""
-    with RunFolder(run_dir).episodes.open() as f:
-        return np.array([float(r["seconds"]) for r in csv.DictReader(f)])
+    return read_column(run_dir, "seconds")
 
 
 def trained_frames(run_dir: Path) -> int:

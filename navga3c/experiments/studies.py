@@ -32,8 +32,9 @@ from navga3c.evaluation.episodes import PROCEDURAL
 from navga3c.evaluation.evaluate import evaluate, evaluate_baseline
 from navga3c.experiments.claims import compared
 from navga3c.experiments.report import embed_generated
-from navga3c.experiments.runs import read_episodes, read_trained, write_study_rows
+from navga3c.experiments.runs import read_episodes, read_trained, write_study_rows, write_trained
 from navga3c.experiments.sweep import RunExecutor, record_finished, run_folder, runs_at_budget, train_and_evaluate
+from navga3c.ga3c.checkpoint import load_checkpoint
 from navga3c.ga3c.config import merged
 from navga3c.model.presets import model_name
 
@@ -60,10 +61,10 @@ def _summary(metrics: dict[str, Any]) -> dict[str, Any]:
     return {key: value for key, value in metrics.items() if key != "per_episode"}
 
 
-def _run_family(run_dir: Path, held_out: HeldOut, family: str) -> dict[str, Any]:
+def _run_family(run_dir: Path, held_out: HeldOut, family: str, checkpoint: Path | None = None) -> dict[str, Any]:
     episodes = held_out.families[family]
     return _summary(evaluate(run_dir, episodes, greedy=held_out.greedy, random_start=True, seed=SEED, map=family,
-                             max_steps=held_out.max_steps, write=False))  # fmt: skip
+                             max_steps=held_out.max_steps, write=False, checkpoint=checkpoint))  # fmt: skip
 
 
 def _baseline_family(name: str, task: str, held_out: HeldOut, family: str) -> dict[str, Any]:
@@ -91,6 +92,38 @@ def run_results(run_dir: Path, held_out: HeldOut) -> dict[str, dict[str, Any]]:
         results = _each_family(partial(_run_family, run_dir, held_out), list(held_out.families))
         path.write_text(json.dumps(results, indent=2))
     return json.loads(path.read_text())
+
+
+CHECKPOINT_CURVE = "checkpoint-validation.json"
+
+
+def checkpoint_curve(run_dir: Path, study: Study, checkpoints: list[Path]) -> list[dict[str, Any]]:
+    """Each of a run's ``checkpoints`` on the study's validation maps: its frames, minutes of training and the
+    study's metrics (mean over the validation families), in ``CHECKPOINT_CURVE``; checkpoints measured
+    before are read from there."""
+    path = run_dir / CHECKPOINT_CURVE
+    curve = {row["checkpoint"]: row for row in (json.loads(path.read_text()) if path.is_file() else [])}
+    for checkpoint in checkpoints:
+        if checkpoint.name in curve:
+            continue
+        job = partial(_run_family, run_dir, study.validation, checkpoint=checkpoint)
+        results = _each_family(job, list(study.validation.families))
+        payload = load_checkpoint(checkpoint)
+        curve[checkpoint.name] = {
+            "checkpoint": checkpoint.name, "frames": int(payload["frames"]), "minutes": payload["seconds"] / 60,
+            **{key: float(np.mean([r[key] for r in results.values()])) for key in study.metrics},
+        }  # fmt: skip
+        path.write_text(json.dumps(sorted(curve.values(), key=lambda row: row["frames"]), indent=2))
+    return sorted(curve.values(), key=lambda row: row["frames"])
+
+
+def keep_checkpoint(run_dir: Path, study: Study, curve: list[dict[str, Any]], checkpoints: dict[str, Path]) -> str:
+    """Make the best checkpoint of ``curve`` on the validation maps (the study's first metric, then its second)
+    the run's ``model.pt`` and ``trained.json`` (its frames and seconds); the checkpoint's name."""
+    (first, (_, first_up, _)), (second, (_, second_up, _)) = list(study.metrics.items())[:2]
+    best = max(curve, key=lambda r: (r[first] if first_up else -r[first], r[second] if second_up else -r[second]))
+    write_trained(run_dir, load_checkpoint(checkpoints[best["checkpoint"]]))
+    return str(best["checkpoint"])
 
 
 def baseline_results(name: str, folder: Path, held_out: HeldOut, task: str = "wander") -> dict[str, dict[str, Any]]:

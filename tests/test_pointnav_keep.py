@@ -1,0 +1,41 @@
+"""Keeping a PointNav run trained by minutes: its checkpoints judged on validation maps only, the best one its
+``model.pt``, the kept folder judged once on the held-out set, and the curve drawn."""
+
+import json
+from dataclasses import replace
+from pathlib import Path
+
+import pytest
+
+from navga3c.evaluation.episodes import PROCEDURAL, VALIDATION
+from navga3c.experiments.pointnav import POINTNAV, keep_run
+from navga3c.experiments.studies import CHECKPOINT_CURVE, HeldOut
+from navga3c.ga3c.checkpoint import load_checkpoint
+from navga3c.ga3c.config import TrainConfig
+from navga3c.ga3c.server import GA3C
+
+
+def test_keep_run_chooses_on_validation_and_judges_the_kept_run_once(tmp_path: Path):
+    run = tmp_path / "run"
+    config = TrainConfig(model="d2", task="pointnav", map="procedural", random_start=True, frames=600,
+                         image_size=32, agents=1, robots_per_agent=4, max_steps=60, checkpoint_every=0.5,
+                         keep_checkpoints=5)  # fmt: skip
+    GA3C(config, run).run()
+    checkpoints = sorted((run / "checkpoints").glob("ckpt-*.pt"))
+    assert len(checkpoints) >= 2
+    small = replace(POINTNAV, validation=HeldOut({VALIDATION: 2}, 60, file="val.json"),
+                    held_out=HeldOut({PROCEDURAL: 2}, 60, file="test.json"))  # fmt: skip
+    figure = tmp_path / "figures" / "curve.png"
+    kept = keep_run(run, checkpoints, tmp_path / "kept", figure, small)
+    assert kept == tmp_path / "kept" / "d2-s0"
+    curve = json.loads((kept / CHECKPOINT_CURVE).read_text())
+    assert [row["checkpoint"] for row in curve] == [c.name for c in checkpoints], "every checkpoint, by frames"
+    best = max(curve, key=lambda row: (row["spl"], -row["collisions_per_km"]))
+    chosen = load_checkpoint(run / "checkpoints" / best["checkpoint"])
+    kept_weights = load_checkpoint(kept / "model.pt")["model"]
+    assert all((kept_weights[k] == v).all() for k, v in chosen["model"].items()), "the best one's weights"
+    assert json.loads((kept / "trained.json").read_text())["frames"] == chosen["frames"]
+    assert set(json.loads((kept / "test.json").read_text())) == {PROCEDURAL}
+    assert not (kept / "checkpoints").exists() and figure.stat().st_size > 10_000
+    with pytest.raises(ValueError, match="no checkpoints to choose from"):
+        keep_run(run, [], tmp_path / "kept", figure, small)
