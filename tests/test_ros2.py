@@ -220,3 +220,23 @@ def test_ros2_drive_runs_a_checkpoint_and_names_a_missing_one(tmp_path: Path):
     assert re.match(r"drove (20 steps|\d+ steps, .*stopped at a wall)", result.output), result.output
     missing = CliRunner().invoke(app, ["ros2-drive", str(tmp_path / "nowhere"), "--domain", "27"])
     assert missing.exit_code == 1 and "no such run folder" in missing.output
+
+
+def test_dds_is_configured_for_the_loopback_only(tmp_path: Path):
+    """What Cyclone itself reports for the project's configuration (its trace, in a fresh process): only the
+    loopback interface selected, multicast off on it, 127.0.0.1 the one discovery peer."""
+    trace = tmp_path / "trace.log"
+    code = (
+        "from cyclonedds.domain import Domain, DomainParticipant\n"
+        "from navga3c.ros2.dds import LOOPBACK_CONFIG\n"
+        f"tracing = '<Tracing><Category>config</Category><OutputFile>{trace}</OutputFile></Tracing></Domain>'\n"
+        "domain = Domain(56, LOOPBACK_CONFIG.replace('</Domain>', tracing))\n"
+        "DomainParticipant(56)\n"
+    )
+    env = {k: v for k, v in os.environ.items() if k != "CYCLONEDDS_URI"}
+    subprocess.run([sys.executable, "-c", code], env=env, check=True, timeout=30)
+    text = trace.read_text()
+    selected = re.search(r"selected interfaces: (.*?) \(", text)
+    assert selected and selected.group(1) == "lo", text[-2000:]
+    assert "disabling multicast on interface lo" in text and "AllowMulticast/#text: false" in text
+    assert re.findall(r"Peer\[@Address\]: (\S+)", text) == ["127.0.0.1"]
