@@ -24,11 +24,14 @@ TOPICS = {
 }  # fmt: skip
 
 
-def decode(bag: Path) -> dict[str, list]:
+PREDICTIONS = {"/navga3c/d2/prediction", "/navga3c/p/prediction"}
+
+
+def decode(bag: Path, topics: dict[str, str] = TOPICS) -> dict[str, list]:
     """Every message of every topic of a bag, decoded by rosbags: topic → [(ns, message)]."""
     out: dict[str, list] = {}
     with AnyReader([bag]) as reader:
-        assert {c.topic: c.msgtype for c in reader.connections} == TOPICS
+        assert {c.topic: c.msgtype for c in reader.connections} == topics
         for connection, ns, raw in reader.messages():
             out.setdefault(connection.topic, []).append((ns, reader.deserialize(raw, connection.msgtype)))
     return out
@@ -72,3 +75,13 @@ def test_eval_writes_each_episode_as_a_bag_rosbags_decodes(tmp_path: Path):
         assert topics["/bumper"][-1][1].range == (-np.inf if episode["collided"] else np.inf)
     again = CliRunner().invoke(app, ["eval", str(run), "--episodes", "1", "--bag", str(bags)])
     assert again.exit_code == 2 and "not empty" in again.output
+
+
+def test_a_baselines_episodes_are_bags_too(tmp_path: Path):
+    argv = ["eval", "--baseline", "wall-follower", "--episodes", "1", "--max-steps", "25", "--out", str(tmp_path / "out"),
+            "--bag", str(tmp_path / "bags")]  # fmt: skip
+    result = CliRunner().invoke(app, argv)
+    assert result.exit_code == 0, result.output
+    steps = json.loads((tmp_path / "out" / "eval.json").read_text())["per_episode"][0]["steps"]
+    topics = decode(tmp_path / "bags" / "episode-000", {k: v for k, v in TOPICS.items() if k not in PREDICTIONS})
+    assert len(topics["/odom"]) == steps + 1 and len(topics["/cmd_vel"]) == steps
