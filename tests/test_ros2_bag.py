@@ -78,8 +78,8 @@ def test_eval_writes_each_episode_as_a_bag_rosbags_decodes(tmp_path: Path):
 
 
 def test_a_baselines_episodes_are_bags_too(tmp_path: Path):
-    argv = ["eval", "--baseline", "wall-follower", "--episodes", "1", "--max-steps", "25", "--out", str(tmp_path / "out"),
-            "--bag", str(tmp_path / "bags")]  # fmt: skip
+    argv = ["eval", "--baseline", "wall-follower", "--episodes", "1", "--max-steps", "25",
+            "--out", str(tmp_path / "out"), "--bag", str(tmp_path / "bags")]  # fmt: skip
     result = CliRunner().invoke(app, argv)
     assert result.exit_code == 0, result.output
     steps = json.loads((tmp_path / "out" / "eval.json").read_text())["per_episode"][0]["steps"]
