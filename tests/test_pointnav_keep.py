@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from navga3c.evaluation.episodes import PROCEDURAL, VALIDATION
-from navga3c.experiments.pointnav import POINTNAV, keep_run
+from navga3c.experiments.pointnav import POINTNAV, keep_run, pooled
 from navga3c.experiments.studies import CHECKPOINT_CURVE, HeldOut
 from navga3c.ga3c.checkpoint import load_checkpoint
 from navga3c.ga3c.config import TrainConfig
@@ -39,3 +39,14 @@ def test_keep_run_chooses_on_validation_and_judges_the_kept_run_once(tmp_path: P
     assert not (kept / "checkpoints").exists() and figure.stat().st_size > 10_000
     with pytest.raises(ValueError, match="no checkpoints to choose from"):
         keep_run(run, [], tmp_path / "kept", figure, small)
+
+
+def test_pooled_metrics_weigh_families_by_episodes_and_collisions_by_kilometres():
+    a = {"episodes": 50, "success_rate": 1.0, "spl": 0.9, "soft_spl": 0.8, "mean_steps": 300, "mean_path_m": 6.0,
+         "collision_rate": 0.0}  # fmt: skip
+    b = {"episodes": 25, "success_rate": 0.4, "spl": 0.3, "soft_spl": 0.5, "mean_steps": 600, "mean_path_m": 4.0,
+         "collision_rate": 0.2}  # fmt: skip
+    all_ = pooled({"procedural": a, "maze": b})
+    assert all_["episodes"] == 75 and all_["success_rate"] == pytest.approx(0.8) and all_["spl"] == pytest.approx(0.7)
+    assert all_["mean_steps"] == pytest.approx(400) and all_["soft_spl"] == pytest.approx(0.7)
+    assert all_["collisions_per_km"] == pytest.approx(5 / ((300 + 100) / 1000)), "5 collisions over 0.4 km"

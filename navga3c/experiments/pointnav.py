@@ -82,3 +82,39 @@ def keep_run(run_dir: Path, checkpoints: list[Path], root: Path, figure: Path, s
     run_results(kept, study.held_out)
     plot_goal_curve(kept, curve, chosen, figure)
     return kept
+
+
+def pooled(families: dict[str, dict[str, Any]]) -> dict[str, Any]:
+    """The metrics over all of a held-out set's episodes: success, SPL, soft SPL and steps weighted by each
+    family's episodes, collisions per km as all collisions over all kilometres driven."""
+    n = {family: metrics["episodes"] for family, metrics in families.items()}
+    total = sum(n.values())
+
+    def mean(key: str) -> float:
+        return sum(metrics[key] * n[family] for family, metrics in families.items()) / total
+
+    km = sum(metrics["mean_path_m"] * n[family] for family, metrics in families.items()) / 1000
+    collisions = sum(metrics["collision_rate"] * n[family] for family, metrics in families.items())
+    return {"episodes": total, **{key: mean(key) for key in ("success_rate", "spl", "soft_spl", "mean_steps")},
+            "collisions_per_km": collisions / km if km else 0.0}  # fmt: skip
+
+
+def pointnav_markdown(rows: dict[str, dict[str, dict[str, Any]]], held_out: HeldOut) -> str:
+    """One line per policy (a run or a baseline) and map family, and its line over all the held-out episodes."""
+    lines = [
+        "| policy | maps | success | SPL | soft SPL | collisions/km | steps |",
+        "|---|---|---:|---:|---:|---:|---:|",
+    ]
+    for name, families in rows.items():
+        for family, m in [*families.items(), ("all", pooled(families))]:
+            success = f"{m['success_rate']:.2f}"
+            if "success_rate_ci95" in m:
+                low, high = m["success_rate_ci95"]
+                success += f" ({low:.2f}–{high:.2f})"
+            label = f"**all** ({m['episodes']})" if family == "all" else f"{family} ({m['episodes']})"
+            lines.append(f"| {name} | {label} | {success} | {m['spl']:.3f} | {m['soft_spl']:.3f} | "
+                         f"{m['collisions_per_km']:.1f} | {m['mean_steps']:.0f} |")  # fmt: skip
+    lines += ["", f"Held-out episodes of at most {held_out.max_steps} steps from random starts to goals 2–10 m away "
+              "(geodesic), actions sampled from the policy; in brackets the 95% interval of the success rate; "
+              f"{_success_note([])}"]  # fmt: skip
+    return "\n".join(lines) + "\n"
