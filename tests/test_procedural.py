@@ -16,7 +16,15 @@ from navga3c.ga3c.config import TrainConfig
 from navga3c.ga3c.server import GA3C
 from navga3c.sim.map_sources import FIRST_TRAINING_SEED, MapSource
 from navga3c.sim.maps import MapError, load_map, parse_map
-from navga3c.sim.procedural import CELL_SIZE, FAMILIES, GeneratorConfig, generate, generate_text, reachable
+from navga3c.sim.procedural import (
+    CELL_SIZE,
+    FAMILIES,
+    GeneratorConfig,
+    generate,
+    generate_text,
+    reachable,
+    start_cell,
+)
 
 
 def test_two_hundred_seeds_generate_load_are_reachable_and_differ():
@@ -157,3 +165,13 @@ def test_family_map_arguments_train_on_training_seeds_and_evaluate_on_held_out_o
         MapSource("procedural:caves")
     with pytest.raises(ValueError, match="evaluate one family at a time"):
         map_blocks("procedural:all", 2)
+
+
+def test_a_map_of_corridors_two_cells_wide_still_gets_a_start():
+    """No cell of a corridor two cells wide has eight free neighbours: the start is one of the most open cells."""
+    free = np.zeros((12, 12), dtype=bool)
+    free[2:4, 2:10] = True  # a corridor along a row, two cells wide
+    free[2:10, 8:10] = True  # and one down a column
+    r, c, arrow = start_cell(free, np.random.default_rng(0))
+    assert free[r, c] and free[r - 1 : r + 2, c - 1 : c + 2].sum() == 8, "a corner cell: 8 of its 9 are free"
+    assert arrow in "^>v<"

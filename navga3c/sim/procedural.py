@@ -123,10 +123,13 @@ def reachable(free: np.ndarray, start: tuple[int, int]) -> np.ndarray:
     return seen
 
 
-def _start(free: np.ndarray, rng: np.random.Generator) -> tuple[int, int, str]:
-    """A free cell with eight free neighbours, and the arrow of the direction with the longest free run."""
+def start_cell(free: np.ndarray, rng: np.random.Generator) -> tuple[int, int, str]:
+    """A free cell with eight free neighbours (where a map of corridors two cells wide has none: one of the free
+    cells with the most free neighbours), and the arrow of the direction with the longest free run."""
     rows, cols = free.shape
-    clear = [(r, c) for r in range(1, rows - 1) for c in range(1, cols - 1) if free[r - 1 : r + 2, c - 1 : c + 2].all()]
+    cells = [(r, c) for r in range(1, rows - 1) for c in range(1, cols - 1) if free[r, c]]
+    open_around = [int(free[r - 1 : r + 2, c - 1 : c + 2].sum()) for r, c in cells]
+    clear = [cell for cell, n in zip(cells, open_around, strict=True) if n == max(open_around)]
     r, c = clear[int(rng.integers(len(clear)))]
     runs = {}
     for arrow, (dr, dc) in {"^": (-1, 0), ">": (0, 1), "v": (1, 0), "<": (0, -1)}.items():
@@ -271,7 +274,7 @@ def generate_text(seed: int, config: GeneratorConfig | None = None) -> str:
     rows, cols = (round(rng.uniform(low, max(low, config.max_size_m)) / CELL_SIZE) for _ in range(2))
     free, description = CARVERS[family](rows, cols, config, rng)
 
-    start_r, start_c, arrow = _start(free, rng)
+    start_r, start_c, arrow = start_cell(free, rng)
     regions = config.regions
     chars = rng.permutation(list(PALETTE))[: regions * regions]
     colours = {str(ch): [round(float(v), 2) for v in rng.uniform(0.1, 0.95, 3)] for ch in chars}
