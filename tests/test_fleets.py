@@ -103,7 +103,9 @@ def test_a_backend_registered_with_one_call_trains_and_evaluates(toy_backend: Pa
     toy = evaluate_baseline("wall-follower", None, backend="gymnasium", **options)
     embedded = evaluate_baseline("wall-follower", None, **options)
     assert toy["per_episode"] == embedded["per_episode"], "the same episodes on either backend"
-    with pytest.raises(ValueError, match="unknown simulator backend 'gazebo': choose one of embedded, ros, ros2, gymnasium"):
+    with pytest.raises(
+        ValueError, match="unknown simulator backend 'gazebo': choose one of embedded, ros, ros2, gymnasium"
+    ):
         make_fleet("gazebo", 1, 0, "corridor")
     with pytest.raises(ValueError, match="unknown simulator backend 'gazebo'"):
         TrainConfig(backend="gazebo")

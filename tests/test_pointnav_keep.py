@@ -35,7 +35,11 @@ def test_keep_run_chooses_on_validation_and_judges_the_kept_run_once(tmp_path: P
     kept_weights = load_checkpoint(kept / "model.pt")["model"]
     assert all((kept_weights[k] == v).all() for k, v in chosen["model"].items()), "the best one's weights"
     assert json.loads((kept / "trained.json").read_text())["frames"] == chosen["frames"]
-    assert set(json.loads((kept / "test.json").read_text())) == {PROCEDURAL}
+    choice = json.loads((kept / "kept.json").read_text())
+    assert choice["checkpoint"] == best["checkpoint"] and set(choice["validation_spl"]) == {"sampled", "greedy"}
+    judged = "test-greedy.json" if choice["greedy"] else "test.json"
+    assert set(json.loads((kept / judged).read_text())) == {PROCEDURAL}, "judged once, as chosen on validation"
+    assert not (kept / ("test.json" if choice["greedy"] else "test-greedy.json")).exists()
     assert not (kept / "checkpoints").exists() and figure.stat().st_size > 10_000
     with pytest.raises(ValueError, match="no checkpoints to choose from"):
         keep_run(run, [], tmp_path / "kept", figure, small)

@@ -12,9 +12,13 @@ over seeds.
 
 from __future__ import annotations
 
+import json
 import shutil
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from navga3c.envs.pointnav import PointNavConfig
 from navga3c.evaluation.episodes import PROCEDURAL, VALIDATION
@@ -62,11 +66,21 @@ POINTNAV = Study(
 )
 
 
+KEPT_FILE = "kept.json"  # what keep_run chose, on the validation maps
+
+
+def greedy_set(held_out: HeldOut) -> HeldOut:
+    """The same maps, the policy taking its most likely action, results in their own file."""
+    return replace(held_out, greedy=True, file=f"{Path(held_out.result_file).stem}-greedy.json")
+
+
 def keep_run(run_dir: Path, checkpoints: list[Path], root: Path, figure: Path, study: Study = POINTNAV) -> Path:
-    """Keep a PointNav run trained outside the study's frame budget (one sitting, ``--minutes``): each of
-    ``checkpoints`` judged on the validation maps, the best (SPL, then collisions/km) made its ``model.pt``;
-    the run copied without checkpoints into ``root/<preset>-s<seed>``, judged there once on the held-out
-    set; ``figure``: SPL and success against minutes of training. The kept folder."""
+    """Keep a PointNav run trained outside the study's frame budget (one sitting, ``--minutes``), every choice
+    made on the validation maps: each of ``checkpoints`` judged there, the best (SPL, then collisions/km)
+    made its ``model.pt``; then sampled against most likely actions, the better by SPL. The run is copied
+    without checkpoints into ``root/<preset>-s<seed>`` and judged there once on the held-out set in the
+    chosen way; ``KEPT_FILE`` records the choices; ``figure``: SPL and success against minutes of training.
+    The kept folder."""
     config = TrainConfig.load(RunFolder(run_dir).config)
     if config.task != "pointnav":
         raise ValueError(f"{run_dir}: a {config.task} run, not a PointNav one")
@@ -78,8 +92,15 @@ def keep_run(run_dir: Path, checkpoints: list[Path], root: Path, figure: Path, s
     kept.mkdir(parents=True, exist_ok=True)
     for name in ("config.yaml", "episodes.csv", "trained.json", FINAL_WEIGHTS, CHECKPOINT_CURVE):
         shutil.copy2(run_dir / name, kept / name)
-    run_results(kept, study.validation)
-    run_results(kept, study.held_out)
+    key = next(iter(study.metrics))
+    validation = {
+        mode: float(np.mean([m[key] for m in run_results(kept, held_out).values()]))
+        for mode, held_out in (("sampled", study.validation), ("greedy", greedy_set(study.validation)))
+    }
+    greedy = validation["greedy"] > validation["sampled"]
+    run_results(kept, greedy_set(study.held_out) if greedy else study.held_out)
+    choice = {"checkpoint": chosen, "greedy": greedy, f"validation_{key}": validation}
+    (kept / KEPT_FILE).write_text(json.dumps(choice, indent=2))
     plot_goal_curve(kept, curve, chosen, figure)
     return kept
 
