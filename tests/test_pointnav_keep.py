@@ -17,9 +17,9 @@ from navga3c.ga3c.server import GA3C
 
 def test_keep_run_chooses_on_validation_and_judges_the_kept_run_once(tmp_path: Path):
     run = tmp_path / "run"
-    config = TrainConfig(model="d2", task="pointnav", map="procedural", random_start=True, frames=600,
+    config = TrainConfig(model="d2", task="pointnav", map="procedural", random_start=True, frames=400,
                          image_size=32, agents=1, robots_per_agent=4, max_steps=60, checkpoint_every=0.5,
-                         keep_checkpoints=5)  # fmt: skip
+                         keep_checkpoints=2)  # fmt: skip
     GA3C(config, run).run()
     checkpoints = sorted((run / "checkpoints").glob("ckpt-*.pt"))
     assert len(checkpoints) >= 2
