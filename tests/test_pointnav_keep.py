@@ -5,10 +5,12 @@ import json
 from dataclasses import replace
 from pathlib import Path
 
+import numpy as np
 import pytest
+from PIL import Image
 
 from navga3c.evaluation.episodes import PROCEDURAL, VALIDATION
-from navga3c.experiments.pointnav import POINTNAV, keep_run, pooled
+from navga3c.experiments.pointnav import POINTNAV, episode_pictures, keep_run, pooled
 from navga3c.experiments.studies import CHECKPOINT_CURVE, HeldOut
 from navga3c.ga3c.checkpoint import load_checkpoint
 from navga3c.ga3c.config import TrainConfig
@@ -41,6 +43,9 @@ def test_keep_run_chooses_on_validation_and_judges_the_kept_run_once(tmp_path: P
     assert set(json.loads((kept / judged).read_text())) == {PROCEDURAL}, "judged once, as chosen on validation"
     assert not (kept / ("test.json" if choice["greedy"] else "test-greedy.json")).exists()
     assert not (kept / "checkpoints").exists() and figure.stat().st_size > 10_000
+    pictures = episode_pictures(kept, small, PROCEDURAL, 2, tmp_path / "episodes.png")
+    sheet = np.asarray(Image.open(pictures))
+    assert sheet.shape[1] > 600 and (sheet[40:300, 20:300] != 255).any(), "two top-down views drawn"
     with pytest.raises(ValueError, match="no checkpoints to choose from"):
         keep_run(run, [], tmp_path / "kept", figure, small)
 

@@ -199,7 +199,7 @@ def experiment_pointnav(
     """Train (or resume) the PointNav study's runs into --root (presets × seeds on procedural maps), evaluate
     each finished one on the validation maps and, once, on held-out test maps, maze and office, and summarise:
     success, SPL, collisions/km, mean ± s.d. per preset beside the oracle and the classical baselines."""
-    from navga3c.experiments.pointnav import POINTNAV, keep_run
+    from navga3c.experiments.pointnav import POINTNAV, keep_run, kept_summary
     from navga3c.ga3c.checkpoint import CheckpointError
 
     chosen = _chosen_presets(presets, POINTNAV.presets)
@@ -208,6 +208,7 @@ def experiment_pointnav(
             found = sorted((checkpoints or keep / "checkpoints").glob("ckpt-*.pt"))
             kept = keep_run(keep, found, root, summary / "figures" / "pointnav-curve.png")
             typer.echo(f"kept {kept} ({len(found)} checkpoints judged on the validation maps)")
+            typer.echo(kept_summary(kept, root, summary))
             return
         _study(POINTNAV, not summary_only, summary, root, seeds, frames, chosen, max_runs, set_, ray, cpus_per_run)
     except (CheckpointError, FileNotFoundError, ValueError) as err:

@@ -100,3 +100,36 @@ class PredictionVideo:
     def close(self) -> None:
         if self._sink is not None:
             self._sink.close()
+
+
+class LastViews:
+    """An :class:`~navga3c.evaluation.episodes.EpisodeRecorder` that keeps each episode's top-down view as it
+    ended (path, robot, a collision ring; a PointNav goal and its shortest path): ``views[episode]``."""
+
+    def __init__(self) -> None:
+        self.views: dict[int, np.ndarray] = {}
+        self._envs: dict[int, object] = {}
+
+    def begin(self, episode: int, env: object, obs: dict[str, np.ndarray], info: dict[str, object]) -> None:
+        self._envs[episode] = env
+
+    def step(self, episode: int, env: object, action: int, obs: dict[str, np.ndarray], info: dict[str, object],
+             predictions: dict[str, np.ndarray]) -> None:  # fmt: skip
+        pass
+
+    def end(self, episode: int) -> None:
+        view = self._envs.pop(episode).unwrapped.render()  # type: ignore[attr-defined]
+        if view is not None:
+            self.views[episode] = view
+
+
+def tiled(views: list[tuple[str, np.ndarray]], side: int = 320, columns: int = 4) -> np.ndarray:
+    """Pictures with captions in rows of ``columns``, each fitted into ``side`` pixels."""
+    rows = -(-len(views) // columns)
+    sheet = Image.new("RGB", (columns * (side + 10) + 10, rows * (side + 30) + 10), BACKGROUND)
+    draw = ImageDraw.Draw(sheet)
+    for i, (caption, view) in enumerate(views):
+        x, y = 10 + (i % columns) * (side + 10), 10 + (i // columns) * (side + 30)
+        draw.text((x, y), caption, fill=TEXT)
+        sheet.paste(_fit(view, side), (x, y + 18))
+    return np.asarray(sheet)

@@ -19,14 +19,19 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from PIL import Image
 
 from navga3c.envs.pointnav import PointNavConfig
 from navga3c.evaluation.episodes import PROCEDURAL, VALIDATION
+from navga3c.evaluation.evaluate import evaluate
+from navga3c.evaluation.pictures import LastViews, tiled
 from navga3c.experiments.plots import plot_goal_curve
 from navga3c.experiments.studies import (
     CHECKPOINT_CURVE,
+    SEED,
     HeldOut,
     Study,
+    baseline_results,
     checkpoint_curve,
     keep_checkpoint,
     run_results,
@@ -139,3 +144,36 @@ def pointnav_markdown(rows: dict[str, dict[str, dict[str, Any]]], held_out: Held
               "(geodesic), actions sampled from the policy; in brackets the 95% interval of the success rate; "
               f"{_success_note([])}"]  # fmt: skip
     return "\n".join(lines) + "\n"
+
+
+def episode_pictures(kept: Path, study: Study, family: str, episodes: int, out: Path) -> Path:
+    """Top-down pictures of the kept run's first ``episodes`` held-out episodes on ``family`` (the same starts
+    and goals it was judged on, the chosen way to act): path, goal, shortest path, a collision marked."""
+    greedy = json.loads((kept / KEPT_FILE).read_text())["greedy"]
+    recorder = LastViews()
+    metrics = evaluate(kept, episodes, greedy=greedy, random_start=True, seed=SEED, map=family,
+                       max_steps=study.held_out.max_steps, write=False, recorder=recorder)  # fmt: skip
+    views = []
+    for index, episode in enumerate(metrics["per_episode"]):
+        outcome = "success" if episode["success"] else ("collision" if episode["collided"] else "no success")
+        caption = f"{episode['map']}: {outcome}, SPL {episode['spl']:.2f}, {episode['path_m']:.1f} m"
+        views.append((caption, recorder.views[index]))
+    out.parent.mkdir(parents=True, exist_ok=True)
+    Image.fromarray(tiled(views)).save(out)
+    return out
+
+
+def kept_summary(kept: Path, root: Path, docs: Path, study: Study = POINTNAV) -> str:
+    """The kept run's held-out table beside the baselines' (``docs/pointnav-run.md``) and pictures of its first
+    eight episodes on the procedural test maps (``docs/figures/pointnav-episodes.png``); the table."""
+    greedy = json.loads((kept / KEPT_FILE).read_text())["greedy"]
+    held_out = greedy_set(study.held_out) if greedy else study.held_out
+    mode = " (most likely action)" if greedy else ""
+    rows = {kept.name + mode: run_results(kept, held_out)}
+    rows |= {
+        f"baseline: {name}": baseline_results(name, root, study.held_out, task="pointnav") for name in study.baselines
+    }
+    table = pointnav_markdown(rows, held_out)
+    (docs / "pointnav-run.md").write_text(table)
+    episode_pictures(kept, study, PROCEDURAL, 8, docs / "figures" / "pointnav-episodes.png")
+    return table
