@@ -3,11 +3,13 @@
 import csv
 import json
 import shutil
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 from PIL import Image
 
+from navga3c.evaluation.episodes import VALIDATION
 from navga3c.experiments.fig4 import fig4
 from navga3c.experiments.plots import finished_runs, plot_figures
 from navga3c.experiments.runs import read_episodes, trained_frames
@@ -81,13 +83,16 @@ def test_generalization_study_trains_on_procedural_maps_evaluates_held_out_and_s
     from navga3c.experiments.studies import HeldOut, summarize_study, train_study
 
     root, held_out = tmp_path / "generalization", HeldOut({"maze": 1, "procedural": 1}, max_steps=30)
-    trained, finished = train_study(GENERALIZATION, root, 2, 300, TINY, ("none", "d2"), held_out=held_out)
+    validation = replace(GENERALIZATION.validation, families={VALIDATION: 1}, max_steps=30)  # small, same file
+    study = replace(GENERALIZATION, validation=validation)
+    trained, finished = train_study(study, root, 2, 300, TINY, ("none", "d2"), held_out=held_out)
     assert trained == 4 and [f.name for f in finished] == ["none-s0", "d2-s0", "none-s1", "d2-s1"]
     config = TrainConfig.load(root / "d2-s0" / "config.yaml")
     assert config.map == "procedural" and config.random_start and config.sim.randomize.enabled
     results = json.loads((root / "d2-s0" / RESULT_FILE).read_text())
     assert set(results) == {"maze", "procedural"} and results["procedural"]["episodes"] == 1
-    again = train_study(GENERALIZATION, root, 2, 300, TINY, ("none", "d2"), held_out=held_out)
+    assert json.loads((root / "d2-s0" / validation.result_file).read_text())[VALIDATION]["episodes"] == 1
+    again = train_study(study, root, 2, 300, TINY, ("none", "d2"), held_out=held_out)
     assert again[0] == 0, "finished runs are skipped"
     table = generalization(finished, tmp_path / "table.md", held_out)
     assert "| d2-s0 | procedural (1 test maps) |" in table and "baseline: wall-follower" in table
@@ -95,7 +100,7 @@ def test_generalization_study_trains_on_procedural_maps_evaluates_held_out_and_s
     docs = tmp_path / "docs"
     docs.mkdir()
     (docs / "results.md").write_text("<!-- generated: generalization-study -->\n<!-- end: generalization-study -->\n")
-    rows = summarize_study(GENERALIZATION, root, 2, 300, ("none", "d2"), docs, held_out)
+    rows = summarize_study(study, root, 2, 300, ("none", "d2"), docs, held_out)
     assert [(r["preset"], r["seed"]) for r in rows] == [("none", 0), ("d2", 0), ("none", 1), ("d2", 1)]
     assert all(0 <= r["maze_success_rate"] <= 1 and r["procedural_collisions_per_km"] >= 0 for r in rows)
     study = (docs / "generalization-study.md").read_text()
