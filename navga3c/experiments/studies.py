@@ -73,15 +73,20 @@ def _baseline_family(name: str, task: str, held_out: HeldOut, family: str) -> di
                                       max_steps=held_out.max_steps, task=task))  # fmt: skip
 
 
-def _each_family(job: Callable[[str], dict[str, Any]], families: list[str]) -> dict[str, dict[str, Any]]:
-    """``job`` for every family, in a process per core (spawned: each with its own GL context); alone in
-    this process where there is one family or one core. Each episode's result is its own however the
-    families are spread (:func:`navga3c.evaluation.episodes.run_episodes`)."""
-    workers = min(len(families), os.cpu_count() or 1)
+def _in_parallel(job: Callable[[Any], dict[str, Any]], items: list[Any]) -> list[dict[str, Any]]:
+    """``job`` for every item, in a process per core (spawned: each with its own GL context); alone in this
+    process where there is one item or one core. Each episode's result is its own however the items are
+    spread (:func:`navga3c.evaluation.episodes.run_episodes`)."""
+    workers = min(len(items), os.cpu_count() or 1)
     if workers <= 1:
-        return {family: job(family) for family in families}
+        return [job(item) for item in items]
     with ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn")) as pool:
-        return dict(zip(families, pool.map(job, families), strict=True))
+        return list(pool.map(job, items))
+
+
+def _each_family(job: Callable[[str], dict[str, Any]], families: list[str]) -> dict[str, dict[str, Any]]:
+    """``job`` for every family, the families in parallel (:func:`_in_parallel`)."""
+    return dict(zip(families, _in_parallel(job, families), strict=True))
 
 
 def run_results(run_dir: Path, held_out: HeldOut) -> dict[str, dict[str, Any]]:
@@ -100,21 +105,25 @@ CHECKPOINT_CURVE = "checkpoint-validation.json"
 def checkpoint_curve(run_dir: Path, study: Study, checkpoints: list[Path]) -> list[dict[str, Any]]:
     """Each of a run's ``checkpoints`` on the study's validation maps: its frames, minutes of training and the
     study's metrics (mean over the validation families), in ``CHECKPOINT_CURVE``; checkpoints measured
-    before are read from there."""
+    before are read from there, the others are judged in parallel over the cores."""
     path = run_dir / CHECKPOINT_CURVE
     curve = {row["checkpoint"]: row for row in (json.loads(path.read_text()) if path.is_file() else [])}
-    for checkpoint in checkpoints:
-        if checkpoint.name in curve:
-            continue
-        job = partial(_run_family, run_dir, study.validation, checkpoint=checkpoint)
-        results = _each_family(job, list(study.validation.families))
+    jobs = [(c, family) for c in checkpoints if c.name not in curve for family in study.validation.families]
+    results = _in_parallel(partial(_checkpoint_family, run_dir, study.validation), jobs)
+    for checkpoint in {c for c, _ in jobs}:
+        mine = [r for (c, _), r in zip(jobs, results, strict=True) if c == checkpoint]
         payload = load_checkpoint(checkpoint)
         curve[checkpoint.name] = {
             "checkpoint": checkpoint.name, "frames": int(payload["frames"]), "minutes": payload["seconds"] / 60,
-            **{key: float(np.mean([r[key] for r in results.values()])) for key in study.metrics},
+            **{key: float(np.mean([r[key] for r in mine])) for key in study.metrics},
         }  # fmt: skip
-        path.write_text(json.dumps(sorted(curve.values(), key=lambda row: row["frames"]), indent=2))
+    path.write_text(json.dumps(sorted(curve.values(), key=lambda row: row["frames"]), indent=2))
     return sorted(curve.values(), key=lambda row: row["frames"])
+
+
+def _checkpoint_family(run_dir: Path, held_out: HeldOut, job: tuple[Path, str]) -> dict[str, Any]:
+    checkpoint, family = job
+    return _run_family(run_dir, held_out, family, checkpoint)
 
 
 def keep_checkpoint(run_dir: Path, study: Study, curve: list[dict[str, Any]], checkpoints: dict[str, Path]) -> str:
