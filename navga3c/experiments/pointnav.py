@@ -140,8 +140,9 @@ def pointnav_markdown(rows: dict[str, dict[str, dict[str, Any]]], held_out: Held
             label = f"**all** ({m['episodes']})" if family == "all" else f"{family} ({m['episodes']})"
             lines.append(f"| {name} | {label} | {success} | {m['spl']:.3f} | {m['soft_spl']:.3f} | "
                          f"{m['collisions_per_km']:.1f} | {m['mean_steps']:.0f} |")  # fmt: skip
+    acting = "its most likely action, as chosen on the validation maps" if held_out.greedy else "sampled actions"
     lines += ["", f"Held-out episodes of at most {held_out.max_steps} steps from random starts to goals 2–10 m away "
-              "(geodesic), actions sampled from the policy; in brackets the 95% interval of the success rate; "
+              f"(geodesic); a run takes {acting}; in brackets the 95% interval of the success rate; "
               f"{_success_note([])}"]  # fmt: skip
     return "\n".join(lines) + "\n"
 
