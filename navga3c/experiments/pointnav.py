@@ -26,6 +26,7 @@ from navga3c.evaluation.episodes import PROCEDURAL, VALIDATION
 from navga3c.evaluation.evaluate import evaluate
 from navga3c.evaluation.pictures import LastViews, tiled
 from navga3c.experiments.plots import plot_goal_curve
+from navga3c.experiments.report import embed_generated
 from navga3c.experiments.studies import (
     CHECKPOINT_CURVE,
     SEED,
@@ -165,8 +166,9 @@ def episode_pictures(kept: Path, study: Study, family: str, episodes: int, out: 
 
 
 def kept_summary(kept: Path, root: Path, docs: Path, study: Study = POINTNAV) -> str:
-    """The kept run's held-out table beside the baselines' (``docs/pointnav-run.md``) and pictures of its first
-    eight episodes on the procedural test maps (``docs/figures/pointnav-episodes.png``); the table."""
+    """The kept run's held-out table beside the baselines' (``docs/pointnav-run.md``, put into ``results.md``
+    where it has the section) and pictures of its first eight episodes on the procedural test maps
+    (``docs/figures/pointnav-episodes.png``); the table."""
     greedy = json.loads((kept / KEPT_FILE).read_text())["greedy"]
     held_out = greedy_set(study.held_out) if greedy else study.held_out
     mode = " (most likely action)" if greedy else ""
@@ -176,5 +178,6 @@ def kept_summary(kept: Path, root: Path, docs: Path, study: Study = POINTNAV) ->
     }
     table = pointnav_markdown(rows, held_out)
     (docs / "pointnav-run.md").write_text(table)
+    embed_generated(docs / "results.md", {"pointnav-run": docs / "pointnav-run.md"})
     episode_pictures(kept, study, PROCEDURAL, 8, docs / "figures" / "pointnav-episodes.png")
     return table
