@@ -121,14 +121,13 @@ def ros2_sim(
     """Run the simulator as a ROS 2 participant on one domain, lock-step, with DDS on this machine only unless
     CYCLONEDDS_URI says otherwise (see docs/ros2.md). Ctrl-C stops it."""
     from navga3c.ros import RosError
-    from navga3c.ros2.dds import domain_in_use
+    from navga3c.ros2.dds import require_free_domain
     from navga3c.ros2.sim_node import Ros2SimSpec, run_sim_node
     from navga3c.sim.scene import SimConfig
 
     try:
         spec = Ros2SimSpec(domain=domain, map=map, sim=SimConfig(image_width=image_size, image_height=image_size))
-        if domain_in_use(domain):
-            raise RosError(f"ROS_DOMAIN_ID {domain} is already in use on this machine: choose another --domain")
+        require_free_domain(domain)
         typer.echo(f"simulator on ROS_DOMAIN_ID {domain} (map {map}, {image_size}×{image_size} camera)")
         run_sim_node(spec)
     except (RosError, ValueError) as err:

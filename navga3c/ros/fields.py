@@ -69,7 +69,7 @@ def image_array(msg: Any, topic: str) -> np.ndarray:
     row = msg.width * channels * dtype.itemsize
     if msg.step < row or len(msg.data) < msg.step * msg.height:
         raise RosError(f"{topic}: {len(msg.data)} bytes do not hold a {msg.width}×{msg.height} {msg.encoding} image")
-    data = np.frombuffer(bytes(msg.data), np.uint8, msg.step * msg.height)
+    data = np.frombuffer(msg.data, np.uint8, msg.step * msg.height)
     rows = data.reshape(msg.height, msg.step)[:, :row]
     pixels = rows.copy().view(dtype).astype(dtype.newbyteorder("="), copy=False)
     return pixels.reshape(msg.height, msg.width, channels) if channels == 3 else pixels.reshape(msg.height, msg.width)
@@ -115,6 +115,14 @@ def contact(messages: dict[str, Any], topics: SensorTopics, ranges: np.ndarray, 
     if topics.bumper:
         return bumper_contact(messages[topics.bumper])
     return bool(np.min(ranges) <= robot_radius + LIDAR_CONTACT_MARGIN)
+
+
+def is_lockstep_set(stamps: dict[str, int], topics: int, after: dict[str, int], same_stamp: bool) -> bool:
+    """Whether the latest message of each of ``topics`` topics has come (``stamps``: topic → ns), each stamped
+    after ``after[topic]`` (any if absent) and, with ``same_stamp``, all alike: one lock-step set."""
+    if len(stamps) < topics or (same_stamp and len(set(stamps.values())) != 1):
+        return False
+    return all(stamp > after.get(name, -1) for name, stamp in stamps.items())
 
 
 def sensed(messages: dict[str, Any], topics: SensorTopics, sim: SimConfig) -> Sensed:

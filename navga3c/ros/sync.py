@@ -17,6 +17,7 @@ from typing import Any
 import rospy
 
 from navga3c.ros import RosError
+from navga3c.ros.fields import is_lockstep_set
 
 WATCH_INTERVAL = 0.1
 
@@ -55,12 +56,8 @@ class SensorSync:
             self._latest.clear()
 
     def _complete(self, after: dict[str, int], same_stamp: bool) -> bool:
-        if len(self._latest) < len(self._subscribers):
-            return False
         stamps = {name: msg.header.stamp.to_nsec() for name, msg in self._latest.items()}
-        if same_stamp and len(set(stamps.values())) != 1:
-            return False
-        return all(stamp > after.get(name, -1) for name, stamp in stamps.items())
+        return is_lockstep_set(stamps, len(self._subscribers), after, same_stamp)
 
     def wait(
         self,

@@ -29,6 +29,7 @@ from cyclonedds.sub import DataReader
 from cyclonedds.topic import Topic
 from cyclonedds.util import duration
 
+from navga3c.ros.fields import is_lockstep_set
 from navga3c.ros2 import DdsError
 from navga3c.ros2.messages import dds_topic
 
@@ -66,6 +67,15 @@ def participant(domain_id: int) -> DomainParticipant:
     if not os.environ.get("CYCLONEDDS_URI") and domain_id not in _domains:
         _domains[domain_id] = Domain(domain_id, LOOPBACK_CONFIG)
     return DomainParticipant(domain_id)
+
+
+def require_free_domain(domain_id: int) -> None:
+    """Raise :class:`DdsError` if :func:`domain_in_use` says another participant already uses ``domain_id``."""
+    if domain_in_use(domain_id):
+        raise DdsError(
+            f"ROS_DOMAIN_ID {domain_id} is already in use on this machine (another simulator or ROS 2 node): "
+            "stop it or choose another domain"
+        )
 
 
 def domain_in_use(domain_id: int) -> bool:
@@ -115,12 +125,8 @@ class Latest:
                 self.latest[name] = samples[-1]
 
     def _complete(self, after: dict[str, int], same_stamp: bool) -> bool:
-        if len(self.latest) < len(self.readers):
-            return False
         stamps = {name: stamp_ns(msg) for name, msg in self.latest.items()}
-        if same_stamp and len(set(stamps.values())) != 1:
-            return False
-        return all(stamp > after.get(name, -1) for name, stamp in stamps.items())
+        return is_lockstep_set(stamps, len(self.readers), after, same_stamp)
 
     def wait(
         self, after: dict[str, int], timeout: float, watchdog: Callable[[], None] | None = None, same_stamp: bool = True

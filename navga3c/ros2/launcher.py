@@ -17,7 +17,7 @@ from pathlib import Path
 
 from navga3c.lifetime import ChildProcess
 from navga3c.ros2 import DdsError
-from navga3c.ros2.dds import check_domain_id, domain_in_use
+from navga3c.ros2.dds import check_domain_id, require_free_domain
 from navga3c.ros2.interface import Ros2Topics
 from navga3c.ros2.sim_node import Ros2SimSpec
 from navga3c.sim.maps import load_map
@@ -55,11 +55,7 @@ class Ros2Sim:
         return [self.node.pid] if self.node is not None else []
 
     def _start(self) -> None:
-        if domain_in_use(self.domain):
-            raise DdsError(
-                f"ROS_DOMAIN_ID {self.domain} is already in use on this machine (another simulator or ROS 2 "
-                "node): stop it or choose another domain"
-            )
+        require_free_domain(self.domain)
         ready = self.root / f"ready-{self.domain}"
         ready.unlink(missing_ok=True)
         spec = Ros2SimSpec(domain=self.domain, map=self.map, sim=self.sim, topics=self.topics, ready_file=ready)
