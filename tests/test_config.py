@@ -20,6 +20,9 @@ def test_bad_config_values_are_refused():
         TrainConfig(image_size=8)
     with pytest.raises(ValueError, match="queued_rollouts"):
         TrainConfig(queued_rollouts=0)
+    with pytest.raises(ValueError, match="frames is null and there is no time_limit"):
+        TrainConfig(frames=None)
+    assert TrainConfig(frames=None, time_limit=60).frames is None, "by the clock alone"
     assert TrainConfig(robots_per_agent=5).rollout_credits == 5, "one waiting rollout per robot unless set"
     assert TrainConfig(robots_per_agent=5, queued_rollouts=2).rollout_credits == 2
     if not torch.cuda.is_available():

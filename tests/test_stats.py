@@ -46,3 +46,7 @@ def test_episodes_csv_rows_read_back_and_the_progress_line_names_the_budget(tmp_
     assert list(episodes.frames) == [2500, 2500] and list(episodes.reward) == pytest.approx([1.5, 0.5])
     assert line.startswith("25% ETA ") and "| 500 fps | 40 pred/s | 10.0 train/s |" in line, line
     assert "| lag 1.00 | reward 1.00 | path 2.00 |" in line and "| crash 0.50" in line, line
+    by_clock = RunLog(RunFolder(tmp_path / "clock"), total_frames=None, stats=stats, time_limit=100.0)
+    share, left = by_clock.budget()
+    by_clock.close()
+    assert share < 0.05 and 95 < left <= 100, "no frame budget: the time limit alone"

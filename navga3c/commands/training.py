@@ -29,7 +29,9 @@ def train(
     map: Annotated[str | None, typer.Option(help=field_help("map"))] = None,
     random_start: Annotated[bool | None, typer.Option(help=field_help("random_start"))] = None,
     frames: Annotated[int | None, typer.Option(help=field_help("frames"))] = None,
-    minutes: Annotated[float | None, typer.Option(help="wall-clock limit in minutes")] = None,
+    minutes: Annotated[
+        float | None, typer.Option(help="wall-clock limit in minutes; without --frames, the only limit")
+    ] = None,
     agents: Annotated[int | None, typer.Option(help=field_help("agents"))] = None,
     predictors: Annotated[int | None, typer.Option(help=field_help("predictors"))] = None,
     trainers: Annotated[int | None, typer.Option(help=field_help("trainers"))] = None,
@@ -75,6 +77,7 @@ def train(
         overrides = merged(
             named_settings(settings) if settings else {},
             {k: v for k, v in given.items() if v is not None},
+            {"frames": None} if minutes is not None and frames is None else {},  # by the clock alone
             parse_sets(set_),
         )
         if resume is None:

@@ -114,7 +114,7 @@ class TrainConfig(BaseModel):
     dynamic: bool = Field(False, description="GA3C's dynamic adjustment of the three counts")
     adjust_period: float = Field(20.0, gt=0, description="seconds between dynamic adjustments")
 
-    frames: int = Field(2_000_000, ge=1, description="frame budget")
+    frames: int | None = Field(2_000_000, ge=1, description="frame budget (null: none, the time limit alone)")
     time_limit: float | None = Field(None, gt=0, description="stop after this many seconds of wall-clock time")
     unroll: int = Field(20, ge=1, le=200, description="steps per rollout (t_max)")
     train_batch: int = Field(50, ge=1, description="minimum frames per optimiser step")
@@ -164,6 +164,12 @@ class TrainConfig(BaseModel):
                 raise ValueError(f"sim.{key} is {sim[key]} but image_size is {size}: set the camera with image_size")
             sim[key] = size
         return {**data, "sim": sim}
+
+    @model_validator(mode="after")
+    def _some_budget(self) -> TrainConfig:
+        if self.frames is None and self.time_limit is None:
+            raise ValueError("frames is null and there is no time_limit: a run needs a frame budget or a time limit")
+        return self
 
     @property
     def aux(self) -> AuxWeights:

@@ -355,7 +355,7 @@ class GA3C:
 
     def _stop_condition(self, elapsed: float) -> str | None:
         config = self.config
-        if self.stats.frames >= config.frames:
+        if config.frames is not None and self.stats.frames >= config.frames:
             return f"frame budget of {config.frames} reached"
         if config.time_limit is not None and elapsed >= config.time_limit:
             return f"time limit of {config.time_limit:.0f} s reached"

@@ -113,7 +113,7 @@ class Stats:
 class RunLog:
     """Progress line, TensorBoard and ``episodes.csv`` of one run folder."""
 
-    def __init__(self, folder: RunFolder, total_frames: int, stats: Stats, time_limit: float | None = None) -> None:
+    def __init__(self, folder: RunFolder, total_frames: int | None, stats: Stats, time_limit: float | None = None) -> None:
         self.stats, self.total_frames, self.time_limit = stats, total_frames, time_limit
         self._started, self._start_frames = time.monotonic(), stats.frames
         self.writer = SummaryWriter(str(folder.tensorboard))
@@ -151,12 +151,14 @@ class RunLog:
         self._csv.writerow(row)
 
     def budget(self) -> tuple[float, float]:
-        """The share of the budget done and the seconds still to go, by the frame budget at this sitting's mean
-        rate or by the time limit, whichever ends sooner."""
+        """The share of the budget done and the seconds still to go, by the frame budget (None: none) at this
+        sitting's mean rate or by the time limit, whichever ends sooner."""
         elapsed = time.monotonic() - self._started
         done = self.stats.frames - self._start_frames
-        share = self.stats.frames / self.total_frames
-        left = (self.total_frames - self.stats.frames) * elapsed / done if done > 0 else float("inf")
+        share, left = 0.0, float("inf")
+        if self.total_frames is not None:
+            share = self.stats.frames / self.total_frames
+            left = (self.total_frames - self.stats.frames) * elapsed / done if done > 0 else left
         if self.time_limit is not None:
             share = max(share, elapsed / self.time_limit)
             left = min(left, self.time_limit - elapsed)
