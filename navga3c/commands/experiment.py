@@ -26,6 +26,16 @@ RayOption = Annotated[
 CpusPerRunOption = Annotated[
     float | None, typer.Option(help="CPUs each run reserves on its node with --ray [agents + 1]")
 ]
+KeepOption = Annotated[
+    Path | None,
+    typer.Option(
+        help="instead: keep this run (trained with --minutes): its checkpoint chosen on validation maps, "
+        "copied into --root, judged once on the held-out set"
+    ),
+]
+CheckpointsOption = Annotated[
+    Path | None, typer.Option(help="with --keep: folder of the checkpoints to choose from [RUN/checkpoints]")
+]
 
 
 @experiment_app.command("table1")
@@ -134,15 +144,24 @@ def experiment_generalization(
     set_: SetOption = None,
     ray: RayOption = None,
     cpus_per_run: CpusPerRunOption = None,
+    keep: KeepOption = None,
+    checkpoints: CheckpointsOption = None,
 ) -> None:
     """Evaluate runs on maps they never trained on (maze, office and the test maps of every procedural family,
     50 episodes each), from random starts, beside the dynamic-window planner, the wall-follower and random:
     success, the collision-free rate, coverage, collisions/km, displacement, with 95% intervals. With --train,
     first train (or resume) a study's runs into --root, evaluate its finished ones and summarise the study
-    (mean ± s.d. per preset and map family, each preset against NavGA3C, a figure)."""
+    (mean ± s.d. per preset and map family, each preset against NavGA3C, a figure). With --study safe-driving
+    --keep RUN, keep a run trained by the clock instead and summarise every kept one (docs/safe-driving.md)."""
     from dataclasses import replace
 
-    from navga3c.experiments.generalization import BUILDINGS, GENERALIZATION, SAFE_DRIVING, generalization
+    from navga3c.experiments.generalization import (
+        BUILDINGS,
+        GENERALIZATION,
+        SAFE_DRIVING,
+        generalization,
+        safe_driving_summary,
+    )
     from navga3c.experiments.report import embed_generated
     from navga3c.ga3c.checkpoint import CheckpointError
 
@@ -153,6 +172,13 @@ def experiment_generalization(
     chosen_study, default_root = studies[study]
     chosen = _chosen_presets(presets, chosen_study.presets)
     try:
+        if keep is not None:
+            if chosen_study is not SAFE_DRIVING:
+                raise fail("--keep keeps a run for --study safe-driving", 2)
+            kept_root = root or Path(default_root)
+            _keep(keep, checkpoints, kept_root, SAFE_DRIVING)
+            typer.echo(safe_driving_summary(kept_root, summary))
+            return
         if train or summary_only:
             _study(chosen_study, train and not summary_only, summary, root or Path(default_root), seeds, frames,
                    chosen, max_runs, set_, ray, cpus_per_run)  # fmt: skip
@@ -187,32 +213,33 @@ def experiment_pointnav(
     set_: SetOption = None,
     ray: RayOption = None,
     cpus_per_run: CpusPerRunOption = None,
-    keep: Annotated[
-        Path | None,
-        typer.Option(help="instead: keep this run (trained with --minutes): its checkpoint chosen on validation "
-                     "maps, copied into --root, judged once on the held-out set"),
-    ] = None,
-    checkpoints: Annotated[
-        Path | None, typer.Option(help="with --keep: folder of the checkpoints to choose from [RUN/checkpoints]")
-    ] = None,
-) -> None:  # fmt: skip
+    keep: KeepOption = None,
+    checkpoints: CheckpointsOption = None,
+) -> None:
     """Train (or resume) the PointNav study's runs into --root (presets × seeds on procedural maps), evaluate
     each finished one on the validation maps and, once, on held-out test maps, maze and office, and summarise:
     success, SPL, collisions/km, mean ± s.d. per preset beside the oracle and the classical baselines."""
-    from navga3c.experiments.pointnav import POINTNAV, keep_run, kept_summary
+    from navga3c.experiments.pointnav import POINTNAV, kept_summary
     from navga3c.ga3c.checkpoint import CheckpointError
 
     chosen = _chosen_presets(presets, POINTNAV.presets)
     try:
         if keep is not None:
-            found = sorted((checkpoints or keep / "checkpoints").glob("ckpt-*.pt"))
-            kept = keep_run(keep, found, root, summary / "figures" / "pointnav-curve.png")
-            typer.echo(f"kept {kept} ({len(found)} checkpoints judged on the validation maps)")
-            typer.echo(kept_summary(kept, root, summary))
+            typer.echo(kept_summary(_keep(keep, checkpoints, root, POINTNAV), root, summary))
             return
         _study(POINTNAV, not summary_only, summary, root, seeds, frames, chosen, max_runs, set_, ray, cpus_per_run)
     except (CheckpointError, FileNotFoundError, ValueError) as err:
         raise fail(str(err)) from None
+
+
+def _keep(run_dir: Path, checkpoints: Path | None, root: Path, study: Study) -> Path:
+    """Keep a run trained by the clock for ``study`` (:func:`navga3c.experiments.keeping.keep_run`)."""
+    from navga3c.experiments.keeping import keep_run
+
+    found = sorted((checkpoints or run_dir / "checkpoints").glob("ckpt-*.pt"))
+    kept = keep_run(run_dir, found, root, study)
+    typer.echo(f"kept {kept} ({len(found)} checkpoints judged on the validation maps)")
+    return kept
 
 
 def _study(

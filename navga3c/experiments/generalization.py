@@ -26,9 +26,16 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from navga3c.envs.metrics import success_rule
 from navga3c.evaluation.episodes import PROCEDURAL, VALIDATION
+from navga3c.experiments.keeping import KEPT_FILE, episode_pictures, kept_curve, kept_held_out
+from navga3c.experiments.plots import Panel
+from navga3c.experiments.report import embed_generated
 from navga3c.experiments.studies import HeldOut, Study, baseline_results, run_results
+from navga3c.ga3c.config import TrainConfig
+from navga3c.ga3c.run_folder import RunFolder
 from navga3c.sim.procedural import FAMILIES
 
 STUDY = "generalization"  # the study's rows in runs.csv
@@ -107,8 +114,9 @@ SAFE_DRIVING = Study(
 )
 
 
-def markdown(rows: dict[str, dict[str, dict[str, Any]]], held_out: HeldOut) -> str:
-    """One line per run or baseline and map family."""
+def markdown(rows: dict[str, dict[str, dict[str, Any]]], held_out: HeldOut, acting: str | None = None) -> str:
+    """One line per run or baseline and map family; ``acting`` says how the runs chose their actions (default:
+    as ``held_out`` says)."""
     lines = ["| policy | maps | " + " | ".join(COLUMNS) + " |", "|---|---|" + "---:|" * len(COLUMNS)]
     for name, families in rows.items():
         for family, metrics in families.items():
@@ -117,14 +125,17 @@ def markdown(rows: dict[str, dict[str, dict[str, Any]]], held_out: HeldOut) -> s
                 value = metrics[key] if key in metrics else 1 - metrics["collision_rate"]  # results before the rate
                 interval = metrics.get(INTERVALS.get(title, ""))
                 spread = f" ({fmt.format(interval[0])}–{fmt.format(interval[1])})" if interval else ""
+                if f"{key}_sd" in metrics:  # a mean over seeds
+                    spread = f" ± {fmt.format(metrics[f'{key}_sd'])}"
                 cells.append(fmt.format(value) + spread)
             label = f"{family} ({metrics['episodes']} test maps)" if family.startswith(PROCEDURAL) else family
             lines.append(f"| {name} | {label} | " + " | ".join(cells) + " |")
     lines.append("")
     lines.append(
         f"Episodes of at most {held_out.max_steps} steps from random start poses, "
-        f"{'the most likely action' if held_out.greedy else 'actions sampled from the policy'} "
-        f"(`navga3c experiment generalization`); in brackets the 95% intervals; success: "
+        f"{acting or ('the most likely action' if held_out.greedy else 'actions sampled from the policy')} "
+        f"(`navga3c experiment generalization`); in brackets the 95% intervals, after ± the s.d. over seeds; "
+        f"success: "
         f"{success_rule(_grid([m for families in rows.values() for m in families.values()]))}."
     )
     return "\n".join(lines) + "\n"
@@ -140,3 +151,94 @@ def generalization(run_dirs: list[Path], out: Path, held_out: HeldOut | None = N
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(markdown(rows, held_out))
     return out.read_text()
+
+
+SAFE_PANELS: tuple[Panel, ...] = (
+    ("collision_free_rate", None, "validation episodes without a collision", True),
+    ("collisions_per_km", None, "collisions per km on validation maps", False),
+    ("mean_coverage_cells", "coverage_cells", "cells covered", False),
+)
+BAR_FREE_RATE, BAR_PER_KM = 0.95, 2.0  # the safe-driving bar, on the mean over seeds of every held-out family
+
+
+def kept_runs(root: Path) -> list[Path]:
+    """The runs kept for a study under ``root`` (:func:`~navga3c.experiments.keeping.keep_run`)."""
+    return sorted(path.parent for path in root.glob(f"*/{KEPT_FILE}"))
+
+
+def over_seeds(results: list[dict[str, dict[str, Any]]]) -> dict[str, dict[str, Any]]:
+    """Per map family the mean over runs of every metric in the table, with its s.d. (``<key>_sd``) where
+    there are several."""
+    out = {}
+    for family in results[0]:
+        values = {key: np.array([r[family][key] for r in results], dtype=float) for key, _ in COLUMNS.values()}
+        out[family] = {"episodes": sum(r[family]["episodes"] for r in results),
+                       **{key: float(v.mean()) for key, v in values.items()},
+                       **{f"{key}_sd": float(v.std(ddof=1)) for key, v in values.items() if len(v) > 1}}  # fmt: skip
+    return out
+
+
+def bar_lines(mean: dict[str, dict[str, Any]], dwa: dict[str, dict[str, Any]], runs: int) -> list[str]:
+    """Which held-out families meet the safe-driving bar: on the mean over the kept runs, at least 95% of
+    episodes without a collision, at most 2 collisions per km, coverage at least the DWA planner's."""
+    lines = []
+    for family, m in mean.items():
+        planner = dwa[family]["mean_coverage_cells"]
+        checks = [
+            (m["collision_free_rate"] >= BAR_FREE_RATE, f"{m['collision_free_rate']:.0%} without a collision"),
+            (m["collisions_per_km"] <= BAR_PER_KM, f"{m['collisions_per_km']:.1f} collisions/km"),
+            (m["mean_coverage_cells"] >= planner, f"{m['mean_coverage_cells']:.1f} cells, the planner {planner:.1f}"),
+        ]
+        misses = [text for ok, text in checks if not ok]
+        lines.append(f"- {family}: " + ("met" if not misses else "not met (" + "; ".join(misses) + ")"))
+    met = sum(line.endswith(": met") for line in lines)
+    head = (f"The bar (mean over {runs} kept run{'s' if runs > 1 else ''}: ≥ {BAR_FREE_RATE:.0%} of episodes "
+            f"without a collision, ≤ {BAR_PER_KM:g} collisions per km, coverage at least the dynamic-window "
+            f"planner's) is met on {met} of {len(lines)} held-out families:")  # fmt: skip
+    return [head, "", *lines]
+
+
+def _caption(episode: dict[str, Any]) -> str:
+    outcome = "collision" if episode["collided"] else "no collision"
+    return f"{episode['map']}: {outcome}, {episode['path_m']:.1f} m, {episode['coverage_cells']} cells"
+
+
+def safe_driving_summary(root: Path, docs: Path, study: Study = SAFE_DRIVING) -> str:
+    """The runs kept under ``root`` on the held-out buildings, each acting as chosen on the validation maps,
+    their mean over seeds and the reference baselines (``docs/safe-driving.md``, put into ``results.md``
+    where it has the section), with which families meet the bar; the figures: collision-free rate,
+    collisions per km and coverage per family (``figures/safe-driving.png``), the runs' checkpoints on the
+    validation maps against minutes (``figures/safe-driving-curve.png``) and the first kept run's first
+    eight episodes on the family it collides most on (``figures/safe-driving-episodes.png``). The table."""
+    from navga3c.experiments.plots import plot_checkpoint_curves, plot_study
+
+    kept = kept_runs(root)
+    if not kept:
+        raise FileNotFoundError(f"no kept runs under {root} (navga3c experiment generalization --keep RUN)")
+    results = {folder: run_results(folder, kept_held_out(folder, study)) for folder in kept}
+    rows = {folder.name + (" (greedy)" if kept_held_out(folder, study).greedy else ""): families
+            for folder, families in results.items()}  # fmt: skip
+    mean = over_seeds(list(results.values()))
+    if len(kept) > 1:
+        rows[f"mean of {len(kept)} runs"] = mean
+    baselines = {name: baseline_results(name, root, study.held_out) for name in study.baselines}
+    rows |= {f"baseline: {name}": families for name, families in baselines.items()}
+    table = markdown(rows, study.held_out, acting="each run acting as chosen on the validation maps (greedy: "
+                     "its most likely action, else sampled)")  # fmt: skip
+    table += "\n" + "\n".join(bar_lines(mean, baselines["dwa"], len(kept))) + "\n"
+    docs.mkdir(parents=True, exist_ok=True)
+    (docs / "safe-driving.md").write_text(table)
+    embed_generated(docs / "results.md", {"safe-driving": docs / "safe-driving.md"})
+    figures = docs / "figures"
+    study_rows = [{"preset": TrainConfig.load(RunFolder(folder).config).model,
+                   **{f"{family}_{key}": m[key] for family, m in families.items() for key in study.metrics}}
+                  for folder, families in results.items()]  # fmt: skip
+    presets = tuple(dict.fromkeys(row["preset"] for row in study_rows))
+    panels = {key: title for key, (title, _, _) in study.metrics.items()}
+    plot_study(study_rows, presets, list(study.held_out.families), baselines, figures / "safe-driving.png", panels)
+    plot_checkpoint_curves([(folder, *kept_curve(folder)) for folder in kept], SAFE_PANELS,
+                           "safe driving: runs on every procedural family, checkpoints judged on validation maps",
+                           figures / "safe-driving-curve.png")  # fmt: skip
+    worst = min(results[kept[0]], key=lambda family: results[kept[0]][family]["collision_free_rate"])
+    episode_pictures(kept[0], study, worst, 8, figures / "safe-driving-episodes.png", _caption)
+    return table

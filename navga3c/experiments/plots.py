@@ -243,26 +243,41 @@ def plot_study(
     return out
 
 
-def plot_goal_curve(run_dir: Path, curve: list[dict[str, Any]], chosen: str, out: Path, window: int = 200) -> Path:
-    """A PointNav run against minutes of training: SPL and success on its training episodes (trailing mean of
-    ``window``, actions sampled) and each checkpoint's on the validation maps, the ``chosen`` one marked."""
+Panel = tuple[str, str | None, str, bool]  # checkpoint metric, episodes.csv column or None, title, a rate (0–1)
+GOAL_PANELS: tuple[Panel, ...] = (("spl", "spl", "SPL", True), ("success_rate", "success", "success", True))
+
+
+def plot_checkpoint_curves(
+    runs: Sequence[tuple[Path, list[dict[str, Any]], str]],
+    panels: Sequence[Panel],
+    title: str,
+    out: Path,
+    window: int = 200,
+) -> Path:
+    """Runs (folder, its checkpoints on the validation maps, the one kept) against minutes of training, one
+    panel per metric: each checkpoint's validation value, the kept one starred, and where the panel names an
+    ``episodes.csv`` column the trailing mean (``window``) of the run's training episodes."""
     from navga3c.experiments.runs import read_column, read_seconds
 
-    minutes = read_seconds(run_dir) / 60
-    fig, axes = plt.subplots(1, 2, figsize=(12, 4.2), sharex=True)
-    for ax, (key, column, title) in zip(
-        axes, (("spl", "spl", "SPL"), ("success_rate", "success", "success")), strict=True
-    ):
-        ax.plot(minutes, smooth(read_column(run_dir, column), window), lw=1.5, label=f"training episodes ({window})")
-        ax.plot([r["minutes"] for r in curve], [r[key] for r in curve], "o-", label="checkpoints on validation maps")
-        best = next(r for r in curve if r["checkpoint"] == chosen)
-        ax.plot([best["minutes"]], [best[key]], "r*", ms=14, label="kept (best validation SPL)")
-        ax.set_xlabel("minutes of training")
-        ax.set_ylabel(title)
-        ax.set_ylim(0, 1.02)
-        ax.grid(alpha=0.3)
-    axes[0].legend(fontsize=8, loc="upper left")
-    fig.suptitle(f"{run_dir.name}: PointNav on procedural training maps, judged on validation maps")
+    fig, axes = plt.subplots(1, len(panels), figsize=(6 * len(panels), 4.2), sharex=True, squeeze=False)
+    for index, (run_dir, curve, chosen) in enumerate(runs):
+        colour = f"C{index}"
+        minutes = read_seconds(run_dir) / 60
+        for ax, (key, column, label, rate) in zip(axes[0], panels, strict=True):
+            if column is not None:
+                ax.plot(minutes, smooth(read_column(run_dir, column), window), lw=1, alpha=0.6, color=colour,
+                        label=f"{run_dir.name}: training episodes ({window})")  # fmt: skip
+            ax.plot([r["minutes"] for r in curve], [r[key] for r in curve], "o-", color=colour,
+                    label=f"{run_dir.name}: checkpoints on validation maps")  # fmt: skip
+            best = next(r for r in curve if r["checkpoint"] == chosen)
+            ax.plot([best["minutes"]], [best[key]], "*", color="red", ms=14, label="kept" if index == 0 else None)
+            ax.set_xlabel("minutes of training")
+            ax.set_ylabel(label)
+            if rate:
+                ax.set_ylim(0, 1.02)
+            ax.grid(alpha=0.3)
+    axes[0][0].legend(fontsize=8, loc="best")
+    fig.suptitle(title)
     fig.tight_layout()
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, dpi=110)

@@ -12,34 +12,16 @@ over seeds.
 
 from __future__ import annotations
 
-import json
-import shutil
-from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-from PIL import Image
-
 from navga3c.envs.pointnav import PointNavConfig
 from navga3c.evaluation.episodes import PROCEDURAL, VALIDATION
-from navga3c.evaluation.evaluate import evaluate
-from navga3c.evaluation.pictures import LastViews, tiled
-from navga3c.experiments.plots import plot_goal_curve
+from navga3c.experiments.keeping import episode_pictures, kept_curve, kept_held_out
+from navga3c.experiments.plots import GOAL_PANELS, plot_checkpoint_curves
 from navga3c.experiments.report import embed_generated
-from navga3c.experiments.studies import (
-    CHECKPOINT_CURVE,
-    SEED,
-    HeldOut,
-    Study,
-    baseline_results,
-    checkpoint_curve,
-    keep_checkpoint,
-    run_results,
-)
-from navga3c.ga3c.checkpoint import FINAL_WEIGHTS
-from navga3c.ga3c.config import TASK_SETTINGS, TrainConfig, merged
-from navga3c.ga3c.run_folder import RunFolder
+from navga3c.experiments.studies import HeldOut, Study, baseline_results, run_results
+from navga3c.ga3c.config import TASK_SETTINGS, merged
 
 POINTNAV_STEPS = TASK_SETTINGS["pointnav"]["max_steps"]
 SETTINGS: dict[str, Any] = merged(
@@ -70,45 +52,6 @@ POINTNAV = Study(
     task="pointnav",
     footnote=_success_note,
 )
-
-
-KEPT_FILE = "kept.json"  # what keep_run chose, on the validation maps
-
-
-def greedy_set(held_out: HeldOut) -> HeldOut:
-    """The same maps, the policy taking its most likely action, results in their own file."""
-    return replace(held_out, greedy=True, file=f"{Path(held_out.result_file).stem}-greedy.json")
-
-
-def keep_run(run_dir: Path, checkpoints: list[Path], root: Path, figure: Path, study: Study = POINTNAV) -> Path:
-    """Keep a PointNav run trained outside the study's frame budget (one sitting, ``--minutes``), every choice
-    made on the validation maps: each of ``checkpoints`` judged there, the best (SPL, then collisions/km)
-    made its ``model.pt``; then sampled against most likely actions, the better by SPL. The run is copied
-    without checkpoints into ``root/<preset>-s<seed>`` and judged there once on the held-out set in the
-    chosen way; ``KEPT_FILE`` records the choices; ``figure``: SPL and success against minutes of training.
-    The kept folder."""
-    config = TrainConfig.load(RunFolder(run_dir).config)
-    if config.task != "pointnav":
-        raise ValueError(f"{run_dir}: a {config.task} run, not a PointNav one")
-    if not checkpoints:
-        raise ValueError(f"{run_dir}: no checkpoints to choose from")
-    curve = checkpoint_curve(run_dir, study, checkpoints)
-    chosen = keep_checkpoint(run_dir, study, curve, {c.name: c for c in checkpoints})
-    kept = root / f"{config.model}-s{config.seed}"
-    kept.mkdir(parents=True, exist_ok=True)
-    for name in ("config.yaml", "episodes.csv", "trained.json", FINAL_WEIGHTS, CHECKPOINT_CURVE):
-        shutil.copy2(run_dir / name, kept / name)
-    key = next(iter(study.metrics))
-    validation = {
-        mode: float(np.mean([m[key] for m in run_results(kept, held_out).values()]))
-        for mode, held_out in (("sampled", study.validation), ("greedy", greedy_set(study.validation)))
-    }
-    greedy = validation["greedy"] > validation["sampled"]
-    run_results(kept, greedy_set(study.held_out) if greedy else study.held_out)
-    choice = {"checkpoint": chosen, "greedy": greedy, f"validation_{key}": validation}
-    (kept / KEPT_FILE).write_text(json.dumps(choice, indent=2))
-    plot_goal_curve(kept, curve, chosen, figure)
-    return kept
 
 
 def pooled(families: dict[str, dict[str, Any]]) -> dict[str, Any]:
@@ -148,36 +91,28 @@ def pointnav_markdown(rows: dict[str, dict[str, dict[str, Any]]], held_out: Held
     return "\n".join(lines) + "\n"
 
 
-def episode_pictures(kept: Path, study: Study, family: str, episodes: int, out: Path) -> Path:
-    """Top-down pictures of the kept run's first ``episodes`` held-out episodes on ``family`` (the same starts
-    and goals it was judged on, the chosen way to act): path, goal, shortest path, a collision marked."""
-    greedy = json.loads((kept / KEPT_FILE).read_text())["greedy"]
-    recorder = LastViews()
-    metrics = evaluate(kept, episodes, greedy=greedy, random_start=True, seed=SEED, map=family,
-                       max_steps=study.held_out.max_steps, write=False, recorder=recorder)  # fmt: skip
-    views = []
-    for index, episode in enumerate(metrics["per_episode"]):
-        outcome = "success" if episode["success"] else ("collision" if episode["collided"] else "no success")
-        caption = f"{episode['map']}: {outcome}, SPL {episode['spl']:.2f}, {episode['path_m']:.1f} m"
-        views.append((caption, recorder.views[index]))
-    out.parent.mkdir(parents=True, exist_ok=True)
-    Image.fromarray(tiled(views)).save(out)
-    return out
+def _caption(episode: dict[str, Any]) -> str:
+    outcome = "success" if episode["success"] else ("collision" if episode["collided"] else "no success")
+    return f"{episode['map']}: {outcome}, SPL {episode['spl']:.2f}, {episode['path_m']:.1f} m"
 
 
 def kept_summary(kept: Path, root: Path, docs: Path, study: Study = POINTNAV) -> str:
     """The kept run's held-out table beside the baselines' (``docs/pointnav-run.md``, put into ``results.md``
-    where it has the section) and pictures of its first eight episodes on the procedural test maps
-    (``docs/figures/pointnav-episodes.png``); the table."""
-    greedy = json.loads((kept / KEPT_FILE).read_text())["greedy"]
-    held_out = greedy_set(study.held_out) if greedy else study.held_out
-    mode = " (most likely action)" if greedy else ""
+    where it has the section), its curve against minutes (``docs/figures/pointnav-curve.png``) and pictures of
+    its first eight episodes on the procedural test maps (``docs/figures/pointnav-episodes.png``); the
+    table."""
+    held_out = kept_held_out(kept, study)
+    mode = " (most likely action)" if held_out.greedy else ""
     rows = {kept.name + mode: run_results(kept, held_out)}
     rows |= {
         f"baseline: {name}": baseline_results(name, root, study.held_out, task="pointnav") for name in study.baselines
     }
     table = pointnav_markdown(rows, held_out)
+    docs.mkdir(parents=True, exist_ok=True)
     (docs / "pointnav-run.md").write_text(table)
+    plot_checkpoint_curves([(kept, *kept_curve(kept))], GOAL_PANELS,
+                           f"{kept.name}: PointNav on procedural training maps, judged on validation maps",
+                           docs / "figures" / "pointnav-curve.png")  # fmt: skip
     embed_generated(docs / "results.md", {"pointnav-run": docs / "pointnav-run.md"})
-    episode_pictures(kept, study, PROCEDURAL, 8, docs / "figures" / "pointnav-episodes.png")
+    episode_pictures(kept, study, PROCEDURAL, 8, docs / "figures" / "pointnav-episodes.png", _caption)
     return table

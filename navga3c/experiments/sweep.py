@@ -105,6 +105,7 @@ def train_run(run: PlannedRun) -> bool:
     if not run.done:
         _clear_unfinished(run.folder)
     print(f"{run.name}: {'resuming at ' + str(run.done) if run.done else 'starting'} → {run.config.frames} frames")
+    assert run.config.frames is not None, "an experiment's run has a frame budget (plan_runs sets it)"
     ga3c = GA3C(run.config, run.folder, resume=run.done > 0)
     reason = ga3c.run()
     if ga3c.stats.frames < run.config.frames:

@@ -113,7 +113,9 @@ class Stats:
 class RunLog:
     """Progress line, TensorBoard and ``episodes.csv`` of one run folder."""
 
-    def __init__(self, folder: RunFolder, total_frames: int | None, stats: Stats, time_limit: float | None = None) -> None:
+    def __init__(
+        self, folder: RunFolder, total_frames: int | None, stats: Stats, time_limit: float | None = None
+    ) -> None:
         self.stats, self.total_frames, self.time_limit = stats, total_frames, time_limit
         self._started, self._start_frames = time.monotonic(), stats.frames
         self.writer = SummaryWriter(str(folder.tensorboard))

@@ -1,0 +1,94 @@
+"""Keeping a run trained by the clock (``navga3c train --minutes``) for a study, every choice made on the
+study's validation maps: which checkpoint becomes its ``model.pt`` and whether it acts by sampling or by its
+most likely action. The kept copy is then judged once on the study's held-out set, as chosen.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+from collections.abc import Callable
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from PIL import Image
+
+from navga3c.evaluation.evaluate import evaluate
+from navga3c.evaluation.pictures import LastViews, tiled
+from navga3c.experiments.studies import (
+    CHECKPOINT_CURVE,
+    SEED,
+    HeldOut,
+    Study,
+    checkpoint_curve,
+    keep_checkpoint,
+    run_results,
+)
+from navga3c.ga3c.checkpoint import FINAL_WEIGHTS
+from navga3c.ga3c.config import TrainConfig
+from navga3c.ga3c.run_folder import RunFolder
+
+KEPT_FILE = "kept.json"  # what keep_run chose, on the validation maps
+
+
+def greedy_set(held_out: HeldOut) -> HeldOut:
+    """The same maps, the policy taking its most likely action, results in their own file."""
+    return replace(held_out, greedy=True, file=f"{Path(held_out.result_file).stem}-greedy.json")
+
+
+def keep_run(run_dir: Path, checkpoints: list[Path], root: Path, study: Study) -> Path:
+    """Keep ``run_dir`` for ``study``: each of ``checkpoints`` judged on the validation maps, the best (the
+    study's first metric, then its second) made its ``model.pt``; then sampled against most likely actions,
+    the better by the first metric. The run is copied without checkpoints into ``root/<preset>-s<seed>`` and
+    judged there once on the held-out set in the chosen way; ``KEPT_FILE`` records the choices. The kept
+    folder."""
+    config = TrainConfig.load(RunFolder(run_dir).config)
+    if config.task != study.task:
+        raise ValueError(f"{run_dir}: a {config.task} run, not one of the {study.name} study ({study.task})")
+    if not checkpoints:
+        raise ValueError(f"{run_dir}: no checkpoints to choose from")
+    curve = checkpoint_curve(run_dir, study, checkpoints)
+    chosen = keep_checkpoint(run_dir, study, curve, {c.name: c for c in checkpoints})
+    kept = root / f"{config.model}-s{config.seed}"
+    kept.mkdir(parents=True, exist_ok=True)
+    for name in ("config.yaml", "episodes.csv", "trained.json", FINAL_WEIGHTS, CHECKPOINT_CURVE):
+        shutil.copy2(run_dir / name, kept / name)
+    key = next(iter(study.metrics))
+    validation = {
+        mode: float(np.mean([m[key] for m in run_results(kept, held_out).values()]))
+        for mode, held_out in (("sampled", study.validation), ("greedy", greedy_set(study.validation)))
+    }
+    higher_is_better = study.metrics[key][1]
+    greedy = (validation["greedy"] - validation["sampled"]) * (1 if higher_is_better else -1) > 0
+    run_results(kept, greedy_set(study.held_out) if greedy else study.held_out)
+    choice = {"checkpoint": chosen, "greedy": greedy, f"validation_{key}": validation}
+    (kept / KEPT_FILE).write_text(json.dumps(choice, indent=2))
+    return kept
+
+
+def kept_curve(kept: Path) -> tuple[list[dict[str, Any]], str]:
+    """A kept run's checkpoints on the validation maps and the name of the one kept."""
+    return json.loads((kept / CHECKPOINT_CURVE).read_text()), json.loads((kept / KEPT_FILE).read_text())["checkpoint"]
+
+
+def kept_held_out(kept: Path, study: Study) -> HeldOut:
+    """The study's held-out set as the kept run acts on it (greedy where chosen so on validation)."""
+    greedy = json.loads((kept / KEPT_FILE).read_text())["greedy"]
+    return greedy_set(study.held_out) if greedy else study.held_out
+
+
+def episode_pictures(
+    kept: Path, study: Study, family: str, episodes: int, out: Path, caption: Callable[[dict[str, Any]], str]
+) -> Path:
+    """Top-down pictures of the kept run's first ``episodes`` held-out episodes on ``family`` (the same starts
+    it was judged on, acting the chosen way): its path, a collision ringed, a PointNav goal and its shortest
+    path; ``caption`` writes each episode's line from its metrics."""
+    recorder = LastViews()
+    metrics = evaluate(kept, episodes, greedy=kept_held_out(kept, study).greedy, random_start=True, seed=SEED,
+                       map=family, max_steps=study.held_out.max_steps, write=False, recorder=recorder)  # fmt: skip
+    views = [(caption(episode), recorder.views[index]) for index, episode in enumerate(metrics["per_episode"])]
+    out.parent.mkdir(parents=True, exist_ok=True)
+    Image.fromarray(tiled(views)).save(out)
+    return out

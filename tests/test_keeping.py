@@ -1,0 +1,103 @@
+"""Keeping a run trained by minutes for a study (PointNav, safe driving): its checkpoints judged on validation
+maps only, the best one its ``model.pt``, the kept folder judged once on the held-out set; the tables, the
+safe-driving bar per family, the curves and the episode pictures."""
+
+import json
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from navga3c.evaluation.episodes import PROCEDURAL, VALIDATION
+from navga3c.experiments.generalization import SAFE_DRIVING, bar_lines, over_seeds, safe_driving_summary
+from navga3c.experiments.keeping import keep_run
+from navga3c.experiments.pointnav import POINTNAV, kept_summary, pooled
+from navga3c.experiments.studies import CHECKPOINT_CURVE, HeldOut
+from navga3c.ga3c.checkpoint import load_checkpoint
+from navga3c.ga3c.config import TrainConfig
+from navga3c.ga3c.server import GA3C
+
+
+def test_keep_run_chooses_on_validation_and_judges_the_kept_run_once(tmp_path: Path):
+    run = tmp_path / "run"
+    config = TrainConfig(model="d2", task="pointnav", map="procedural", random_start=True, frames=400,
+                         image_size=32, agents=1, robots_per_agent=4, max_steps=60, checkpoint_every=0.5,
+                         keep_checkpoints=2)  # fmt: skip
+    GA3C(config, run).run()
+    checkpoints = sorted((run / "checkpoints").glob("ckpt-*.pt"))
+    assert len(checkpoints) >= 2
+    small = replace(POINTNAV, validation=HeldOut({VALIDATION: 2}, 60, file="val.json"),
+                    held_out=HeldOut({PROCEDURAL: 2}, 60, file="test.json"))  # fmt: skip
+    kept = keep_run(run, checkpoints, tmp_path / "kept", small)
+    assert kept == tmp_path / "kept" / "d2-s0"
+    curve = json.loads((kept / CHECKPOINT_CURVE).read_text())
+    assert [row["checkpoint"] for row in curve] == [c.name for c in checkpoints], "every checkpoint, by frames"
+    best = max(curve, key=lambda row: (row["spl"], -row["collisions_per_km"]))
+    chosen = load_checkpoint(run / "checkpoints" / best["checkpoint"])
+    kept_weights = load_checkpoint(kept / "model.pt")["model"]
+    assert all((kept_weights[k] == v).all() for k, v in chosen["model"].items()), "the best one's weights"
+    assert json.loads((kept / "trained.json").read_text())["frames"] == chosen["frames"]
+    choice = json.loads((kept / "kept.json").read_text())
+    assert choice["checkpoint"] == best["checkpoint"] and set(choice["validation_spl"]) == {"sampled", "greedy"}
+    judged = "test-greedy.json" if choice["greedy"] else "test.json"
+    assert set(json.loads((kept / judged).read_text())) == {PROCEDURAL}, "judged once, as chosen on validation"
+    assert not (kept / ("test.json" if choice["greedy"] else "test-greedy.json")).exists()
+    assert not (kept / "checkpoints").exists()
+    docs = tmp_path / "docs"
+    small = replace(small, baselines=("straight-to-goal",))
+    table = kept_summary(kept, tmp_path / "kept", docs, small)
+    assert "| d2-s0" in table and "| baseline: straight-to-goal |" in table and (docs / "pointnav-run.md").is_file()
+    assert (docs / "figures" / "pointnav-curve.png").stat().st_size > 10_000
+    sheet = np.asarray(Image.open(docs / "figures" / "pointnav-episodes.png"))
+    assert sheet.shape[1] > 600 and (sheet[40:300, 20:300] != 255).any(), "top-down views drawn"
+    with pytest.raises(ValueError, match="no checkpoints to choose from"):
+        keep_run(run, [], tmp_path / "kept", small)
+
+
+def test_pooled_metrics_weigh_families_by_episodes_and_collisions_by_kilometres():
+    a = {"episodes": 50, "success_rate": 1.0, "spl": 0.9, "soft_spl": 0.8, "mean_steps": 300, "mean_path_m": 6.0,
+         "collision_rate": 0.0}  # fmt: skip
+    b = {"episodes": 25, "success_rate": 0.4, "spl": 0.3, "soft_spl": 0.5, "mean_steps": 600, "mean_path_m": 4.0,
+         "collision_rate": 0.2}  # fmt: skip
+    all_ = pooled({"procedural": a, "maze": b})
+    assert all_["episodes"] == 75 and all_["success_rate"] == pytest.approx(0.8) and all_["spl"] == pytest.approx(0.7)
+    assert all_["mean_steps"] == pytest.approx(400) and all_["soft_spl"] == pytest.approx(0.7)
+    assert all_["collisions_per_km"] == pytest.approx(5 / ((300 + 100) / 1000)), "5 collisions over 0.4 km"
+
+
+def test_a_safe_driving_run_kept_and_summarised_with_the_bar_per_family(tmp_path: Path):
+    run = tmp_path / "run"
+    config = TrainConfig(model="d1d2n", map="procedural:all", random_start=True, frames=300, image_size=32,
+                         agents=1, robots_per_agent=4, max_steps=60, checkpoint_every=0.5)  # fmt: skip
+    GA3C(config, run).run()
+    small = replace(SAFE_DRIVING, baselines=("dwa",),
+                    validation=HeldOut({"validation:slots": 1, VALIDATION: 1}, 60, file="val.json"),
+                    held_out=HeldOut({"procedural:slots": 1, "maze": 1}, 60, file="test.json"))  # fmt: skip
+    with pytest.raises(ValueError, match="a wander run, not one of the pointnav study"):
+        keep_run(run, sorted((run / "checkpoints").glob("ckpt-*.pt")), tmp_path / "kept", POINTNAV)
+    kept = keep_run(run, sorted((run / "checkpoints").glob("ckpt-*.pt")), tmp_path / "kept", small)
+    assert kept.name == "d1d2n-s0" and (kept / "model.pt").is_file()
+    docs = tmp_path / "docs"
+    table = safe_driving_summary(tmp_path / "kept", docs, small)
+    assert "| d1d2n-s0" in table and "| baseline: dwa | maze |" in table and "held-out families:" in table
+    assert (docs / "safe-driving.md").read_text() == table
+    for figure in ("safe-driving.png", "safe-driving-curve.png", "safe-driving-episodes.png"):
+        assert (docs / "figures" / figure).stat().st_size > 10_000, figure
+
+
+def test_the_safe_driving_bar_is_judged_per_family_on_the_mean_over_seeds():
+    def family(free: float, per_km: float, cells: float) -> dict[str, float]:
+        return {"episodes": 50, "success_rate": free, "collision_free_rate": free, "mean_coverage_cells": cells,
+                "collisions_per_km": per_km, "mean_max_displacement_m": 3.0}  # fmt: skip
+
+    seeds = [{"halls": family(1.0, 0.0, 30), "slots": family(0.96, 1.0, 20)},
+             {"halls": family(0.94, 1.0, 30), "slots": family(0.90, 6.0, 20)}]  # fmt: skip
+    mean = over_seeds(seeds)
+    assert mean["halls"]["collision_free_rate"] == pytest.approx(0.97) and mean["slots"]["collisions_per_km"] == 3.5
+    assert mean["halls"]["collision_free_rate_sd"] == pytest.approx(np.std([1.0, 0.94], ddof=1))
+    lines = bar_lines(mean, {"halls": family(1.0, 0.0, 25), "slots": family(1.0, 0.0, 25)}, runs=2)
+    assert "is met on 1 of 2 held-out families" in lines[0]
+    assert lines[2] == "- halls: met"
+    assert lines[3] == "- slots: not met (93% without a collision; 3.5 collisions/km; 20.0 cells, the planner 25.0)"
