@@ -138,7 +138,7 @@ def experiment_generalization(
     seeds: SeedsOption = 3,
     frames: Annotated[int, typer.Option(help="frame budget of every study run (docs/results.md)")] = 1_500_000,
     presets: Annotated[
-        list[str] | None, typer.Option("--preset", help="study presets (repeatable) [none d2 d1d2 d1d2p; d1d2]")
+        list[str] | None, typer.Option("--preset", help="study presets (repeatable) [none d2 d1d2 d1d2p; d1d2n]")
     ] = None,
     max_runs: MaxRunsOption = None,
     set_: SetOption = None,
