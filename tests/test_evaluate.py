@@ -37,6 +37,18 @@ def test_episodes_do_not_depend_on_how_many_are_driven_at_once(run_dir: Path):
     assert alone["per_episode"][0] == one["per_episode"][1], "episode i is the episode of seed + i"
 
 
+def test_a_generated_set_is_driven_as_one_fleet_each_episode_on_its_own_map(run_dir: Path):
+    from navga3c.sim.procedural import VALIDATION_SEEDS, GeneratorConfig, generate
+
+    kwargs: dict = {"random_start": True, "seed": 5, "write": False, "map": "validation:rooms"}
+    one = evaluate(run_dir, episodes=3, robots=1, **kwargs)["per_episode"]
+    three = evaluate(run_dir, episodes=3, robots=3, **kwargs)["per_episode"]
+    assert one == three and [e["map"] for e in one] == [f"procedural-rooms-{s}" for s in VALIDATION_SEEDS[:3]]
+    third = generate(VALIDATION_SEEDS[2], GeneratorConfig(family="rooms"))
+    alone = evaluate(run_dir, episodes=1, **{**kwargs, "map": third, "seed": 7})["per_episode"]
+    assert alone == one[2:], "the third episode as if its map were the only one"
+
+
 def test_network_evaluation_measures_heads_and_shows_the_first_episode(run_dir: Path):
     pictures: list[tuple[int, np.ndarray]] = []
 

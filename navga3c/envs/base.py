@@ -174,6 +174,12 @@ class NavEnvBase(gym.Env, ABC):
     def _command(self, linear: float, angular: float) -> Sensed:
         """Command the velocities for one control period and sense (``collided`` set if a wall was hit)."""
 
+    def _move_to(self, world: Map) -> None:
+        self.world = world
+        self._load(world)
+        self._start_cells, self._map_picture, self._episodes_on_map = self._clear_cells(), None, 0
+        self._free = world.free_mask()
+
     def _load(self, world: Map) -> None:
         """Move the robot's simulation to another map (only environments over a map distribution)."""
         raise NotImplementedError(f"{type(self).__name__} drives one map only")
@@ -202,13 +208,15 @@ class NavEnvBase(gym.Env, ABC):
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
         """Start an episode at the map's start pose, a random clear pose (``random_start``) or ``options['pose']``
-        (a task may draw it again: PointNav, until a goal is in range)."""
+        (a task may draw it again: PointNav, until a goal is in range); on ``options['map']`` where given (a
+        :class:`~navga3c.sim.maps.Map`: environments over a map distribution), else on the map the
+        distribution draws every ``map_every`` episodes."""
         super().reset(seed=seed)
-        if not self.maps.fixed and self._episodes_on_map >= self.map_every:
-            self.world = self.maps.draw(self.np_random)
-            self._load(self.world)
-            self._start_cells, self._map_picture, self._episodes_on_map = self._clear_cells(), None, 0
-            self._free = self.world.free_mask()
+        given = (options or {}).get("map")
+        if given is not None and given is not self.world:
+            self._move_to(given)
+        elif given is None and not self.maps.fixed and self._episodes_on_map >= self.map_every:
+            self._move_to(self.maps.draw(self.np_random))
         self._episodes_on_map += 1
         sensed = self._place(self.task.begin(self.world, lambda: self._start_pose(options), self.np_random))
         self._track = EpisodeTrack(float(sensed.pose[0]), float(sensed.pose[1]))

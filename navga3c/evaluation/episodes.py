@@ -9,6 +9,7 @@ step of every episode (the rosbag2 recorder of ``navga3c eval --bag`` is one).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any, Protocol
 
 import numpy as np
@@ -17,7 +18,7 @@ from navga3c.envs.fleets import Fleet, make_fleet
 from navga3c.envs.metrics import EPISODE_METRICS, SUCCESS_CELLS, summarize
 from navga3c.envs.pointnav import GOAL_METRICS, summarize_goals
 from navga3c.evaluation.policies import Episode, FleetPolicy
-from navga3c.sim.map_sources import procedural_families
+from navga3c.sim.map_sources import MapSource, procedural_families
 from navga3c.sim.maps import Map
 from navga3c.sim.procedural import FAMILIES, TEST_SEEDS, VALIDATION_SEEDS, GeneratorConfig, generate
 
@@ -60,9 +61,11 @@ def run_episodes(
     seed: int,
     recorder: EpisodeRecorder | None = None,
     first: int = 0,
+    maps: Sequence[Map] | None = None,
 ) -> list[dict[str, Any]]:
     """Drive ``episodes`` on the fleet; return each episode in order: its reward, navigation metrics and poses.
-    ``recorder`` sees them numbered from ``first`` (the evaluation's numbers, over all its maps)."""
+    ``recorder`` sees them numbered from ``first`` (the evaluation's numbers, over all its maps); ``maps``:
+    episode ``i`` on ``maps[i]`` (a fleet over a map distribution), else on the fleet's map."""
     envs = fleet.envs
     upcoming = iter(range(episodes))
     running: list[Episode | None] = [None] * len(envs)
@@ -72,7 +75,9 @@ def run_episodes(
     def start_next(robot: int) -> None:
         """Start the next episode on ``robot``; with none left, park it at the start pose (stepped, unused)."""
         index = next(upcoming, None)
-        observations[robot], infos[robot] = envs[robot].reset(seed=None if index is None else seed + index)
+        options = {"map": maps[index]} if maps is not None and index is not None else None
+        observations[robot], infos[robot] = envs[robot].reset(seed=None if index is None else seed + index,
+                                                              options=options)  # fmt: skip
         policy.start(robot)
         if index is None:
             running[robot] = None
@@ -138,6 +143,19 @@ def map_blocks(map: str | Map, episodes: int) -> list[tuple[str | Map, int]]:
     return [(map, episodes)]
 
 
+def fleet_blocks(
+    map: str | Map, episodes: int, backend: str
+) -> list[tuple[str | Map | MapSource, list[Map] | None, int]]:
+    """The fleets an evaluation drives, as (the fleet's map argument, each episode's map or None, episodes):
+    the blocks of :func:`map_blocks`, a fleet each, except that the embedded simulator drives a generated
+    set's maps as one fleet, a map per episode (its policy's steps batched over the robots)."""
+    blocks = map_blocks(map, episodes)
+    if backend == "embedded" and len(blocks) > 1:
+        maps = [world for world, _ in blocks if isinstance(world, Map)]
+        return [(MapSource(maps), maps, len(maps))]
+    return [(world, None, count) for world, count in blocks]
+
+
 def measure(
     policy: FleetPolicy,
     episodes: int,
@@ -155,15 +173,16 @@ def measure(
     if episodes < 1 or robots < 1:
         raise ValueError(f"episodes and robots must be at least 1, got {episodes} and {robots}")
     results: list[dict[str, Any]] = []
-    for world, count in map_blocks(map, episodes):
-        fleet = make_fleet(backend, min(robots, count), 0, world, render_mode="rgb_array", **env_options)
+    for source, maps, count in fleet_blocks(map, episodes, backend):
+        fleet = make_fleet(backend, min(robots, count), 0, source, render_mode="rgb_array", **env_options)
         policy.begin(len(fleet.envs))
         try:
-            block = run_episodes(fleet, policy, count, seed + len(results), recorder, len(results))
-            where = fleet.envs[0].unwrapped.world  # type: ignore[attr-defined]
+            block = run_episodes(fleet, policy, count, seed + len(results), recorder, len(results), maps)
+            worlds = maps or [fleet.envs[0].unwrapped.world] * count  # type: ignore[attr-defined]
         finally:  # a failing evaluation does not keep its GL contexts (or its simulators)
             fleet.close()
-        results += [{**r, "map": where.name, "map_width_m": where.width, "map_height_m": where.height} for r in block]
+        results += [{**r, "map": w.name, "map_width_m": w.width, "map_height_m": w.height}
+                    for r, w in zip(block, worlds, strict=True)]  # fmt: skip
     max_steps = env_options["max_steps"]
     pointnav = env_options.get("task") == "pointnav"
     goal_keys = ("goal_x", "goal_y", "stopped", *GOAL_METRICS) if pointnav else ()

@@ -7,7 +7,8 @@
   up, drawn at random (the test seeds 0–999 and the validation seeds 1000–1999 never are);
   ``procedural:FAMILY`` the same in another family (``slots``, ``halls``, ``rooms``, ``mixed``), and
   ``procedural:all`` a family drawn at random for each map;
-- a folder of ``.yaml`` maps, or a comma-separated list of maps: one of them at random.
+- a folder of ``.yaml`` maps, or a comma-separated list of maps: one of them at random;
+- a list of :class:`~navga3c.sim.maps.Map`: one of them at random (an evaluation names each episode's).
 
 Every map of a folder or list is loaded when the source is made, so a bad file is one clear error before
 anything starts.
@@ -15,6 +16,7 @@ anything starts.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -31,13 +33,16 @@ TRAINING_SEEDS = 10**9  # training draws seeds from FIRST_TRAINING_SEED to FIRST
 class MapSource:
     """One map (``fixed``) or several to draw from."""
 
-    def __init__(self, spec: str | Path | Map) -> None:
-        self.spec = spec if isinstance(spec, Map) else str(spec)
+    def __init__(self, spec: str | Path | Map | Sequence[Map]) -> None:
         self._maps: list[Map] = []
         self._first: Map | None = None
         self._families: tuple[Family, ...] = ()
         if isinstance(spec, Map):
             self._maps = [spec]
+        elif isinstance(spec, Sequence) and not isinstance(spec, str):
+            if not spec:
+                raise MapError("an empty list of maps")
+            self._maps = list(spec)
         elif (families := procedural_families(str(spec))) is not None:
             self._families = families
         else:
