@@ -1,12 +1,18 @@
-"""Shared fixtures: small open maps written as files, as a user would write them."""
+"""Shared fixtures: small open maps written as files, as a user would write them. Evaluations of the tests'
+tiny runs stay in the test's process (spawning evaluation processes costs more than they save there); the
+test of the parallel path sets its own count."""
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import pytest
 
 import navga3c  # noqa: F401  (rendering defaults before MuJoCo is imported)
+from navga3c.experiments.studies import EVAL_PROCESSES
+
+os.environ.setdefault(EVAL_PROCESSES, "1")
 
 
 def room_yaml(rows: int = 30, cols: int = 30) -> str:

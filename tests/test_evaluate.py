@@ -1,6 +1,7 @@
 """Evaluation of a run's network, driven as a fleet: each episode's result is its own, however many run at once."""
 
 import json
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -11,7 +12,7 @@ from navga3c.evaluation.evaluate import evaluate
 from navga3c.evaluation.pictures import prediction_frame
 from navga3c.evaluation.policies import StepView
 from navga3c.experiments.generalization import generalization
-from navga3c.experiments.studies import HeldOut
+from navga3c.experiments.studies import EVAL_PROCESSES, HeldOut, eval_processes, run_results
 from navga3c.ga3c.checkpoint import FINAL_WEIGHTS, save_atomically
 from navga3c.ga3c.config import TrainConfig
 from navga3c.model.network import NavGA3CNet
@@ -80,3 +81,19 @@ def test_generalization_table_over_held_out_maps_with_baselines(run_dir: Path, t
     greedy = generalization([run_dir], tmp_path / "docs" / "greedy.md", HeldOut(held_out.families, 30, greedy=True))
     assert (run_dir / "generalization-greedy.json").is_file() and f"| {run_dir.name} (greedy) | maze |" in greedy
     assert "the most likely action" in greedy and (run_dir / "generalization.json").stat().st_mtime_ns == stamp
+
+
+def test_families_in_two_processes_give_what_one_process_gives(run_dir: Path, monkeypatch: pytest.MonkeyPatch):
+    held_out = HeldOut({"maze": 1, "procedural:halls": 1}, max_steps=30)
+    here = run_results(run_dir, replace(held_out, file="here.json"))
+    monkeypatch.setenv(EVAL_PROCESSES, "2")  # the families in two spawned processes, as on a 2-core machine
+    assert run_results(run_dir, replace(held_out, file="spread.json")) == here
+
+
+def test_the_evaluation_process_count_is_checked(monkeypatch: pytest.MonkeyPatch):
+    monkeypatch.setenv(EVAL_PROCESSES, "3")
+    assert eval_processes() == 3
+    for bad in ("0", "two", "-1"):
+        monkeypatch.setenv(EVAL_PROCESSES, bad)
+        with pytest.raises(ValueError, match=f"NAVGA3C_EVAL_PROCESSES='{bad}': give a whole number"):
+            eval_processes()

@@ -73,11 +73,24 @@ def _baseline_family(name: str, task: str, held_out: HeldOut, family: str) -> di
                                       max_steps=held_out.max_steps, task=task))  # fmt: skip
 
 
+EVAL_PROCESSES = "NAVGA3C_EVAL_PROCESSES"  # environment variable: most processes an evaluation spreads over
+
+
+def eval_processes() -> int:
+    """How many processes an evaluation spreads its jobs over: ``$NAVGA3C_EVAL_PROCESSES``, else one per core."""
+    value = os.environ.get(EVAL_PROCESSES)
+    if value is None:
+        return os.cpu_count() or 1
+    if not value.isdigit() or int(value) < 1:
+        raise ValueError(f"{EVAL_PROCESSES}={value!r}: give a whole number of processes, at least 1")
+    return int(value)
+
+
 def _in_parallel(job: Callable[[Any], dict[str, Any]], items: list[Any]) -> list[dict[str, Any]]:
-    """``job`` for every item, in a process per core (spawned: each with its own GL context); alone in this
-    process where there is one item or one core. Each episode's result is its own however the items are
-    spread (:func:`navga3c.evaluation.episodes.run_episodes`)."""
-    workers = min(len(items), os.cpu_count() or 1)
+    """``job`` for every item, in up to :func:`eval_processes` processes (spawned: each with its own GL
+    context); in this process where there is one item or one process. Each episode's result is its own
+    however the items are spread (:func:`navga3c.evaluation.episodes.run_episodes`)."""
+    workers = min(len(items), eval_processes())
     if workers <= 1:
         return [job(item) for item in items]
     with ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn")) as pool:
