@@ -96,6 +96,7 @@ def test_the_safe_driving_bar_is_judged_per_family_on_the_mean_over_seeds():
              {"halls": family(0.94, 1.0, 30), "slots": family(0.90, 6.0, 20)}]  # fmt: skip
     mean = over_seeds(seeds)
     assert mean["halls"]["collision_free_rate"] == pytest.approx(0.97) and mean["slots"]["collisions_per_km"] == 3.5
+    assert mean["halls"]["episodes"] == 50, "the same 50 episodes for every run"
     assert mean["halls"]["collision_free_rate_sd"] == pytest.approx(np.std([1.0, 0.94], ddof=1))
     lines = bar_lines(mean, {"halls": family(1.0, 0.0, 25), "slots": family(1.0, 0.0, 25)}, runs=2)
     assert "is met on 1 of 2 held-out families" in lines[0]

@@ -30,7 +30,7 @@ import numpy as np
 
 from navga3c.envs.metrics import success_rule
 from navga3c.evaluation.episodes import PROCEDURAL, VALIDATION
-from navga3c.experiments.keeping import KEPT_FILE, episode_pictures, kept_curve, kept_held_out
+from navga3c.experiments.keeping import episode_pictures, kept_curve, kept_held_out, kept_runs
 from navga3c.experiments.plots import Panel
 from navga3c.experiments.report import embed_generated
 from navga3c.experiments.studies import HeldOut, Study, baseline_results, run_results
@@ -161,18 +161,13 @@ SAFE_PANELS: tuple[Panel, ...] = (
 BAR_FREE_RATE, BAR_PER_KM = 0.95, 2.0  # the safe-driving bar, on the mean over seeds of every held-out family
 
 
-def kept_runs(root: Path) -> list[Path]:
-    """The runs kept for a study under ``root`` (:func:`~navga3c.experiments.keeping.keep_run`)."""
-    return sorted(path.parent for path in root.glob(f"*/{KEPT_FILE}"))
-
-
 def over_seeds(results: list[dict[str, dict[str, Any]]]) -> dict[str, dict[str, Any]]:
-    """Per map family the mean over runs of every metric in the table, with its s.d. (``<key>_sd``) where
-    there are several."""
+    """Per map family (the same episodes for every run) the mean over runs of every metric in the table, with
+    its s.d. (``<key>_sd``) where there are several."""
     out = {}
     for family in results[0]:
         values = {key: np.array([r[family][key] for r in results], dtype=float) for key, _ in COLUMNS.values()}
-        out[family] = {"episodes": sum(r[family]["episodes"] for r in results),
+        out[family] = {"episodes": results[0][family]["episodes"],
                        **{key: float(v.mean()) for key, v in values.items()},
                        **{f"{key}_sd": float(v.std(ddof=1)) for key, v in values.items() if len(v) > 1}}  # fmt: skip
     return out
@@ -215,8 +210,9 @@ def safe_driving_summary(root: Path, docs: Path, study: Study = SAFE_DRIVING) ->
     kept = kept_runs(root)
     if not kept:
         raise FileNotFoundError(f"no kept runs under {root} (navga3c experiment generalization --keep RUN)")
-    results = {folder: run_results(folder, kept_held_out(folder, study)) for folder in kept}
-    rows = {folder.name + (" (greedy)" if kept_held_out(folder, study).greedy else ""): families
+    held_outs = {folder: kept_held_out(folder, study) for folder in kept}
+    results = {folder: run_results(folder, held_out) for folder, held_out in held_outs.items()}
+    rows = {folder.name + (" (greedy)" if held_outs[folder].greedy else ""): families
             for folder, families in results.items()}  # fmt: skip
     mean = over_seeds(list(results.values()))
     if len(kept) > 1:

@@ -68,6 +68,11 @@ def keep_run(run_dir: Path, checkpoints: list[Path], root: Path, study: Study) -
     return kept
 
 
+def kept_runs(root: Path) -> list[Path]:
+    """The runs kept under ``root`` (by :func:`keep_run`)."""
+    return sorted(path.parent for path in root.glob(f"*/{KEPT_FILE}"))
+
+
 def kept_curve(kept: Path) -> tuple[list[dict[str, Any]], str]:
     """A kept run's checkpoints on the validation maps and the name of the one kept."""
     return json.loads((kept / CHECKPOINT_CURVE).read_text()), json.loads((kept / KEPT_FILE).read_text())["checkpoint"]
