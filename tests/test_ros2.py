@@ -3,6 +3,7 @@ participant that is not the project's, the Gymnasium env over its topics equal t
 step, a killed simulator replaced, clear errors; no process left behind."""
 
 import contextlib
+import gc
 import json
 import math
 import os
@@ -87,6 +88,28 @@ def test_ros2_env_equals_embedded_env_step_for_step():
     assert any(t for t, _ in ends) and any(t for _, t in ends), "the rollout covers collisions and truncations"
     assert_same_episodes(over_dds, embedded)
     assert not wait_gone(pids), "the simulator stopped with the env"
+
+
+def test_the_simulator_serves_the_next_env_after_one_goes_away(tmp_path: Path):
+    """An env that goes away leaves a sample without data on each topic it wrote; the simulator skips those
+    and answers the next env as it answered the first."""
+    sim = sim_command(23, tmp_path / "sim.log")
+    started([sim.pid])
+    rounds = []
+    try:
+        assert wait_for(lambda: domain_in_use(23), 30), sim.exit_report()
+        for _ in range(2):
+            env = Ros2NavEnv("corridor", domain=23, image_size=SIZE)
+            env.reset(options={"pose": (1.0, 2.0, math.pi / 2)})
+            rounds.append([env.step(10)[4]["pose"] for _ in range(3)])
+            env.close()
+            del env
+            gc.collect()  # the participant goes with the env
+            time.sleep(0.5)
+            assert sim.alive(), sim.exit_report()
+    finally:
+        sim.stop()
+    np.testing.assert_array_equal(rounds[0], rounds[1])
 
 
 def test_a_killed_simulator_is_reported_and_replaced():

@@ -1,13 +1,15 @@
 """The ROS 2 messages as DDS types are ROS 2's: the field names and order of the definitions the rosbags
-library ships (ROS 2 Jazzy), and the same CDR bytes and values both ways for a message with a distinct value
-in every field, each out of reach of a narrower type or of the other signedness, so a type, width or order
-that differs cannot pass."""
+library ships (ROS 2 Jazzy), and, for a message with a distinct value in every field (each out of reach of a
+narrower type or of the other signedness, so a type, width or order that differs cannot pass), the same CDR
+bytes and values both ways through Cyclone's own code for the declared types (what any Cyclone participant
+makes of the declarations) and through the codec the project writes and reads samples with."""
 
 import dataclasses
 from typing import Any
 
 import numpy as np
 import pytest
+from cyclonedds.idl._support import Endianness
 from rosbags.typesys import Stores, get_typestore
 from rosbags.typesys.store import Nodetype
 
@@ -59,24 +61,44 @@ def test_each_message_has_ros2_s_type_name_fields_and_encoding(name: str):
     _, fields = STORE.fielddefs[name]
     assert [f.name for f in dataclasses.fields(dds_type)] == [field_name for field_name, _ in fields]
     ros = sample(name, [0])
-    wire = STORE.serialize_cdr(ros, name)
-    decoded = dds_type.deserialize(wire)
-    assert decoded.serialize() == wire, "the same bytes both ways"
-    assert_same(decoded, ros, name)
+    wire = bytes(STORE.serialize_cdr(ros, name))
+    declared = dds_type.__idl__.deserialize(wire)
+    assert dds_type.__idl__.serialize(declared) == wire, "the same bytes both ways by Cyclone's code"
+    assert_same(declared, ros, name)
+    ours = with_arrays(declared)
+    assert isinstance(ours, dds_type) and ours.serialize() == wire, "the same bytes written by the project's codec"
+    assert_same(dds_type.deserialize(wire), ros, name)
+    big_endian = dds_type.__idl__.serialize(declared, endianness=Endianness.Big)
+    assert_same(dds_type.deserialize(big_endian), ros, name)  # read by Cyclone's code
+
+
+def with_arrays(message: Any) -> Any:
+    """``message`` with each list of numbers (as Cyclone's code reads them) a numpy array of its declared
+    type, as the project's messages hold them."""
+    values = {}
+    for item in dataclasses.fields(message):
+        value = getattr(message, item.name)
+        if dataclasses.is_dataclass(value):
+            value = with_arrays(value)
+        elif isinstance(value, list) and value and dataclasses.is_dataclass(value[0]):
+            value = [with_arrays(v) for v in value]
+        elif isinstance(value, list):
+            value = np.array(value, dtype=item.default_factory().dtype)  # type: ignore[misc]
+        values[item.name] = value
+    return type(message)(**values)
 
 
 def assert_same(dds: Any, ros: Any, where: str) -> None:
     """Every field of the decoded DDS message holds the value the ROS 2 message was made with."""
-    for item in dataclasses.fields(dds):
-        mine, theirs = getattr(dds, item.name), getattr(ros, item.name)
+    for name, _ in STORE.fielddefs[ros.__msgtype__][1]:
+        mine, theirs = getattr(dds, name), getattr(ros, name)
         if dataclasses.is_dataclass(mine):
-            assert_same(mine, theirs, f"{where}.{item.name}")
+            assert_same(mine, theirs, f"{where}.{name}")
         elif isinstance(theirs, list) and theirs and hasattr(theirs[0], "__msgtype__"):
             for a, b in zip(mine, theirs, strict=True):
-                assert_same(a, b, f"{where}.{item.name}[]")
+                assert_same(a, b, f"{where}.{name}[]")
         else:
-            mine = np.frombuffer(mine, np.uint8) if isinstance(mine, bytes) else mine  # uint8[] as bytes
-            assert np.array_equal(np.asarray(mine), np.asarray(theirs)), f"{where}.{item.name}: {mine} != {theirs}"
+            assert np.array_equal(np.asarray(mine), np.asarray(theirs)), f"{where}.{name}: {mine} != {theirs}"
 
 
 def test_ros2_topic_names_on_the_wire():

@@ -97,21 +97,36 @@ def reader(dp: DomainParticipant, ros_topic: str, kind: type, qos: Qos) -> DataR
     return DataReader(dp, Topic(dp, dds_topic(ros_topic), kind), qos=qos)
 
 
+def take_valid(r: DataReader[Any], n: int) -> list[Any]:
+    """Up to ``n`` samples taken from ``r``, without those that carry no data: a writer that goes away (an
+    environment that closes, a simulator that stops) leaves one such sample, its instance's new state."""
+    return [s for s in r.take(N=n) if s.sample_info.valid_data]
+
+
 def stamp_ns(msg: Any) -> int:
     """The header stamp of a ROS 2 message in nanoseconds."""
     return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
 
 
 class Latest:
-    """Readers of several topics (ROS topic → reader) and the latest sample of each, for lock-step sets."""
+    """Readers of several topics (ROS topic → reader) and the latest sample of each, for lock-step sets.
 
-    def __init__(self, dp: DomainParticipant, readers: dict[str, DataReader[Any]], domain_id: int) -> None:
-        self.readers, self.domain_id = readers, domain_id
+    ``last``, if given, is the topic a set's publisher writes last: :meth:`wait` sleeps until it has come
+    before it waits for the others, so a set that arrives in that order wakes it once, not once per topic.
+    """
+
+    def __init__(
+        self, dp: DomainParticipant, readers: dict[str, DataReader[Any]], domain_id: int, last: str | None = None
+    ) -> None:
+        self.readers, self.domain_id, self.last = readers, domain_id, last
         self.latest: dict[str, Any] = {}
-        self._waitset = WaitSet(dp)
         self._conditions = {name: ReadCondition(r, ANY_SAMPLE) for name, r in readers.items()}
+        self._waitset = WaitSet(dp)
         for condition in self._conditions.values():
             self._waitset.attach(condition)
+        self._last_waitset = WaitSet(dp)
+        if last is not None:
+            self._last_waitset.attach(self._conditions[last])
 
     def clear(self) -> None:
         """Drop what arrived so far: the next :meth:`wait` takes only samples that arrive from now on."""
@@ -120,7 +135,7 @@ class Latest:
 
     def _take(self) -> None:
         for name, r in self.readers.items():
-            samples = r.take(N=64)
+            samples = take_valid(r, 64)
             if samples:
                 self.latest[name] = samples[-1]
 
@@ -144,7 +159,11 @@ class Latest:
                 raise SensorTimeout(self._describe_timeout(timeout))
             if watchdog is not None:
                 watchdog()
-            self._waitset.wait(duration(seconds=min(left, 0.1)))
+            waitset = self._waitset if self.last is None or self._arrived(self.last, after) else self._last_waitset
+            waitset.wait(duration(seconds=min(left, 0.1)))
+
+    def _arrived(self, name: str, after: dict[str, int]) -> bool:
+        return name in self.latest and stamp_ns(self.latest[name]) > after.get(name, -1)
 
     def _describe_timeout(self, timeout: float) -> str:
         missing = [name for name in self.readers if name not in self.latest]
@@ -158,6 +177,8 @@ class Latest:
     def close(self) -> None:
         for condition in self._conditions.values():
             self._waitset.detach(condition)
+        if self.last is not None:
+            self._last_waitset.detach(self._conditions[self.last])
 
 
 def wait_matched(

@@ -72,7 +72,7 @@ class Ros2NavEnv(NavEnvBase):
         readers = {name: reader(self._dp, name, kind, SENSOR_QOS) for name, kind in kinds.items()}
         self._cmd = writer(self._dp, t.cmd_vel, m.Twist, COMMAND_QOS)
         self._reset_pose = writer(self._dp, t.reset_pose, m.Pose2D, COMMAND_QOS)
-        self._sensors = Latest(self._dp, readers, self.domain)
+        self._sensors = Latest(self._dp, readers, self.domain, last=t.odom)
         wait_matched(list(readers.values()), [self._cmd, self._reset_pose], self.timeout, self.domain, self.watchdog)
 
     def disconnect(self) -> None:

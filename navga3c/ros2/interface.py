@@ -59,11 +59,15 @@ def header(ns: int, frame: str) -> m.Header:
 
 
 def image_msg(array: np.ndarray, ns: int, frame: str) -> m.Image:
-    return m.Image(header=header(ns, frame), **image_fields(array))
+    fields = image_fields(array)
+    fields["data"] = np.frombuffer(fields["data"], np.uint8)
+    return m.Image(header=header(ns, frame), **fields)
 
 
 def scan_msg(ranges: np.ndarray, fov: float, range_max: float, period: float, ns: int) -> m.LaserScan:
-    return m.LaserScan(header=header(ns, SCAN_FRAME), **scan_fields(ranges, fov, range_max, period))
+    fields = scan_fields(ranges, fov, range_max, period)
+    fields["ranges"] = np.asarray(ranges, np.float32)
+    return m.LaserScan(header=header(ns, SCAN_FRAME), **fields)
 
 
 def _pose(pose: np.ndarray) -> tuple[m.Point, m.Quaternion]:

@@ -3,15 +3,27 @@
 node reads (tests/test_ros2_messages.py checks them against the definitions the ``rosbags`` library
 ships, and decodes what these encode with it).
 
+Cyclone DDS takes the types from these declarations (their names and the type information it sends in
+discovery); the bytes of a sample are written and read by the ``rosbags`` library's CDR code for the same
+ROS 2 type (:func:`_rosbags_codec`), some 4 times faster than Cyclone's Python machinery, which works field
+by field. Fields that are arrays of numbers hold numpy arrays, as rosbags' messages do; a sample read from a
+topic *is* a rosbags message (same field names and values).
+
 Topic names on the wire are ``rt/`` + the ROS topic name without its leading slash (:func:`dds_topic`).
 No ``from __future__ import annotations`` here: Cyclone DDS reads the field types from the annotations.
 """
 
 from dataclasses import dataclass, field
+from typing import Any
 
+import numpy as np
 from cyclonedds.idl import IdlStruct
-from cyclonedds.idl._machinery import BytesMachine, StructMachine
+from cyclonedds.idl._support import Endianness
 from cyclonedds.idl.types import array, float32, float64, int32, sequence, uint8, uint32
+from rosbags.typesys import Stores, get_typestore
+
+PLAIN_CDR_LE = b"\x00\x01"  # the encapsulation header rmw_cyclonedds_cpp writes: XCDR1, little-endian
+_STORE = get_typestore(Stores.ROS2_JAZZY)
 
 
 def dds_topic(ros_topic: str) -> str:
@@ -75,13 +87,13 @@ class Pose(IdlStruct, typename="geometry_msgs::msg::dds_::Pose_"):
 @dataclass
 class PoseWithCovariance(IdlStruct, typename="geometry_msgs::msg::dds_::PoseWithCovariance_"):
     pose: Pose = field(default_factory=Pose)
-    covariance: array[float64, 36] = field(default_factory=lambda: [0.0] * 36)
+    covariance: array[float64, 36] = field(default_factory=lambda: np.zeros(36))
 
 
 @dataclass
 class TwistWithCovariance(IdlStruct, typename="geometry_msgs::msg::dds_::TwistWithCovariance_"):
     twist: Twist = field(default_factory=Twist)
-    covariance: array[float64, 36] = field(default_factory=lambda: [0.0] * 36)
+    covariance: array[float64, 36] = field(default_factory=lambda: np.zeros(36))
 
 
 @dataclass
@@ -115,8 +127,8 @@ class LaserScan(IdlStruct, typename="sensor_msgs::msg::dds_::LaserScan_"):
     scan_time: float32 = 0.0
     range_min: float32 = 0.0
     range_max: float32 = 0.0
-    ranges: sequence[float32] = field(default_factory=list)
-    intensities: sequence[float32] = field(default_factory=list)
+    ranges: sequence[float32] = field(default_factory=lambda: np.zeros(0, np.float32))
+    intensities: sequence[float32] = field(default_factory=lambda: np.zeros(0, np.float32))
 
 
 @dataclass
@@ -127,7 +139,7 @@ class Image(IdlStruct, typename="sensor_msgs::msg::dds_::Image_"):
     encoding: str = ""
     is_bigendian: uint8 = 0
     step: uint32 = 0
-    data: sequence[uint8] = field(default_factory=bytes)  # bytes on both sides: see _bytes_block
+    data: sequence[uint8] = field(default_factory=lambda: np.zeros(0, np.uint8))
 
 
 @dataclass
@@ -151,22 +163,6 @@ class Clock(IdlStruct, typename="rosgraph_msgs::msg::dds_::Clock_"):
     clock: Time = field(default_factory=Time)
 
 
-def _bytes_block(kind: type[IdlStruct], name: str) -> None:
-    """(De)serialize ``kind``'s ``uint8[]`` field ``name`` as one block of ``bytes``, not element by element.
-
-    The CDR of a ``sequence<uint8>`` is a length and the bytes: Cyclone's machine for ``bytes`` writes exactly
-    that, some 15 times faster for an image than its per-element one, and reads ``bytes`` back instead of a
-    list of ints. The declared type, and with it the type information sent in discovery, stays
-    ``sequence<uint8>``; tests/test_ros2_messages.py checks the bytes against rosbags'.
-    """
-    kind.__idl__.populate()
-    for machine in (kind.__idl__.v1_machine, kind.__idl__.v2_machine):
-        assert isinstance(machine, StructMachine), f"{kind.__name__}: a struct machine expected, got {machine}"
-        machine.members_machines[name] = BytesMachine()
-
-
-_bytes_block(Image, "data")
-
 MESSAGES: dict[str, type[IdlStruct]] = {  # ROS 2 type name → its DDS type
     "builtin_interfaces/msg/Time": Time,
     "std_msgs/msg/Header": Header,
@@ -187,3 +183,30 @@ MESSAGES: dict[str, type[IdlStruct]] = {  # ROS 2 type name → its DDS type
     "tf2_msgs/msg/TFMessage": TFMessage,
     "rosgraph_msgs/msg/Clock": Clock,
 }
+
+
+def _rosbags_codec(kind: type[IdlStruct], ros_name: str) -> None:
+    """Give ``kind`` rosbags' CDR code for ROS 2 type ``ros_name`` in place of Cyclone's (see the module
+    docstring): ``DataWriter.write`` calls a sample's ``serialize``, ``DataReader.take`` its type's
+    ``deserialize``. Anything but plain little-endian CDR (which every writer here and rmw_cyclonedds_cpp
+    write) is left to Cyclone's own code."""
+
+    def serialize(
+        self: IdlStruct, buffer: Any = None, endianness: Endianness | None = None, use_version_2: bool | None = None
+    ) -> bytes:
+        if buffer is None and endianness in (None, Endianness.Little) and not use_version_2:
+            return bytes(_STORE.serialize_cdr(self, ros_name))
+        cyclone = {"buffer": buffer, "endianness": endianness, "use_version_2": use_version_2}
+        return kind.__idl__.serialize(self, **cyclone)
+
+    def deserialize(cls: type[IdlStruct], data: bytes, has_header: bool = True, **kwargs: Any) -> Any:
+        if has_header and data[:2] == PLAIN_CDR_LE and not kwargs.get("use_version_2"):
+            return _STORE.deserialize_cdr(data, ros_name)
+        return cls.__idl__.deserialize(data, has_header=has_header, **kwargs)
+
+    setattr(kind, "serialize", serialize)  # noqa: B010  (assigning a method to a class is not a type error)
+    setattr(kind, "deserialize", classmethod(deserialize))  # noqa: B010
+
+
+for _name, _kind in MESSAGES.items():
+    _rosbags_codec(_kind, _name)

@@ -2,9 +2,10 @@
 
 Lock-step as the ROS 1 node (:class:`~navga3c.ros.lockstep.LockstepSim`): each ``/cmd_vel`` Twist drives
 the robot one control period, each ``/reset_pose`` Pose2D places it at rest, and either is answered by one
-set of messages under one stamp (camera, depth, scan, odometry, bumper, tf, clock;
-:mod:`navga3c.ros2.interface`). Nothing is published without a command. All simulator work happens in the
-thread that calls :meth:`Ros2SimNode.spin` (it owns the OpenGL context); SIGINT and SIGTERM end it.
+set of messages under one stamp (camera, depth, scan, bumper, odometry last; tf and clock when someone
+subscribes to them; :mod:`navga3c.ros2.interface`). Nothing is published without a command. All simulator
+work happens in the thread that calls :meth:`Ros2SimNode.spin` (it owns the OpenGL context); SIGINT and
+SIGTERM end it.
 
 Once its readers and writers exist, the node writes its pid to ``spec.ready_file`` (if given): the
 launcher's sign that it is up.
@@ -20,13 +21,14 @@ from pathlib import Path
 from typing import Any
 
 from cyclonedds.core import ReadCondition, WaitSet
+from cyclonedds.pub import DataWriter
 from cyclonedds.util import duration
 from pydantic import BaseModel, ConfigDict
 
 from navga3c.ros.fields import DEPTH_FRAME, RGB_FRAME
 from navga3c.ros.lockstep import Frame, LockstepSim
 from navga3c.ros2 import messages as m
-from navga3c.ros2.dds import ANY_SAMPLE, COMMAND_QOS, SENSOR_QOS, participant, reader, writer
+from navga3c.ros2.dds import ANY_SAMPLE, COMMAND_QOS, SENSOR_QOS, participant, reader, take_valid, writer
 from navga3c.ros2.interface import Ros2Topics, bumper_msg, image_msg, odom_msg, scan_msg, tf_msg, time_msg
 from navga3c.sim.scene import SimConfig
 
@@ -77,10 +79,10 @@ class Ros2SimNode:
         try:
             while self._running:
                 self._waitset.wait(duration(seconds=0.2))
-                for p in self._reset.take(N=16):
+                for p in take_valid(self._reset, 16):
                     if _finite("/reset_pose x, y, theta", p.x, p.y, p.theta):
                         self._publish(self.sim.place((p.x, p.y, p.theta)))
-                for t in self._cmd.take(N=16):
+                for t in take_valid(self._cmd, 16):
                     if _finite("/cmd_vel linear.x, angular.z", t.linear.x, t.angular.z):
                         self._publish(self.sim.drive(t.linear.x, t.angular.z))
         finally:
@@ -88,14 +90,22 @@ class Ros2SimNode:
 
     def _publish(self, frame: Frame) -> None:
         ns, cfg, out = frame.stamp_ns, self.sim.config, self._out
-        out["clock"].write(m.Clock(clock=time_msg(ns)))
-        out["tf"].write(tf_msg(frame.pose, ns))
+        if _subscribed(out["clock"]):
+            out["clock"].write(m.Clock(clock=time_msg(ns)))
+        if _subscribed(out["tf"]):
+            out["tf"].write(tf_msg(frame.pose, ns))
         out["rgb"].write(image_msg(frame.rgb, ns, RGB_FRAME))
         out["depth"].write(image_msg(frame.depth, ns, DEPTH_FRAME))
         out["scan"].write(scan_msg(frame.ranges, frame.fov, cfg.lidar_range, cfg.control_period, ns))
         if "bumper" in out:
             out["bumper"].write(bumper_msg(frame.collided, ns))
         out["odom"].write(odom_msg(frame.pose, frame.velocity, ns))
+
+
+def _subscribed(w: DataWriter[Any]) -> bool:
+    """Whether anyone reads ``w``'s topic: ``/clock`` and ``/tf`` are written only then (each write costs some
+    50 µs of a step, and the environment reads neither)."""
+    return bool(w.get_publication_matched_status().current_count)
 
 
 def _finite(what: str, *values: float) -> bool:
