@@ -148,6 +148,13 @@ def test_every_family_generates_reachable_maps_of_its_own_kind():
     assert generate_text(3, GeneratorConfig(family="halls")) == generate_text(3, GeneratorConfig(family="halls"))
 
 
+def test_a_sliver_room_at_the_map_edge_gets_a_doorway():
+    """Seeds whose last row or column of rooms is too short for a doorway (test, validation, training)."""
+    for seed in (62, 1037, 2203):
+        world = generate(seed, GeneratorConfig(family="rooms"))  # checks that every free cell is reachable
+        assert _one_cell_wide(world.free_mask()) > 0, "the sliver is there, joined to the rest"
+
+
 def test_family_map_arguments_train_on_training_seeds_and_evaluate_on_held_out_ones():
     rng = np.random.default_rng(0)
     halls = MapSource("procedural:halls")

@@ -228,15 +228,21 @@ def _rooms(rows: int, cols: int, config: GeneratorConfig, rng: np.random.Generat
     doors = 0
     for (i, j), (k, m) in _spanning_tree_and_loops(shape, config.loop_chance, rng):
         if i != k:  # a door in the wall row between room rows i and k
-            wall, (c0, c1) = row_walls[max(i, k)], (col_walls[j], col_walls[j + 1])
-            at = int(rng.integers(c0 + 1, c1 - DOOR_CELLS + 1))
-            free[wall, at : at + DOOR_CELLS] = True
+            free[row_walls[max(i, k)], _doorway(col_walls[j], col_walls[j + 1], rng)] = True
         else:
-            wall, (r0, r1) = col_walls[max(j, m)], (row_walls[i], row_walls[i + 1])
-            at = int(rng.integers(r0 + 1, r1 - DOOR_CELLS + 1))
-            free[at : at + DOOR_CELLS, wall] = True
+            free[_doorway(row_walls[i], row_walls[i + 1], rng), col_walls[max(j, m)]] = True
         doors += 1
     return free, f"{shape[0] * shape[1]} rooms, {doors} doorways {DOOR_CELLS * CELL_SIZE:.1f} m wide"
+
+
+def _doorway(wall0: int, wall1: int, rng: np.random.Generator) -> slice:
+    """The cells of a doorway of ``DOOR_CELLS`` somewhere along a room's side between walls ``wall0`` and
+    ``wall1``; the whole side where it is shorter (the last room of a row or column can be a sliver at the
+    map's edge), which draws nothing, so every other map stays as it was."""
+    if wall1 - wall0 <= DOOR_CELLS:
+        return slice(wall0 + 1, wall1)
+    at = int(rng.integers(wall0 + 1, wall1 - DOOR_CELLS + 1))
+    return slice(at, at + DOOR_CELLS)
 
 
 def _mixed(rows: int, cols: int, config: GeneratorConfig, rng: np.random.Generator) -> tuple[np.ndarray, str]:
