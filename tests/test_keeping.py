@@ -11,7 +11,7 @@ import pytest
 from PIL import Image
 
 from navga3c.evaluation.episodes import PROCEDURAL, VALIDATION
-from navga3c.experiments.generalization import SAFE_DRIVING, bar_lines, over_seeds, safe_driving_summary
+from navga3c.experiments.generalization import COLUMNS, SAFE_DRIVING, bar_lines, over_seeds, safe_driving_summary
 from navga3c.experiments.keeping import keep_run
 from navga3c.experiments.pointnav import POINTNAV, kept_summary, pooled
 from navga3c.experiments.studies import CHECKPOINT_CURVE, HeldOut
@@ -102,3 +102,10 @@ def test_the_safe_driving_bar_is_judged_per_family_on_the_mean_over_seeds():
     assert "is met on 1 of 2 held-out families" in lines[0]
     assert lines[2] == "- halls: met"
     assert lines[3] == "- slots: not met (93% without a collision; 3.5 collisions/km; 20.0 cells, the planner 25.0)"
+
+
+def test_the_mean_over_seeds_keeps_the_coverage_grid_the_runs_were_scored_on():
+    """Two kept runs' table: the mean row carries the runs' coverage grid, so it shares a table with them."""
+    run = {"maze": {"episodes": 50, "coverage_cell_m": 0.5, **{key: 1.0 for key, _ in COLUMNS.values()}}}
+    mean = over_seeds([run, run])["maze"]
+    assert (mean["coverage_cell_m"], mean["episodes"], mean["collisions_per_km_sd"]) == (0.5, 50, 0.0)

@@ -162,12 +162,13 @@ BAR_FREE_RATE, BAR_PER_KM = 0.95, 2.0  # the safe-driving bar, on the mean over 
 
 
 def over_seeds(results: list[dict[str, dict[str, Any]]]) -> dict[str, dict[str, Any]]:
-    """Per map family (the same episodes for every run) the mean over runs of every metric in the table, with
-    its s.d. (``<key>_sd``) where there are several."""
+    """Per map family (the same episodes, scored on the same coverage grid, for every run) the mean over runs of
+    every metric in the table, with its s.d. (``<key>_sd``) where there are several."""
     out = {}
     for family in results[0]:
         values = {key: np.array([r[family][key] for r in results], dtype=float) for key, _ in COLUMNS.values()}
         out[family] = {"episodes": results[0][family]["episodes"],
+                       "coverage_cell_m": results[0][family].get("coverage_cell_m"),
                        **{key: float(v.mean()) for key, v in values.items()},
                        **{f"{key}_sd": float(v.std(ddof=1)) for key, v in values.items() if len(v) > 1}}  # fmt: skip
     return out
