@@ -220,12 +220,9 @@ def plot_study(
             ax.bar(x, [v.mean() for v in seeds], width, yerr=spread, capsize=3, label=label)
             for xi, seed_values in zip(x, seeds, strict=True):
                 ax.plot(np.full(len(seed_values), xi), seed_values, "k.", ms=4, alpha=0.7)
-        ax.set_xticks(
-            np.arange(len(families)),
-            families,
-            rotation=20 if len(families) > 4 else 0,
-            ha="right" if len(families) > 4 else "center",
-        )
+        crowded = len(families) > 4  # long family names slant so they do not overlap
+        slant = {"rotation": 20, "ha": "right"} if crowded else {}
+        ax.set_xticks(np.arange(len(families)), families, **slant)
         ax.grid(alpha=0.3, axis="y")
         if key == "collisions_per_km":
             ax.set_yscale("symlog", linthresh=1.0)

@@ -76,9 +76,10 @@ def image_array(msg: Any, topic: str) -> np.ndarray:
 
 
 def scan_fields(ranges: np.ndarray, fov: float, range_max: float, period: float) -> dict[str, Any]:
-    """The fields of a LaserScan (all but its header) of ``ranges`` spread evenly over ``fov`` radians."""
+    """The fields of a LaserScan of ``ranges`` spread evenly over ``fov`` radians, all but its header and the
+    ranges themselves (a list for rospy, a float32 array for ROS 2)."""
     return {"angle_min": -fov / 2, "angle_max": fov / 2, "angle_increment": fov / max(len(ranges) - 1, 1),
-            "scan_time": period, "range_min": 0.0, "range_max": range_max, "ranges": ranges.tolist()}  # fmt: skip
+            "scan_time": period, "range_min": 0.0, "range_max": range_max}  # fmt: skip
 
 
 def scan_ranges(msg: Any) -> np.ndarray:

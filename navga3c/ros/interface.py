@@ -76,7 +76,7 @@ def image_msg(array: np.ndarray, stamp: genpy.Time, frame: str) -> Image:
 
 def scan_msg(ranges: np.ndarray, fov: float, range_max: float, period: float, stamp: genpy.Time) -> LaserScan:
     """A LaserScan of ``ranges`` spread evenly over ``fov`` radians, right (``-fov/2``) to left."""
-    msg = LaserScan(**scan_fields(ranges, fov, range_max, period))
+    msg = LaserScan(ranges=ranges.tolist(), **scan_fields(ranges, fov, range_max, period))
     msg.header.stamp, msg.header.frame_id = stamp, SCAN_FRAME
     return msg
 

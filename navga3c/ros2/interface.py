@@ -65,9 +65,9 @@ def image_msg(array: np.ndarray, ns: int, frame: str) -> m.Image:
 
 
 def scan_msg(ranges: np.ndarray, fov: float, range_max: float, period: float, ns: int) -> m.LaserScan:
+    ranges32 = np.asarray(ranges, np.float32)  # numpy arrays for the IDL sequences (navga3c.ros2.messages)
     fields = scan_fields(ranges, fov, range_max, period)
-    fields["ranges"] = np.asarray(ranges, np.float32)
-    return m.LaserScan(header=header(ns, SCAN_FRAME), **fields)
+    return m.LaserScan(header=header(ns, SCAN_FRAME), ranges=ranges32, **fields)  # type: ignore[arg-type]
 
 
 def _pose(pose: np.ndarray) -> tuple[m.Point, m.Quaternion]:
