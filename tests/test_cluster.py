@@ -32,6 +32,8 @@ from navga3c.ga3c.config import TrainConfig  # noqa: E402
 from navga3c.ga3c.launch import make_transport  # noqa: E402
 from navga3c.ga3c.server import GA3C  # noqa: E402
 
+pytestmark = pytest.mark.alone  # Ray's start-up and joins, and the replacements and errors promised within seconds
+
 NODE = {"num_cpus": 2, "object_store_memory": 80 * 2**20, "node_ip_address": LOOPBACK}
 SMALL = {"image_size": 32, "agents": 2, "robots_per_agent": 2, "log_every": 1.0, "unroll": 10}
 

@@ -77,6 +77,7 @@ def training_in_background(run_dir: Path) -> Iterator[GA3C]:
     assert not thread.is_alive()
 
 
+@pytest.mark.alone
 def test_a_killed_agent_is_replaced_and_training_goes_on(tmp_path: Path):
     with training_in_background(tmp_path / "run") as ga3c:
         victim = ga3c.agents[0].process.pid
@@ -88,6 +89,7 @@ def test_a_killed_agent_is_replaced_and_training_goes_on(tmp_path: Path):
     assert not alive({victim})
 
 
+@pytest.mark.alone
 def test_sigterm_stops_within_seconds_with_a_final_checkpoint_and_no_orphans(tmp_path: Path):
     run = tmp_path / "run"
     command = [sys.executable, "-m", "navga3c", "train", "--model", "d2", "--frames", "100000000",
@@ -203,6 +205,7 @@ class _SilentLauncher:
         return self.handle(spec.key, process, stop)
 
 
+@pytest.mark.alone
 def test_a_run_that_trains_nothing_ends_with_the_watchdog_message_and_a_checkpoint(tmp_path: Path):
     from navga3c.ga3c.server import Stalled
 

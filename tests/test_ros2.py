@@ -145,6 +145,7 @@ def test_a_killed_simulator_is_reported_and_replaced():
     embedded.close()
 
 
+@pytest.mark.alone
 def test_no_simulator_a_busy_domain_and_a_bad_domain_are_clear_errors():
     start = time.monotonic()
     with pytest.raises(DdsError, match=r"after 1 s on ROS_DOMAIN_ID 23: no publisher of rt/camera/image_raw"):

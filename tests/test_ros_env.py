@@ -86,6 +86,7 @@ def test_camera_of_another_size_is_a_clear_error():
     assert "/camera/rgb/image_raw" in message and "84×84" in message and "32×32" in message
 
 
+@pytest.mark.alone
 def test_no_master_is_a_clear_error_fast():
     start = time.monotonic()
     with pytest.raises(RosError, match=r"no ROS master answers at http://localhost:11299 within 1 s"):
