@@ -153,14 +153,16 @@ def eval_(
     """Drive episodes with a run's latest checkpoint (or a scripted --baseline); print and write eval.json
     (reward, path, displacement, coverage, collisions per km, success rate, depth and position accuracy)
     and eval-trajectories.csv (every pose)."""
+    if (run_dir is None) == (baseline is None):  # the usage errors first, before the heavy imports
+        raise fail("give a run folder or --baseline NAME (not both)", 2)
+    if baseline is not None and out is None:
+        raise fail("--baseline needs --out DIR for its eval.json", 2)
     from navga3c.evaluation.evaluate import evaluate, evaluate_baseline
     from navga3c.evaluation.pictures import PredictionVideo
     from navga3c.ga3c.checkpoint import CheckpointError
     from navga3c.ga3c.config import TASK_SETTINGS, TrainConfig
     from navga3c.ga3c.run_folder import EVAL_FILE, RANDOM_POLICY_EVAL_FILE, RunFolder
 
-    if (run_dir is None) == (baseline is None):
-        raise fail("give a run folder or --baseline NAME (not both)", 2)
     recorder = None
     if bag is not None:
         from navga3c.ros2.bag import EpisodeBags
@@ -170,8 +172,7 @@ def eval_(
         recorder = EpisodeBags(bag)
     try:
         if baseline is not None:
-            if out is None:
-                raise fail("--baseline needs --out DIR for its eval.json", 2)
+            assert out is not None
             limit = max_steps or TASK_SETTINGS.get(task, {}).get("max_steps", 2000)
             start = random_start if random_start is not None else task == "pointnav"
             metrics = evaluate_baseline(
