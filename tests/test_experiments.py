@@ -178,3 +178,28 @@ def test_the_pointnav_study_judges_by_spl_and_keeps_the_run_best_on_validation_s
     table = study_markdown(POINTNAV, rows, ("none", "d2"), {}, POINTNAV.held_out.__class__({"procedural": 50}), 10)
     assert "| NavGA3C+D2 | 3 | 0.60 ± 0.10 | 1.0 ± 0.0 | 0.90 ± 0.00 |" in table
     assert "| NavGA3C+D2 better than NavGA3C, SPL | procedural |" in table and "stopping within 0.3 m" in table
+
+
+def test_learning_curves_of_pointnav_runs_add_success_and_spl(tmp_path: Path):
+    from navga3c.experiments.plots import plot_runs
+
+    rng = np.random.default_rng(0)
+
+    def run(name: str, goal: bool) -> Path:
+        folder = tmp_path / name
+        folder.mkdir()
+        with (folder / "episodes.csv").open("w", newline="") as f:
+            out = csv.writer(f)
+            out.writerow(["episode", "frames", "seconds", "robot", "reward", "path_m", "max_displacement_m",
+                          "coverage_cells", "collided", "steps"] + (["success", "spl"] if goal else []))  # fmt: skip
+            for i in range(300):
+                reached = int(rng.random() < i / 300)
+                row = [i + 1, 100 * i, i / 2, 0, rng.normal(), 3.0, 2.0, 5, 1 - reached, 300]
+                out.writerow(row + ([reached, 0.8 * reached] if goal else []))
+        return folder
+
+    goal = Image.open(plot_runs([run("a", True), run("b", True)], tmp_path / "goal.png", window=20))
+    wander = Image.open(plot_runs([run("c", False)], tmp_path / "wander.png", window=20))
+    mixed = Image.open(plot_runs([tmp_path / "a", tmp_path / "c"], tmp_path / "mixed.png", window=20))
+    assert goal.height == round(wander.height * 4 / 3), "a row each for success and SPL instead of coverage"
+    assert mixed.height == wander.height, "runs of both tasks share the wander rows"

@@ -127,20 +127,37 @@ RUN_METRICS = {
     "coverage": "grid cells covered per episode",
     "collision": "share of episodes ending in a wall",
 }
+GOAL_RUN_METRICS = {  # runs of the PointNav task
+    "reward": "reward per episode",
+    "success": "share of episodes stopped at the goal",
+    "spl": "SPL per episode",
+    "collision": "share of episodes ending in a wall",
+}
+
+
+def _is_goal_run(run_dir: Path) -> bool:
+    from navga3c.experiments.runs import read_column
+
+    try:
+        return bool(np.isfinite(read_column(run_dir, "spl")).any())
+    except KeyError:  # logged before the PointNav task
+        return False
 
 
 def plot_runs(run_dirs: Sequence[Path], out: Path, window: int = 50) -> Path:
     """Learning curves of one or more runs, against frames and against minutes of training: reward, grid
-    cells covered and the crash rate per episode (each run's episodes as dots when there is one run, and
-    the trailing mean of ``window``). Runs logged before the navigation metrics have no coverage curve."""
-    from navga3c.experiments.runs import read_seconds
+    cells covered and the crash rate per episode, or for PointNav runs reward, success, SPL and the crash
+    rate (each run's episodes as dots when there is one run, and the trailing mean of ``window``). Runs
+    logged before the navigation metrics have no coverage curve."""
+    from navga3c.experiments.runs import read_column, read_seconds
 
-    fig, axes = plt.subplots(len(RUN_METRICS), 2, figsize=(13, 10), sharex="col")
+    metrics = GOAL_RUN_METRICS if all(_is_goal_run(run) for run in run_dirs) else RUN_METRICS
+    fig, axes = plt.subplots(len(metrics), 2, figsize=(13, 3.3 * len(metrics)), sharex="col")
     for run_dir in run_dirs:
         episodes, minutes = read_episodes(run_dir), read_seconds(run_dir) / 60
         colour = None
-        for row, metric in enumerate(RUN_METRICS):
-            values = getattr(episodes, metric)
+        for row, metric in enumerate(metrics):
+            values = getattr(episodes, metric) if hasattr(episodes, metric) else read_column(run_dir, metric)
             if np.isnan(values).all():
                 continue
             for col, x in enumerate((episodes.frames, minutes)):
@@ -148,7 +165,7 @@ def plot_runs(run_dirs: Sequence[Path], out: Path, window: int = 50) -> Path:
                     axes[row, col].plot(x, values, ".", ms=2, alpha=0.25, color="grey")
                 line = axes[row, col].plot(x, smooth(values, window), lw=1.8, color=colour, label=run_dir.name)
                 colour = line[0].get_color()
-    for row, label in enumerate(RUN_METRICS.values()):
+    for row, label in enumerate(metrics.values()):
         axes[row, 0].set_ylabel(label)
         for ax in axes[row]:
             ax.grid(alpha=0.3)
