@@ -12,10 +12,10 @@ from PIL import Image
 
 from navga3c.evaluation.episodes import PROCEDURAL, VALIDATION
 from navga3c.experiments.generalization import COLUMNS, SAFE_DRIVING, bar_lines, over_seeds, safe_driving_summary
-from navga3c.experiments.keeping import keep_run
+from navga3c.experiments.keeping import keep_run, written_from
 from navga3c.experiments.pointnav import POINTNAV, kept_summary, pooled
 from navga3c.experiments.studies import CHECKPOINT_CURVE, HeldOut
-from navga3c.ga3c.checkpoint import load_checkpoint
+from navga3c.ga3c.checkpoint import CheckpointError, load_checkpoint, save_atomically
 from navga3c.ga3c.config import TrainConfig
 from navga3c.ga3c.server import GA3C
 
@@ -28,6 +28,12 @@ def test_keep_run_chooses_on_validation_and_judges_the_kept_run_once(tmp_path: P
     GA3C(config, run).run()
     checkpoints = sorted((run / "checkpoints").glob("ckpt-*.pt"))
     assert len(checkpoints) >= 2
+    second = (load_checkpoint(checkpoints[1])["seconds"] - 1e-6) / 60  # minute of the second one
+    assert written_from(checkpoints, 0) == checkpoints and written_from(checkpoints, second) == checkpoints[1:]
+    assert written_from(checkpoints, 60 * 24) == [], "none from a day on"
+    save_atomically({"frames": 0}, tmp_path / "ckpt-old.pt")
+    with pytest.raises(CheckpointError, match="holds no training time"):
+        written_from([tmp_path / "ckpt-old.pt"], 1)
     small = replace(POINTNAV, validation=HeldOut({VALIDATION: 2}, 60, file="val.json"),
                     held_out=HeldOut({PROCEDURAL: 2}, 60, file="test.json"))  # fmt: skip
     kept = keep_run(run, checkpoints, tmp_path / "kept", small)

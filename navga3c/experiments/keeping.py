@@ -26,7 +26,7 @@ from navga3c.experiments.studies import (
     keep_checkpoint,
     run_results,
 )
-from navga3c.ga3c.checkpoint import FINAL_WEIGHTS
+from navga3c.ga3c.checkpoint import FINAL_WEIGHTS, CheckpointError, load_checkpoint
 from navga3c.ga3c.config import TrainConfig
 from navga3c.ga3c.run_folder import RunFolder
 
@@ -36,6 +36,19 @@ KEPT_FILE = "kept.json"  # what keep_run chose, on the validation maps
 def greedy_set(held_out: HeldOut) -> HeldOut:
     """The same maps, the policy taking its most likely action, results in their own file."""
     return replace(held_out, greedy=True, file=f"{Path(held_out.result_file).stem}-greedy.json")
+
+
+def written_from(checkpoints: list[Path], minute: float) -> list[Path]:
+    """Those of ``checkpoints`` written from minute ``minute`` of training on, by the training time each holds
+    (say, a run's second half, as the safe-driving runs are kept)."""
+    chosen = []
+    for path in checkpoints:
+        seconds = load_checkpoint(path).get("seconds")
+        if seconds is None:
+            raise CheckpointError(f"{path}: holds no training time; give the checkpoints to choose from instead")
+        if seconds >= 60 * minute:
+            chosen.append(path)
+    return chosen
 
 
 def keep_run(run_dir: Path, checkpoints: list[Path], root: Path, study: Study) -> Path:
