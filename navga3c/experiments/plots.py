@@ -17,7 +17,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from navga3c.envs.metrics import SUCCESS_CELLS  # noqa: E402
-from navga3c.experiments.runs import Episodes, read_episodes, read_trained  # noqa: E402
+from navga3c.experiments.runs import Episodes, read_column, read_episodes, read_seconds, read_trained  # noqa: E402
 from navga3c.experiments.table1 import run_folder  # noqa: E402
 from navga3c.model.presets import PRESETS, model_name  # noqa: E402
 
@@ -136,8 +136,6 @@ GOAL_RUN_METRICS = {  # runs of the PointNav task
 
 
 def _is_goal_run(run_dir: Path) -> bool:
-    from navga3c.experiments.runs import read_column
-
     try:
         return bool(np.isfinite(read_column(run_dir, "spl")).any())
     except KeyError:  # logged before the PointNav task
@@ -149,8 +147,6 @@ def plot_runs(run_dirs: Sequence[Path], out: Path, window: int = 50) -> Path:
     cells covered and the crash rate per episode, or for PointNav runs reward, success, SPL and the crash
     rate (each run's episodes as dots when there is one run, and the trailing mean of ``window``). Runs
     logged before the navigation metrics have no coverage curve."""
-    from navga3c.experiments.runs import read_column, read_seconds
-
     metrics = GOAL_RUN_METRICS if all(_is_goal_run(run) for run in run_dirs) else RUN_METRICS
     fig, axes = plt.subplots(len(metrics), 2, figsize=(13, 3.3 * len(metrics)), sharex="col")
     for run_dir in run_dirs:
@@ -184,8 +180,6 @@ def plot_runs(run_dirs: Sequence[Path], out: Path, window: int = 50) -> Path:
 def plot_groups(groups: dict[str, list[Path]], out: Path, window: int = 50) -> Path:
     """Reward per episode of groups of runs (say, one setting's seeds) against frames and against minutes of
     training: each group's mean ± s.d. over its runs of the trailing mean of ``window`` episodes."""
-    from navga3c.experiments.runs import read_seconds
-
     fig, axes = plt.subplots(1, 2, figsize=(13, 4.8), sharey=True)
     logs = {name: [(read_episodes(d), read_seconds(d) / 60) for d in dirs] for name, dirs in groups.items()}
     top_frames = max(e.frames[-1] for runs in logs.values() for e, _ in runs)
@@ -276,8 +270,6 @@ def plot_checkpoint_curves(
     """Runs (folder, its checkpoints on the validation maps, the one kept) against minutes of training, one
     panel per metric: each checkpoint's validation value, the kept one starred, and where the panel names an
     ``episodes.csv`` column the trailing mean (``window``) of the run's training episodes."""
-    from navga3c.experiments.runs import read_column, read_seconds
-
     fig, axes = plt.subplots(1, len(panels), figsize=(6 * len(panels), 4.2), sharex=True, squeeze=False)
     for index, (run_dir, curve, chosen) in enumerate(runs):
         colour = f"C{index}"
