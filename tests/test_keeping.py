@@ -51,6 +51,7 @@ def test_keep_run_chooses_on_validation_and_judges_the_kept_run_once(tmp_path: P
     assert set(json.loads((kept / judged).read_text())) == {PROCEDURAL}, "judged once, as chosen on validation"
     assert not (kept / ("test.json" if choice["greedy"] else "test-greedy.json")).exists()
     assert not (kept / "checkpoints").exists()
+    assert (kept / "episodes.csv.xz").is_file() and not (kept / "episodes.csv").exists(), "kept compressed"
     docs = tmp_path / "docs"
     small = replace(small, baselines=("straight-to-goal",))
     table = kept_summary(kept, tmp_path / "kept", docs, small)

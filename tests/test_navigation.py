@@ -16,7 +16,7 @@ from navga3c.envs.signals import CoverageMemory, NoveltyMemory, RewardConfig
 from navga3c.evaluation.evaluate import evaluate_baseline
 from navga3c.evaluation.trajectories import read_trajectories, trajectories_path
 from navga3c.experiments.exploits import exploit_rows
-from navga3c.experiments.runs import compress_trajectories
+from navga3c.experiments.runs import compress_logs
 
 STEPS = 600  # 12 m of driving: enough for the wall-follower to pass corners, short enough for a test
 
@@ -78,7 +78,7 @@ def test_metrics_recomputed_from_the_trajectories_equal_the_written_ones(tmp_pat
         recomputed.append(track.metrics())
     again = summarize(recomputed, on_disk["max_steps"])
     assert again == {k: on_disk[k] for k in again}
-    assert compress_trajectories(out) == [out / "eval-trajectories.csv.xz"], "as a run kept in git holds them"
+    assert compress_logs(out) == [out / "eval-trajectories.csv.xz"], "as a run kept in git holds them"
     assert (
         read_trajectories(out / "eval-trajectories.csv.xz") == poses
         and not trajectories_path(out / "eval.json").exists()

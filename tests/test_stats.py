@@ -5,7 +5,7 @@ from pathlib import Path
 
 import pytest
 
-from navga3c.experiments.runs import read_episodes
+from navga3c.experiments.runs import compress_logs, read_episodes
 from navga3c.ga3c.link import EpisodeReport
 from navga3c.ga3c.run_folder import RunFolder
 from navga3c.ga3c.stats import EPISODE_FIELDS, RunLog, Stats
@@ -50,3 +50,19 @@ def test_episodes_csv_rows_read_back_and_the_progress_line_names_the_budget(tmp_
     share, left = by_clock.budget()
     by_clock.close()
     assert share < 0.05 and 95 < left <= 100, "no frame budget: the time limit alone"
+
+
+def test_a_kept_runs_packed_log_reads_back_and_training_on_unpacks_it(tmp_path: Path):
+    folder = RunFolder(tmp_path / "run")
+    folder.path.mkdir()
+    stats = Stats()
+    log = RunLog(folder, total_frames=10_000, stats=stats)
+    log.episode(report(5, 1.5, False))
+    log.close()
+    assert compress_logs(folder.path) == [folder.packed_episodes] and not folder.episodes.exists()
+    assert list(read_episodes(folder.path).reward) == pytest.approx([1.5]), "read from the packed log"
+    log = RunLog(folder, total_frames=10_000, stats=stats)
+    log.episode(report(6, 0.5, True))
+    log.close()
+    assert not folder.packed_episodes.exists(), "unpacked, not left beside the plain log"
+    assert list(read_episodes(folder.path).reward) == pytest.approx([1.5, 0.5]), "appended after the kept rows"

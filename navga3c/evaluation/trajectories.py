@@ -4,10 +4,11 @@ can be recomputed; kept runs hold it xz-compressed."""
 from __future__ import annotations
 
 import csv
-import lzma
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
+
+from navga3c.ga3c.run_folder import read_rows
 
 Pose = tuple[float, float, float]  # x, y (metres), yaw (rad)
 
@@ -31,16 +32,11 @@ def write_trajectories(path: Path, results: Sequence[dict[str, Any]]) -> None:
             )
 
 
-def _rows(path: Path) -> list[dict[str, str]]:
-    with lzma.open(path, "rt", newline="") if path.suffix == ".xz" else path.open(newline="") as f:
-        return list(csv.DictReader(f))
-
-
 def read_trajectories(path: Path) -> list[list[Pose]]:
     """The poses of each episode of a trajectories CSV, plain or xz-compressed (``.csv.xz``, as kept runs
     hold them in git)."""
     episodes: list[list[Pose]] = []
-    for row in _rows(path):
+    for row in read_rows(path):
         if int(row["episode"]) == len(episodes):
             episodes.append([])
         episodes[-1].append((float(row["x"]), float(row["y"]), float(row["yaw"])))
@@ -50,7 +46,7 @@ def read_trajectories(path: Path) -> list[list[Pose]]:
 def read_goals(path: Path) -> list[tuple[float, float]]:
     """The goal of each PointNav episode of a trajectories CSV."""
     goals: list[tuple[float, float]] = []
-    for row in _rows(path):
+    for row in read_rows(path):
         if int(row["episode"]) == len(goals):
             goals.append((float(row["goal_x"]), float(row["goal_y"])))
     return goals

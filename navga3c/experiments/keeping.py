@@ -17,6 +17,7 @@ from PIL import Image
 
 from navga3c.evaluation.evaluate import evaluate
 from navga3c.evaluation.pictures import LastViews, tiled
+from navga3c.experiments.runs import compress_logs
 from navga3c.experiments.studies import (
     CHECKPOINT_CURVE,
     SEED,
@@ -54,9 +55,9 @@ def written_from(checkpoints: list[Path], minute: float) -> list[Path]:
 def keep_run(run_dir: Path, checkpoints: list[Path], root: Path, study: Study) -> Path:
     """Keep ``run_dir`` for ``study``: each of ``checkpoints`` judged on the validation maps, the best (the
     study's first metric, then its second) made its ``model.pt``; then sampled against most likely actions,
-    the better by the first metric. The run is copied without checkpoints into ``root/<preset>-s<seed>`` and
-    judged there once on the held-out set in the chosen way; ``KEPT_FILE`` records the choices. The kept
-    folder."""
+    the better by the first metric. The run is copied without checkpoints into ``root/<preset>-s<seed>`` (its
+    ``episodes.csv`` compressed) and judged there once on the held-out set in the chosen way; ``KEPT_FILE``
+    records the choices. The kept folder."""
     config = TrainConfig.load(RunFolder(run_dir).config)
     if config.task != study.task:
         raise ValueError(f"{run_dir}: a {config.task} run, not one of the {study.name} study ({study.task})")
@@ -68,6 +69,7 @@ def keep_run(run_dir: Path, checkpoints: list[Path], root: Path, study: Study) -
     kept.mkdir(parents=True, exist_ok=True)
     for name in ("config.yaml", "episodes.csv", "trained.json", FINAL_WEIGHTS, CHECKPOINT_CURVE):
         shutil.copy2(run_dir / name, kept / name)
+    compress_logs(kept)
     key = next(iter(study.metrics))
     validation = {
         mode: float(np.mean([m[key] for m in run_results(kept, held_out).values()]))

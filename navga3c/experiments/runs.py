@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 
 from navga3c.ga3c.checkpoint import CheckpointError, load_checkpoint, save_atomically
-from navga3c.ga3c.run_folder import EVAL_FILE, RunFolder
+from navga3c.ga3c.run_folder import EPISODES_FILE, EVAL_FILE, RunFolder
 
 
 @dataclass
@@ -44,11 +44,7 @@ _COLUMNS = {
 
 
 def read_episodes(run_dir: Path) -> Episodes:
-    path = RunFolder(run_dir).episodes
-    if not path.is_file():
-        return Episodes(*(np.zeros(0) for _ in _COLUMNS))
-    with path.open() as f:
-        rows = list(csv.DictReader(f))
+    rows = RunFolder(run_dir).episode_rows()
     new = not rows or "path_m" in rows[0]
 
     def column(names: tuple[str, str | None]) -> np.ndarray:
@@ -60,8 +56,7 @@ def read_episodes(run_dir: Path) -> Episodes:
 
 def read_column(run_dir: Path, name: str) -> np.ndarray:
     """One column of ``episodes.csv`` as floats (an empty cell, as the wander task's ``spl``, is NaN)."""
-    with RunFolder(run_dir).episodes.open() as f:
-        return np.array([float(r[name]) if r[name] else math.nan for r in csv.DictReader(f)])
+    return np.array([float(r[name]) if r[name] else math.nan for r in RunFolder(run_dir).episode_rows()])
 
 
 def read_seconds(run_dir: Path) -> np.ndarray:
@@ -121,12 +116,12 @@ def read_eval(run_dir: Path, name: str = EVAL_FILE) -> dict[str, Any] | None:
     return json.loads(path.read_text()) if path.is_file() else None
 
 
-def compress_trajectories(folder: Path) -> list[Path]:
-    """Replace each per-step trajectories CSV of a run folder by its xz-compressed copy (``.csv.xz``, about a
-    third of the size; :func:`navga3c.evaluation.trajectories.read_trajectories` reads both), as a run kept in git
-    holds them (docs/architecture.md, "What the repository keeps"). Returns the compressed files."""
+def compress_logs(folder: Path) -> list[Path]:
+    """Replace each per-step trajectories CSV of a run folder and its ``episodes.csv`` by an xz-compressed copy
+    (``.csv.xz``, a third to a fifth of the size; the readers take both), as a run kept in git holds them
+    (docs/architecture.md, "What the repository keeps"). Returns the compressed files."""
     written = []
-    for plain in sorted(folder.glob("*-trajectories.csv")):
+    for plain in sorted([*folder.glob("*-trajectories.csv"), *folder.glob(EPISODES_FILE)]):
         packed = plain.with_name(plain.name + ".xz")
         with lzma.open(packed.with_name(packed.name + ".part"), "wb", preset=6) as out:
             out.write(plain.read_bytes())

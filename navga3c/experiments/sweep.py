@@ -12,7 +12,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from navga3c.experiments.runs import compress_trajectories, read_trained, trained_frames, write_trained
+from navga3c.experiments.runs import compress_logs, read_trained, trained_frames, write_trained
 from navga3c.ga3c.checkpoint import load_checkpoint
 from navga3c.ga3c.config import TrainConfig, merged
 from navga3c.ga3c.run_folder import RunFolder
@@ -87,7 +87,7 @@ def train_and_evaluate(
         return finished, False
     for folder, seed in runs_at_budget(root, seeds, frames, presets):
         evaluation(folder, seed)
-        compress_trajectories(folder)
+        compress_logs(folder)
     return finished, True
 
 
@@ -124,9 +124,11 @@ def record_finished(folder: Path) -> None:
 def _clear_unfinished(folder: Path) -> None:
     """Remove the logs of a run that has no checkpoint to resume from (one cut short on another machine),
     so its fresh start does not append to them."""
-    log, tensorboard = RunFolder(folder).episodes, RunFolder(folder).tensorboard
-    if log.is_file():
+    run = RunFolder(folder)
+    logs = [log for log in (run.episodes, run.packed_episodes) if log.is_file()]
+    if logs:
         print(f"{folder}: no checkpoint to resume from; starting again from frame 0")
+    for log in logs:
         log.unlink()
-    if tensorboard.is_dir():
-        shutil.rmtree(tensorboard)
+    if run.tensorboard.is_dir():
+        shutil.rmtree(run.tensorboard)

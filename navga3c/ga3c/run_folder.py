@@ -1,7 +1,8 @@
 """A training run's folder: the names of everything in it, and what a checkpoint holds.
 
 config.yaml          the resolved TrainConfig (task, reward, model, counts, loss, optimiser)
-episodes.csv         one row per finished episode (reward and navigation metrics)
+episodes.csv         one row per finished episode (reward and navigation metrics); a kept run holds it
+                     xz-compressed (episodes.csv.xz), and training on from there unpacks it first
 tensorboard/         scalars every ``log_every`` seconds
 checkpoints/         ckpt-<frames>.pt, written atomically, the last ``keep_checkpoints`` kept
 model.pt             a finished run's weights alone (kept in git where checkpoints are not)
@@ -13,6 +14,8 @@ eval.mp4             the first evaluation episode, the paper's Fig. 4 moving
 
 from __future__ import annotations
 
+import csv
+import lzma
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -39,6 +42,18 @@ class RunFolder:
         return self.path / EPISODES_FILE
 
     @property
+    def packed_episodes(self) -> Path:
+        """``episodes.csv`` xz-compressed, as a run kept in git holds it."""
+        return self.path / f"{EPISODES_FILE}.xz"
+
+    def episode_rows(self) -> list[dict[str, str]]:
+        """The rows of ``episodes.csv``, plain or packed; none if the run has logged no episode."""
+        for path in (self.episodes, self.packed_episodes):
+            if path.is_file():
+                return read_rows(path)
+        return []
+
+    @property
     def tensorboard(self) -> Path:
         return self.path / TENSORBOARD_DIR
 
@@ -56,6 +71,21 @@ class RunFolder:
 
     def checkpoints(self, keep: int = 1) -> Checkpoints:
         return Checkpoints(self.path / CHECKPOINTS_DIR, keep)
+
+
+def read_rows(path: Path) -> list[dict[str, str]]:
+    """The rows of a CSV file of a run folder, plain or xz-compressed (``NAME.csv.xz``)."""
+    with lzma.open(path, "rt", newline="") if path.suffix == ".xz" else path.open(newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def unpack(packed: Path, plain: Path) -> None:
+    """Replace the xz-compressed ``packed`` by its plain ``plain``, written whole before ``packed`` goes."""
+    part = plain.with_name(plain.name + ".part")
+    with lzma.open(packed, "rb") as f:
+        part.write_bytes(f.read())
+    part.replace(plain)
+    packed.unlink()
 
 
 def checkpoint_payload(
