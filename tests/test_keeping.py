@@ -57,7 +57,7 @@ def test_keep_run_chooses_on_validation_and_judges_the_kept_run_once(tmp_path: P
     table = kept_summary(kept, tmp_path / "kept", docs, small)
     assert "| d2-s0" in table and "| baseline: straight-to-goal |" in table and (docs / "pointnav-run.md").is_file()
     assert (docs / "figures" / "pointnav-curve.png").stat().st_size > 10_000
-    sheet = np.asarray(Image.open(docs / "figures" / "pointnav-episodes.png"))
+    sheet = np.asarray(Image.open(docs / "figures" / "pointnav-episodes-d2-s0.png"))
     assert sheet.shape[1] > 600 and (sheet[40:300, 20:300] != 255).any(), "top-down views drawn"
     with pytest.raises(ValueError, match="no checkpoints to choose from"):
         keep_run(run, [], tmp_path / "kept", small)

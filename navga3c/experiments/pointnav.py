@@ -17,12 +17,13 @@ from typing import Any
 
 from navga3c.envs.pointnav import PointNavConfig
 from navga3c.evaluation.episodes import PROCEDURAL, VALIDATION
-from navga3c.experiments.keeping import episode_pictures, kept_curve, kept_held_out
+from navga3c.experiments.keeping import episode_pictures, kept_curve, kept_held_out, kept_runs
 from navga3c.experiments.plots import GOAL_PANELS, plot_checkpoint_curves
 from navga3c.experiments.report import embed_generated
 from navga3c.experiments.studies import HeldOut, Study, baseline_results, run_results
 from navga3c.ga3c.config import TASK_SETTINGS, merged
 
+GREEDY_MARK = "most likely action"  # beside a run that acts so on the held-out set
 POINTNAV_STEPS = TASK_SETTINGS["pointnav"]["max_steps"]
 SETTINGS: dict[str, Any] = merged(
     TASK_SETTINGS["pointnav"],
@@ -69,7 +70,7 @@ def pooled(families: dict[str, dict[str, Any]]) -> dict[str, Any]:
             "collisions_per_km": collisions / km if km else 0.0}  # fmt: skip
 
 
-def pointnav_markdown(rows: dict[str, dict[str, dict[str, Any]]], held_out: HeldOut) -> str:
+def pointnav_markdown(rows: dict[str, dict[str, dict[str, Any]]], max_steps: int) -> str:
     """One line per policy (a run or a baseline) and map family, and its line over all the held-out episodes."""
     lines = [
         "| policy | maps | success | SPL | soft SPL | collisions/km | steps |",
@@ -84,9 +85,9 @@ def pointnav_markdown(rows: dict[str, dict[str, dict[str, Any]]], held_out: Held
             label = f"**all** ({m['episodes']})" if family == "all" else f"{family} ({m['episodes']})"
             lines.append(f"| {name} | {label} | {success} | {m['spl']:.3f} | {m['soft_spl']:.3f} | "
                          f"{m['collisions_per_km']:.1f} | {m['mean_steps']:.0f} |")  # fmt: skip
-    acting = "its most likely action, as chosen on the validation maps" if held_out.greedy else "sampled actions"
-    lines += ["", f"Held-out episodes of at most {held_out.max_steps} steps from random starts to goals 2–10 m away "
-              f"(geodesic); a run takes {acting}; in brackets the 95% interval of the success rate; "
+    lines += ["", f"Held-out episodes of at most {max_steps} steps from random starts to goals 2–10 m away "
+              "(geodesic); each run acts as chosen on the validation maps: by its most likely action where marked "
+              f"so, else by sampled actions; in brackets the 95% interval of the success rate; "
               f"{_success_note([])}"]  # fmt: skip
     return "\n".join(lines) + "\n"
 
@@ -97,22 +98,23 @@ def _caption(episode: dict[str, Any]) -> str:
 
 
 def kept_summary(kept: Path, root: Path, docs: Path, study: Study = POINTNAV) -> str:
-    """The kept run's held-out table beside the baselines' (``docs/pointnav-run.md``, put into ``results.md``
-    where it has the section), its curve against minutes (``docs/figures/pointnav-curve.png``) and pictures of
-    its first eight episodes on the procedural test maps (``docs/figures/pointnav-episodes.png``); the
-    table."""
-    held_out = kept_held_out(kept, study)
-    mode = " (most likely action)" if held_out.greedy else ""
-    rows = {kept.name + mode: run_results(kept, held_out)}
+    """Every run kept under ``root`` on the held-out set beside the baselines (``docs/pointnav-run.md``, put into
+    ``results.md`` where it has the section), their checkpoints on the validation maps against minutes
+    (``docs/figures/pointnav-curve.png``) and pictures of the first eight procedural test-map episodes of
+    ``kept``, the run kept last (``docs/figures/pointnav-episodes-<run>.png``); the table."""
+    rows = {}
+    for run in kept_runs(root):
+        held_out = kept_held_out(run, study)
+        rows[run.name + (f" ({GREEDY_MARK})" if held_out.greedy else "")] = run_results(run, held_out)
     rows |= {
         f"baseline: {name}": baseline_results(name, root, study.held_out, task="pointnav") for name in study.baselines
     }
-    table = pointnav_markdown(rows, held_out)
+    table = pointnav_markdown(rows, study.held_out.max_steps)
     docs.mkdir(parents=True, exist_ok=True)
     (docs / "pointnav-run.md").write_text(table)
-    plot_checkpoint_curves([(kept, *kept_curve(kept))], GOAL_PANELS,
-                           f"{kept.name}: PointNav on procedural training maps, judged on validation maps",
+    plot_checkpoint_curves([(run, *kept_curve(run)) for run in kept_runs(root)], GOAL_PANELS,
+                           "PointNav on procedural training maps, checkpoints judged on validation maps",
                            docs / "figures" / "pointnav-curve.png")  # fmt: skip
     embed_generated(docs / "results.md", {"pointnav-run": docs / "pointnav-run.md"})
-    episode_pictures(kept, study, PROCEDURAL, 8, docs / "figures" / "pointnav-episodes.png", _caption)
+    episode_pictures(kept, study, PROCEDURAL, 8, docs / "figures" / f"pointnav-episodes-{kept.name}.png", _caption)
     return table
