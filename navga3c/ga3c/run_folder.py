@@ -15,6 +15,7 @@ eval.mp4             the first evaluation episode, the paper's Fig. 4 moving
 from __future__ import annotations
 
 import csv
+import functools
 import lzma
 from dataclasses import dataclass
 from pathlib import Path
@@ -47,10 +48,12 @@ class RunFolder:
         return self.path / f"{EPISODES_FILE}.xz"
 
     def episode_rows(self) -> list[dict[str, str]]:
-        """The rows of ``episodes.csv``, plain or packed; none if the run has logged no episode."""
+        """The rows of ``episodes.csv``, plain or packed; none if the run has logged no episode. The file is
+        read again only when it changes (a plot reads several columns); the rows are shared: do not change them."""
         for path in (self.episodes, self.packed_episodes):
             if path.is_file():
-                return read_rows(path)
+                stat = path.stat()
+                return _rows_as_of(path, stat.st_mtime_ns, stat.st_size)
         return []
 
     @property
@@ -77,6 +80,11 @@ def read_rows(path: Path) -> list[dict[str, str]]:
     """The rows of a CSV file of a run folder, plain or xz-compressed (``NAME.csv.xz``)."""
     with lzma.open(path, "rt", newline="") if path.suffix == ".xz" else path.open(newline="") as f:
         return list(csv.DictReader(f))
+
+
+@functools.lru_cache(maxsize=8)
+def _rows_as_of(path: Path, mtime_ns: int, size: int) -> list[dict[str, str]]:
+    return read_rows(path)
 
 
 def unpack(packed: Path, plain: Path) -> None:
