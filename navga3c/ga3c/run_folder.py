@@ -82,7 +82,7 @@ def read_rows(path: Path) -> list[dict[str, str]]:
         return list(csv.DictReader(f))
 
 
-@functools.lru_cache(maxsize=8)
+@functools.lru_cache(maxsize=2)  # a log of 27k episodes is some 26 MB of rows
 def _rows_as_of(path: Path, mtime_ns: int, size: int) -> list[dict[str, str]]:
     return read_rows(path)
 
