@@ -1,6 +1,7 @@
 """The agent's LSTM-state and rollout handling, with a real environment, link and predictor in one process."""
 
 import threading
+import time
 from pathlib import Path
 
 import numpy as np
@@ -30,8 +31,9 @@ grid: |
 """
 
 
-def collect(fleet: RobotFleet | SeparateRobots, unroll: int, rollouts: int):
-    """Run the agent loop over a fleet against a real predictor until ``rollouts`` rollouts arrived."""
+def collect(fleet: RobotFleet | SeparateRobots, unroll: int, rollouts: int, reports: int = 0):
+    """Run the agent loop over a fleet against a real predictor until ``rollouts`` rollouts arrived; then wait
+    (up to 10 s) for ``reports`` episode reports, which trail their rollouts through the agent's sender thread."""
     config = TrainConfig(model="d2p", image_size=32)
     torch.manual_seed(0)
     shared = SharedModel(config, torch.device("cpu"))
@@ -58,7 +60,11 @@ def collect(fleet: RobotFleet | SeparateRobots, unroll: int, rollouts: int):
     predictor.stop_event.set()
     predictor.join(timeout=10)
     assert not errors and len(got) == rollouts
-    return shared.net, got, link.episodes()
+    episodes, deadline = link.episodes(), time.monotonic() + 10
+    while len(episodes) < reports and time.monotonic() < deadline:
+        time.sleep(0.05)
+        episodes += link.episodes()
+    return shared.net, got, episodes
 
 
 def _final_state(net, rollout) -> LSTMState:
@@ -75,7 +81,7 @@ def _final_state(net, rollout) -> LSTMState:
 @pytest.mark.parametrize("robots", [1, 3])
 def test_state_is_carried_between_rollouts_and_zeroed_at_episode_end(robots: int):
     fleet = RobotFleet(robots, "corridor", image_size=32, max_steps=7)  # one robot: the fleet of one
-    net, got, reports = collect(fleet, unroll=3, rollouts=6 * robots)
+    net, got, reports = collect(fleet, unroll=3, rollouts=6 * robots, reports=2 * robots)
     assert sorted({r.robot for r in got}) == list(range(robots))
     for robot in range(robots):
         rollouts = [r for r in got if r.robot == robot]
@@ -111,7 +117,7 @@ def test_a_collision_ends_the_rollout_with_zero_bootstrap(tmp_path: Path):
     path = tmp_path / "wall.yaml"
     path.write_text(WALL_AHEAD)
     env = MujocoNavEnv(path, image_size=32, max_steps=100)
-    _, rollouts, reports = collect(SeparateRobots([env]), unroll=10, rollouts=2)
+    _, rollouts, reports = collect(SeparateRobots([env]), unroll=10, rollouts=2, reports=1)
     for rollout in rollouts:
         assert len(rollout) < 10 and rollout.bootstrap == 0.0
         assert rollout.rewards[-1] == -env.reward_config.collision_penalty
