@@ -102,8 +102,9 @@ def kept_summary(kept: Path, root: Path, docs: Path, study: Study = POINTNAV) ->
     ``results.md`` where it has the section), their checkpoints on the validation maps against minutes
     (``docs/figures/pointnav-curve.png``) and pictures of the first eight procedural test-map episodes of
     ``kept``, the run kept last (``docs/figures/pointnav-episodes-<run>.png``); the table."""
+    runs = kept_runs(root)
     rows = {}
-    for run in kept_runs(root):
+    for run in runs:
         held_out = kept_held_out(run, study)
         rows[run.name + (f" ({GREEDY_MARK})" if held_out.greedy else "")] = run_results(run, held_out)
     rows |= {
@@ -112,7 +113,7 @@ def kept_summary(kept: Path, root: Path, docs: Path, study: Study = POINTNAV) ->
     table = pointnav_markdown(rows, study.held_out.max_steps)
     docs.mkdir(parents=True, exist_ok=True)
     (docs / "pointnav-run.md").write_text(table)
-    plot_checkpoint_curves([(run, *kept_curve(run)) for run in kept_runs(root)], GOAL_PANELS,
+    plot_checkpoint_curves([(run, *kept_curve(run)) for run in runs], GOAL_PANELS,
                            "PointNav on procedural training maps, checkpoints judged on validation maps",
                            docs / "figures" / "pointnav-curve.png")  # fmt: skip
     embed_generated(docs / "results.md", {"pointnav-run": docs / "pointnav-run.md"})
