@@ -1,5 +1,7 @@
-"""Checkpoints: atomic, the last K kept, a damaged newest one skipped on resume, clear errors."""
+"""Checkpoints: atomic, the last K kept, a damaged newest one skipped on resume, the episode log rewound to
+the checkpoint, clear errors."""
 
+import csv
 from pathlib import Path
 
 import pytest
@@ -7,7 +9,9 @@ import torch
 
 from navga3c.ga3c.checkpoint import CheckpointError, Checkpoints, load_checkpoint
 from navga3c.ga3c.config import TrainConfig
+from navga3c.ga3c.run_folder import RunFolder
 from navga3c.ga3c.server import GA3C
+from navga3c.ga3c.stats import EPISODE_FIELDS
 
 SMALL = {"image_size": 32, "agents": 2, "robots_per_agent": 2, "unroll": 10}
 
@@ -38,6 +42,22 @@ def test_resume_skips_a_damaged_newest_checkpoint_and_says_so(tmp_path: Path):
     assert resumed.stats.frames == 0, "the older checkpoint"
     assert len(resumed.skipped_checkpoints) == 1 and newest.name in resumed.skipped_checkpoints[0]
     resumed.link.close()
+
+
+def test_resume_drops_the_episodes_logged_after_its_checkpoint(tmp_path: Path):
+    run = tmp_path / "run"
+    first = GA3C(TrainConfig(**SMALL), run)
+    first.stats.frames = 500
+    first.save_checkpoint()
+    first.link.close()
+    rows = [EPISODE_FIELDS, *([i, frames, 1.0, 0, 0.5] + [0] * (len(EPISODE_FIELDS) - 5) for i, frames in
+                              enumerate((200, 500, 800, 1100), 1))]  # fmt: skip
+    with RunFolder(run).episodes.open("w", newline="") as f:
+        csv.writer(f).writerows(rows)
+    resumed = GA3C(TrainConfig(**SMALL), run, resume=True)
+    resumed.link.close()
+    assert resumed.dropped_episodes == 2
+    assert [r["frames"] for r in RunFolder(run).episode_rows()] == ["200", "500"], "the log ends at the checkpoint"
 
 
 def test_checkpoints_are_atomic_and_the_last_k_are_kept(tmp_path: Path):

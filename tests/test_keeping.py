@@ -84,11 +84,11 @@ def test_a_safe_driving_run_kept_and_summarised_with_the_bar_per_family(tmp_path
                     held_out=HeldOut({"procedural:slots": 1, "maze": 1}, 60, file="test.json"))  # fmt: skip
     with pytest.raises(ValueError, match="a wander run, not one of the pointnav study"):
         keep_run(run, sorted((run / "checkpoints").glob("ckpt-*.pt")), tmp_path / "kept", POINTNAV)
-    kept = keep_run(run, sorted((run / "checkpoints").glob("ckpt-*.pt")), tmp_path / "kept", small)
-    assert kept.name == "d1d2n-s0" and (kept / "model.pt").is_file()
+    kept = keep_run(run, sorted((run / "checkpoints").glob("ckpt-*.pt")), tmp_path / "kept", small, "d1d2n-long-s0")
+    assert kept.name == "d1d2n-long-s0" and (kept / "model.pt").is_file(), "kept under the name given"
     docs = tmp_path / "docs"
     table = safe_driving_summary(tmp_path / "kept", docs, small)
-    assert "| d1d2n-s0" in table and "| baseline: dwa | maze |" in table and "held-out families:" in table
+    assert "| d1d2n-long-s0" in table and "| baseline: dwa | maze |" in table and "held-out families:" in table
     assert (docs / "safe-driving.md").read_text() == table
     for figure in ("safe-driving.png", "safe-driving-curve.png", "safe-driving-episodes.png"):
         assert (docs / "figures" / figure).stat().st_size > 10_000, figure

@@ -52,7 +52,7 @@ def test_episodes_csv_rows_read_back_and_the_progress_line_names_the_budget(tmp_
     assert share < 0.05 and 95 < left <= 100, "no frame budget: the time limit alone"
 
 
-def test_a_kept_runs_packed_log_reads_back_and_training_on_unpacks_it(tmp_path: Path):
+def test_a_kept_runs_packed_log_reads_back_and_resuming_unpacks_it(tmp_path: Path):
     folder = RunFolder(tmp_path / "run")
     folder.path.mkdir()
     stats = Stats()
@@ -61,6 +61,7 @@ def test_a_kept_runs_packed_log_reads_back_and_training_on_unpacks_it(tmp_path: 
     log.close()
     assert compress_logs(folder.path) == [folder.packed_episodes] and not folder.episodes.exists()
     assert list(read_episodes(folder.path).reward) == pytest.approx([1.5]), "read from the packed log"
+    assert folder.rewind_log(stats.frames) == 0, "training on from the kept run drops none of its episodes"
     log = RunLog(folder, total_frames=10_000, stats=stats)
     log.episode(report(6, 0.5, True))
     log.close()

@@ -36,6 +36,9 @@ KeepOption = Annotated[
 CheckpointsOption = Annotated[
     Path | None, typer.Option(help="with --keep: folder of the checkpoints to choose from [RUN/checkpoints]")
 ]
+KeptNameOption = Annotated[
+    str | None, typer.Option(help="with --keep: the kept folder's name under --root (default: PRESET-sSEED)")
+]
 FromMinuteOption = Annotated[
     float, typer.Option(help="with --keep: choose only among the checkpoints written from this minute of training on")
 ]
@@ -150,6 +153,7 @@ def experiment_generalization(
     keep: KeepOption = None,
     checkpoints: CheckpointsOption = None,
     from_minute: FromMinuteOption = 0.0,
+    kept_name: KeptNameOption = None,
 ) -> None:
     """Evaluate runs on maps they never trained on (maze, office and the test maps of every procedural family,
     50 episodes each), from random starts, beside the dynamic-window planner, the wall-follower and random:
@@ -180,7 +184,7 @@ def experiment_generalization(
             if chosen_study is not SAFE_DRIVING:
                 raise fail("--keep keeps a run for --study safe-driving", 2)
             kept_root = root or Path(default_root)
-            _keep(keep, checkpoints, from_minute, kept_root, SAFE_DRIVING)
+            _keep(keep, checkpoints, from_minute, kept_root, SAFE_DRIVING, kept_name)
             typer.echo(safe_driving_summary(kept_root, summary))
             return
         if train or summary_only:
@@ -220,6 +224,7 @@ def experiment_pointnav(
     keep: KeepOption = None,
     checkpoints: CheckpointsOption = None,
     from_minute: FromMinuteOption = 0.0,
+    kept_name: KeptNameOption = None,
 ) -> None:
     """Train (or resume) the PointNav study's runs into --root (presets × seeds on procedural maps), evaluate
     each finished one on the validation maps and, once, on held-out test maps, maze and office, and summarise:
@@ -230,16 +235,18 @@ def experiment_pointnav(
     chosen = _chosen_presets(presets, POINTNAV.presets)
     try:
         if keep is not None:
-            typer.echo(kept_summary(_keep(keep, checkpoints, from_minute, root, POINTNAV), root, summary))
+            typer.echo(kept_summary(_keep(keep, checkpoints, from_minute, root, POINTNAV, kept_name), root, summary))
             return
         _study(POINTNAV, not summary_only, summary, root, seeds, frames, chosen, max_runs, set_, ray, cpus_per_run)
     except (CheckpointError, FileNotFoundError, ValueError) as err:
         raise fail(str(err)) from None
 
 
-def _keep(run_dir: Path, checkpoints: Path | None, from_minute: float, root: Path, study: Study) -> Path:
-    """Keep a run trained by the clock for ``study`` (:func:`navga3c.experiments.keeping.keep_run`), choosing
-    among its checkpoints written from minute ``from_minute`` of training on."""
+def _keep(
+    run_dir: Path, checkpoints: Path | None, from_minute: float, root: Path, study: Study, name: str | None
+) -> Path:
+    """Keep a run trained by the clock for ``study`` (:func:`navga3c.experiments.keeping.keep_run`) as ``root/name``,
+    choosing among its checkpoints written from minute ``from_minute`` of training on."""
     from navga3c.experiments.keeping import keep_run, written_from
 
     found = sorted((checkpoints or run_dir / "checkpoints").glob("ckpt-*.pt"))
@@ -247,7 +254,7 @@ def _keep(run_dir: Path, checkpoints: Path | None, from_minute: float, root: Pat
         found = written_from(found, from_minute)
         if not found:
             raise ValueError(f"{run_dir}: no checkpoint was written from minute {from_minute:g} of training on")
-    kept = keep_run(run_dir, found, root, study)
+    kept = keep_run(run_dir, found, root, study, name)
     typer.echo(f"kept {kept} ({len(found)} checkpoints judged on the validation maps)")
     return kept
 

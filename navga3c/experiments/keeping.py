@@ -52,12 +52,12 @@ def written_from(checkpoints: list[Path], minute: float) -> list[Path]:
     return chosen
 
 
-def keep_run(run_dir: Path, checkpoints: list[Path], root: Path, study: Study) -> Path:
+def keep_run(run_dir: Path, checkpoints: list[Path], root: Path, study: Study, name: str | None = None) -> Path:
     """Keep ``run_dir`` for ``study``: each of ``checkpoints`` judged on the validation maps, the best (the
     study's first metric, then its second) made its ``model.pt``; then sampled against most likely actions,
-    the better by the first metric. The run is copied without checkpoints into ``root/<preset>-s<seed>`` (its
-    ``episodes.csv`` compressed) and judged there once on the held-out set in the chosen way; ``KEPT_FILE``
-    records the choices. The kept folder."""
+    the better by the first metric. The run is copied without checkpoints into ``root/name`` (default
+    ``<preset>-s<seed>``; its ``episodes.csv`` compressed) and judged there once on the held-out set in the
+    chosen way; ``KEPT_FILE`` records the choices. The kept folder."""
     config = TrainConfig.load(RunFolder(run_dir).config)
     if config.task != study.task:
         raise ValueError(f"{run_dir}: a {config.task} run, not one of the {study.name} study ({study.task})")
@@ -65,7 +65,7 @@ def keep_run(run_dir: Path, checkpoints: list[Path], root: Path, study: Study) -
         raise ValueError(f"{run_dir}: no checkpoints to choose from")
     curve = checkpoint_curve(run_dir, study, checkpoints)
     chosen = keep_checkpoint(run_dir, study, curve, {c.name: c for c in checkpoints})
-    kept = root / f"{config.model}-s{config.seed}"
+    kept = root / (name or f"{config.model}-s{config.seed}")
     kept.mkdir(parents=True, exist_ok=True)
     for name in ("config.yaml", "episodes.csv", "trained.json", FINAL_WEIGHTS, CHECKPOINT_CURVE):
         shutil.copy2(run_dir / name, kept / name)

@@ -2,7 +2,8 @@
 
 config.yaml          the resolved TrainConfig (task, reward, model, counts, loss, optimiser)
 episodes.csv         one row per finished episode (reward and navigation metrics); a kept run holds it
-                     xz-compressed (episodes.csv.xz), and training on from there unpacks it first
+                     xz-compressed (episodes.csv.xz); a resumed run unpacks it and drops the episodes
+                     logged after the checkpoint it resumes from (training does them again)
 tensorboard/         scalars every ``log_every`` seconds
 checkpoints/         ckpt-<frames>.pt, written atomically, the last ``keep_checkpoints`` kept
 model.pt             a finished run's weights alone (kept in git where checkpoints are not)
@@ -55,6 +56,23 @@ class RunFolder:
                 stat = path.stat()
                 return _rows_as_of(path, stat.st_mtime_ns, stat.st_size)
         return []
+
+    def rewind_log(self, frames: int) -> int:
+        """Make ``episodes.csv`` (unpacked first if packed) end where a checkpoint at ``frames`` stands, for a run
+        that resumes from it: the episodes logged after it are dropped, as training does them again; how many."""
+        if not self.episodes.exists() and self.packed_episodes.is_file():
+            unpack(self.packed_episodes, self.episodes)
+        if not self.episodes.is_file():
+            return 0
+        with self.episodes.open(newline="") as f:
+            header, *rows = list(csv.reader(f))
+        kept = [row for row in rows if int(row[header.index("frames")]) <= frames]
+        if len(kept) < len(rows):
+            part = self.episodes.with_name(self.episodes.name + ".part")
+            with part.open("w", newline="") as f:
+                csv.writer(f).writerows([header, *kept])
+            part.replace(self.episodes)
+        return len(rows) - len(kept)
 
     @property
     def tensorboard(self) -> Path:

@@ -139,6 +139,7 @@ class GA3C:
         self._next_key = 0
         counters: dict[str, Any] = {}
         self.skipped_checkpoints: list[str] = []  # damaged newer checkpoints passed over on resume
+        self.dropped_episodes = 0  # episodes logged after the checkpoint resumed from
         if resume:
             path, payload, self.skipped_checkpoints = self.checkpoints.load_newest(self.device)
             load_weights(self.shared.net, payload, path)
@@ -147,6 +148,7 @@ class GA3C:
             torch.set_rng_state(payload["torch_rng"])
             self._next_key = payload["next_agent_key"]
             counters = {k: payload[k] for k in ("frames", "updates", "episodes", "seconds")}
+            self.dropped_episodes = self.folder.rewind_log(counters["frames"])
         self.stats = Stats(**counters)
         runtime = agents or make_transport("processes", config)
         self.link, self.launcher = runtime.transport, runtime.launcher
@@ -274,6 +276,11 @@ class GA3C:
         log = RunLog(self.folder, config.frames, self.stats, config.time_limit)
         for reason in self.skipped_checkpoints:
             log.console.print(f"[yellow]resume: skipped a checkpoint that does not load: {reason}[/yellow]")
+        if self.dropped_episodes:
+            log.console.print(
+                f"[yellow]resume: dropped the {self.dropped_episodes} episodes logged after the checkpoint at "
+                f"{self.stats.frames} frames from {self.folder.episodes.name}[/yellow]"
+            )
         in_main_thread = threading.current_thread() is threading.main_thread()
         previous = (
             {s: signal.signal(s, self._handle_signal) for s in (signal.SIGINT, signal.SIGTERM)}

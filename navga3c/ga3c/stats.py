@@ -26,7 +26,7 @@ from torch.utils.tensorboard import SummaryWriter
 
 from navga3c.envs.metrics import EPISODE_METRICS
 from navga3c.ga3c.link import EpisodeReport
-from navga3c.ga3c.run_folder import RunFolder, unpack
+from navga3c.ga3c.run_folder import RunFolder
 from navga3c.model.aux_tasks import AUX_TASKS
 
 EPISODE_WINDOW = 20
@@ -120,8 +120,6 @@ class RunLog:
         self._started, self._start_frames = time.monotonic(), stats.frames
         self.writer = SummaryWriter(str(folder.tensorboard))
         path = folder.episodes
-        if not path.exists() and folder.packed_episodes.is_file():  # training on from a kept run
-            unpack(folder.packed_episodes, path)
         new = not path.exists()
         self._csv_file = path.open("a", newline="")
         self._csv = csv.writer(self._csv_file)
