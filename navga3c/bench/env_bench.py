@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import multiprocessing as mp
 import os
+import queue
+import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -17,6 +19,9 @@ import numpy as np
 from navga3c.envs import DEFAULT_ENV_ID
 from navga3c.envs.fleets import RobotFleet, SeparateRobots
 from navga3c.envs.tasks import NUM_ACTIONS
+from navga3c.lifetime import die_with_parent
+
+JOIN_SECONDS = 30.0  # a worker's grace time to exit after its report
 
 
 def _run_steps(robots: RobotFleet | SeparateRobots, ticks: int, rng: np.random.Generator) -> np.ndarray:
@@ -78,7 +83,8 @@ class ParallelRun:
     cpu_per_step: float
 
 
-def _worker(make: Callable[[], Any], seconds: float, seed: int, barrier: Any, out: Any) -> None:
+def _worker(make: Callable[[], Any], seconds: float, seed: int, barrier: Any, out: Any, parent: int) -> None:
+    die_with_parent(parent)
     made = make()
     robots = made if isinstance(made, RobotFleet) else SeparateRobots([made])
     for i, env in enumerate(robots.envs):
@@ -101,14 +107,46 @@ def parallel_step_times(makers: list[Callable[[], Any]], seconds: float) -> Para
     simulator node and master too)."""
     ctx = mp.get_context("spawn")
     barrier, out = ctx.Barrier(len(makers)), ctx.Queue()
-    workers = [ctx.Process(target=_worker, args=(m, seconds, seed, barrier, out)) for seed, m in enumerate(makers)]
+    args = [(m, seconds, seed, barrier, out, os.getpid()) for seed, m in enumerate(makers)]
+    workers = [ctx.Process(target=_worker, args=a, name=f"bench-worker-{a[2]}") for a in args]
     for w in workers:
         w.start()
-    results = [out.get(timeout=120 + 2 * seconds) for _ in workers]
-    for w in workers:
-        w.join(timeout=30)
+    try:
+        results = _results(out, workers, time.monotonic() + 120 + 2 * seconds)
+    finally:
+        _end(workers)
     times = np.concatenate([t for _, t, _ in results])
     return ParallelRun(float(sum(r for r, _, _ in results)), times, sum(c for _, _, c in results) / times.size)
+
+
+def _results(out: Any, workers: list[Any], deadline: float) -> list[Any]:
+    """Every worker's report; a worker that dies first, or a run past ``deadline``, is a clear error."""
+    results: list[Any] = []
+    while len(results) < len(workers):
+        try:
+            results.append(out.get(timeout=1.0))
+            continue
+        except queue.Empty:
+            pass
+        dead = [f"{w.name} (exit code {w.exitcode})" for w in workers if w.exitcode not in (None, 0)]
+        if dead:
+            raise RuntimeError(f"benchmark worker died before reporting: {', '.join(dead)}; its error is above")
+        if time.monotonic() > deadline:
+            raise TimeoutError(f"{len(workers) - len(results)} benchmark workers did not report in time")
+    return results
+
+
+def _end(workers: list[Any]) -> None:
+    """Wait for the workers to exit, then kill (they are ours) and name any that has not within the
+    grace time: a DDS participant's deletion at interpreter exit has been seen to hang."""
+    deadline = time.monotonic() + JOIN_SECONDS
+    for w in workers:
+        w.join(timeout=max(0.1, deadline - time.monotonic()))
+    for w in workers:
+        if w.is_alive():
+            print(f"{w.name} (pid {w.pid}) had not exited {JOIN_SECONDS:g} s after its run: killed", file=sys.stderr)
+            w.kill()
+            w.join()
 
 
 def parallel_steps_per_second(env_id: str, image_size: int, processes: int, seconds: float) -> float:
