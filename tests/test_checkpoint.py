@@ -2,6 +2,7 @@
 the checkpoint, clear errors."""
 
 import csv
+import json
 from pathlib import Path
 
 import pytest
@@ -58,6 +59,16 @@ def test_resume_drops_the_episodes_logged_after_its_checkpoint(tmp_path: Path):
     resumed.link.close()
     assert resumed.dropped_episodes == 2
     assert [r["frames"] for r in RunFolder(run).episode_rows()] == ["200", "500"], "the log ends at the checkpoint"
+
+
+def test_each_sitting_is_recorded_with_the_config_fields_it_changed(tmp_path: Path):
+    folder = RunFolder(tmp_path)
+    assert folder.record_sitting(TrainConfig(**SMALL).model_dump(), 0, 0.0)["changed"] == {}, "the first sitting"
+    TrainConfig(**SMALL).save(folder.config)
+    curriculum = TrainConfig(**{**SMALL, "map": "procedural:all"})
+    entry = folder.record_sitting(curriculum.model_dump(), 500, 60.0)
+    assert entry["sitting"] == 2 and entry["changed"] == {"map": ["corridor", "procedural:all"]}
+    assert [s["frames"] for s in json.loads(folder.sittings.read_text())] == [0, 500]
 
 
 def test_checkpoints_are_atomic_and_the_last_k_are_kept(tmp_path: Path):

@@ -86,6 +86,7 @@ def test_a_safe_driving_run_kept_and_summarised_with_the_bar_per_family(tmp_path
         keep_run(run, sorted((run / "checkpoints").glob("ckpt-*.pt")), tmp_path / "kept", POINTNAV)
     kept = keep_run(run, sorted((run / "checkpoints").glob("ckpt-*.pt")), tmp_path / "kept", small, "d1d2n-long-s0")
     assert kept.name == "d1d2n-long-s0" and (kept / "model.pt").is_file(), "kept under the name given"
+    assert [s["sitting"] for s in json.loads((kept / "sittings.json").read_text())] == [1], "its one sitting"
     docs = tmp_path / "docs"
     table = safe_driving_summary(tmp_path / "kept", docs, small)
     assert "| d1d2n-long-s0" in table and "| baseline: dwa | maze |" in table and "held-out families:" in table

@@ -8,6 +8,8 @@ tensorboard/         scalars every ``log_every`` seconds
 checkpoints/         ckpt-<frames>.pt, written atomically, the last ``keep_checkpoints`` kept
 model.pt             a finished run's weights alone (kept in git where checkpoints are not)
 trained.json         frames, updates, episodes and seconds of a finished run
+sittings.json        each sitting of the run: its start, the frames and seconds it started at, and the config
+                     fields it changed (a resume with --map procedural:all records the curriculum's switch)
 eval.json            ``navga3c eval``; eval-random.json the random policy on the run's task;
                      eval-random-start.json from random start poses; each with <name>-trajectories.csv
 eval.mp4             the first evaluation episode, the paper's Fig. 4 moving
@@ -17,14 +19,18 @@ from __future__ import annotations
 
 import csv
 import functools
+import json
 import lzma
+import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import yaml
+
 from navga3c.ga3c.checkpoint import FINAL_WEIGHTS, Checkpoints
 
-CONFIG_FILE, EPISODES_FILE, TRAINED_FILE = "config.yaml", "episodes.csv", "trained.json"
+CONFIG_FILE, EPISODES_FILE, TRAINED_FILE, SITTINGS_FILE = "config.yaml", "episodes.csv", "trained.json", "sittings.json"
 TENSORBOARD_DIR, CHECKPOINTS_DIR, VIDEO_FILE = "tensorboard", "checkpoints", "eval.mp4"
 EVAL_FILE, RANDOM_POLICY_EVAL_FILE, RANDOM_START_EVAL_FILE = "eval.json", "eval-random.json", "eval-random-start.json"
 # What a checkpoint holds besides the weights ("model") and the optimiser's state ("optimizer").
@@ -75,6 +81,25 @@ class RunFolder:
         return len(rows) - len(kept)
 
     @property
+    def sittings(self) -> Path:
+        return self.path / SITTINGS_FILE
+
+    def record_sitting(self, config: dict[str, Any], frames: int, seconds: float) -> dict[str, Any]:
+        """Append a sitting that starts at ``frames`` and ``seconds`` of training with ``config`` to
+        ``sittings.json`` (before ``config.yaml`` is rewritten): the fields that differ from the last sitting's
+        ``config.yaml``, as ``[before, now]`` by dotted name. The entry."""
+        before = _flat(yaml.safe_load(self.config.read_text())) if self.config.is_file() else {}
+        now = _flat(yaml.safe_load(yaml.safe_dump(config)))  # as config.yaml will hold it
+        changed = {k: [before.get(k), v] for k, v in now.items() if before and before.get(k) != v}
+        sittings = json.loads(self.sittings.read_text()) if self.sittings.is_file() else []
+        entry = {"sitting": len(sittings) + 1, "started": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+                 "frames": frames, "seconds": round(seconds, 2), "changed": changed}  # fmt: skip
+        part = self.sittings.with_name(SITTINGS_FILE + ".part")
+        part.write_text(json.dumps([*sittings, entry], indent=2))
+        part.replace(self.sittings)
+        return entry
+
+    @property
     def tensorboard(self) -> Path:
         return self.path / TENSORBOARD_DIR
 
@@ -92,6 +117,17 @@ class RunFolder:
 
     def checkpoints(self, keep: int = 1) -> Checkpoints:
         return Checkpoints(self.path / CHECKPOINTS_DIR, keep)
+
+
+def _flat(fields: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    """Nested config fields by dotted name (``sim.randomize.enabled``)."""
+    out: dict[str, Any] = {}
+    for key, value in fields.items():
+        if isinstance(value, dict):
+            out |= _flat(value, f"{prefix}{key}.")
+        else:
+            out[f"{prefix}{key}"] = value
+    return out
 
 
 def read_rows(path: Path) -> list[dict[str, str]]:

@@ -272,6 +272,7 @@ class GA3C:
         """Train until the frame budget, the time limit or a signal; return why it stopped."""
         config = self.config
         self.run_dir.mkdir(parents=True, exist_ok=True)
+        self.folder.record_sitting(config.model_dump(), self.stats.frames, self.stats.seconds)
         config.save(self.folder.config)
         log = RunLog(self.folder, config.frames, self.stats, config.time_limit)
         for reason in self.skipped_checkpoints:
