@@ -69,8 +69,9 @@ def keep_run(run_dir: Path, checkpoints: list[Path], root: Path, study: Study, n
     kept.mkdir(parents=True, exist_ok=True)
     for name in ("config.yaml", "episodes.csv", "trained.json", FINAL_WEIGHTS, CHECKPOINT_CURVE):
         shutil.copy2(run_dir / name, kept / name)
-    if RunFolder(run_dir).sittings.is_file():  # runs from before sittings were recorded have none
-        shutil.copy2(RunFolder(run_dir).sittings, RunFolder(kept).sittings)
+    sittings = RunFolder(run_dir).sittings
+    if sittings.is_file():  # runs from before sittings were recorded have none
+        shutil.copy2(sittings, kept / sittings.name)
     compress_logs(kept)
     key = next(iter(study.metrics))
     validation = {

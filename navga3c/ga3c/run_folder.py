@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import csv
 import functools
+import io
 import json
 import lzma
 import time
@@ -74,10 +75,9 @@ class RunFolder:
             header, *rows = list(csv.reader(f))
         kept = [row for row in rows if int(row[header.index("frames")]) <= frames]
         if len(kept) < len(rows):
-            part = self.episodes.with_name(self.episodes.name + ".part")
-            with part.open("w", newline="") as f:
-                csv.writer(f).writerows([header, *kept])
-            part.replace(self.episodes)
+            text = io.StringIO(newline="")
+            csv.writer(text).writerows([header, *kept])
+            _replace_text(self.episodes, text.getvalue())
         return len(rows) - len(kept)
 
     @property
@@ -94,9 +94,7 @@ class RunFolder:
         sittings = json.loads(self.sittings.read_text()) if self.sittings.is_file() else []
         entry = {"sitting": len(sittings) + 1, "started": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
                  "frames": frames, "seconds": round(seconds, 2), "changed": changed}  # fmt: skip
-        part = self.sittings.with_name(SITTINGS_FILE + ".part")
-        part.write_text(json.dumps([*sittings, entry], indent=2))
-        part.replace(self.sittings)
+        _replace_text(self.sittings, json.dumps([*sittings, entry], indent=2))
         return entry
 
     @property
@@ -117,6 +115,13 @@ class RunFolder:
 
     def checkpoints(self, keep: int = 1) -> Checkpoints:
         return Checkpoints(self.path / CHECKPOINTS_DIR, keep)
+
+
+def _replace_text(path: Path, text: str) -> None:
+    """Write ``path`` whole beside it first, then rename it into place: a reader never sees half a file."""
+    part = path.with_name(path.name + ".part")
+    part.write_text(text, newline="")
+    part.replace(path)
 
 
 def _flat(fields: dict[str, Any], prefix: str = "") -> dict[str, Any]:
