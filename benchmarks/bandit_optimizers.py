@@ -46,7 +46,7 @@ def accuracies(optimizer: str, eps: float, reduction: str, updates: int) -> list
     aux = PRESETS["d2p"]
     net = NavGA3CNet(SIZE, SIZE, aux=aux)
     step = make_optimizer(optimizer, net.parameters(), LR, 0.99, eps)  # type: ignore[arg-type]
-    loss_config = LossConfig(reduction=reduction)  # type: ignore[arg-type]
+    loss_config = LossConfig(reduction=reduction)
     labels = {"d2": torch.zeros(1, BATCH, 64, dtype=torch.long), "p": torch.zeros(1, BATCH, 1, dtype=torch.long)}
     found = []
     for update in range(1, updates + 1):

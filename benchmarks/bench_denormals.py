@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import torch
@@ -33,7 +34,7 @@ def denormals(tensors: list[torch.Tensor]) -> int:
     return sum(int(((t != 0) & (t.abs() < SMALLEST_NORMAL)).sum()) for t in tensors if t.is_floating_point())
 
 
-def update_ms(config: TrainConfig, payload: dict | None, flush: bool, repeats: int) -> float:
+def update_ms(config: TrainConfig, payload: dict[str, Any] | None, flush: bool, repeats: int) -> float:
     """Mean ms of one trainer update, from ``payload``'s weights and optimiser state (None: fresh)."""
     torch.set_flush_denormal(flush)
     shared = SharedModel(config, torch.device("cpu"))
@@ -67,7 +68,7 @@ def main() -> None:
         "optimizer_state_numbers": sum(t.numel() for t in states),
         "weight_denormals": denormals(list(payload["model"].values())),
     }
-    rows = []
+    rows: list[dict[str, Any]] = []
     for name, weights in (("fresh weights", None), ("checkpoint", payload)):
         for flush in (False, True):
             ms = update_ms(config, weights, flush, args.repeats)

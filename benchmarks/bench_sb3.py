@@ -52,6 +52,7 @@ class ImageOnly(gym.ObservationWrapper):
 
     def __init__(self, env: gym.Env) -> None:
         super().__init__(env)
+        assert isinstance(env.observation_space, gym.spaces.Dict), "a navga3c env observes a dict"
         self.observation_space = env.observation_space["rgb"]
 
     def observation(self, observation: dict[str, np.ndarray]) -> np.ndarray:

@@ -25,6 +25,7 @@ import tempfile
 import time
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import psutil
@@ -92,7 +93,7 @@ def in_worktree(commit: str, step: Callable[[Path], None]) -> None:
             subprocess.run(["git", "-C", str(REPO), "worktree", "remove", "--force", str(tree)], capture_output=True)
 
 
-def row(name: str, run_dir: Path, threshold: float) -> dict:
+def row(name: str, run_dir: Path, threshold: float) -> dict[str, Any]:
     episodes = read_episodes(run_dir)
     trailing = smooth(episodes.reward, WINDOW)
     memory_file = run_dir / "memory.json"

@@ -14,7 +14,7 @@ import math
 import time
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 import torch
@@ -101,11 +101,11 @@ def loss_and_grads(net: torch.nn.Module, batch: Batch, config: TrainConfig) -> t
 
 
 def channels_last(net: NavGA3CNet) -> torch.nn.Module:
-    return net.to(memory_format=torch.channels_last)
+    return net.to(memory_format=torch.channels_last)  # type: ignore[call-overload]  # torch's stubs lack it
 
 
 def compiled(net: NavGA3CNet) -> torch.nn.Module:
-    return torch.compile(net, dynamic=False)
+    return cast(torch.nn.Module, torch.compile(net, dynamic=False))  # a module, typed as a callable
 
 
 VARIANTS: dict[str, tuple[Callable[[NavGA3CNet], torch.nn.Module], int, int]] = {

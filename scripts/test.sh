@@ -5,7 +5,7 @@ cd "$(dirname "$0")/.."
 bash scripts/setup.sh
 .venv/bin/ruff check .
 .venv/bin/ruff format --check .
-.venv/bin/mypy  # the package's annotations, checked ([tool.mypy] in pyproject.toml)
+.venv/bin/mypy  # the package's and the benchmarks' annotations, checked ([tool.mypy] in pyproject.toml)
 # Arguments go to one plain pytest run. Without them the whole suite runs in two passes: the tests that hold
 # no wall-clock promise two at a time (pytest-xdist, each file on one worker: a file's tests share fixtures),
 # then those marked alone (they promise to stop or fail within seconds) with nothing beside them.

@@ -97,3 +97,13 @@ def test_the_evaluation_process_count_is_checked(monkeypatch: pytest.MonkeyPatch
         monkeypatch.setenv(EVAL_PROCESSES, bad)
         with pytest.raises(ValueError, match=f"NAVGA3C_EVAL_PROCESSES='{bad}': give a whole number"):
             eval_processes()
+
+
+def test_sampling_near_temperature_zero_is_greedy_and_zero_is_refused(run_dir: Path):
+    kwargs: dict = {"episodes": 2, "seed": 3, "write": False, "random_start": True}
+    greedy = evaluate(run_dir, greedy=True, **kwargs)
+    cold = evaluate(run_dir, temperature=1e-6, **kwargs)
+    assert cold["per_episode"] == greedy["per_episode"]
+    assert cold["policy"] == "sampled at temperature 1e-06" and greedy["policy"] == "greedy"
+    with pytest.raises(ValueError, match="temperature 0: must be above 0"):
+        evaluate(run_dir, temperature=0.0, **kwargs)

@@ -135,6 +135,9 @@ def eval_(
     random_start: Annotated[bool | None, typer.Option(help="random start poses (default: as in training)")] = None,
     out: Annotated[Path | None, typer.Option(help="folder for a baseline's eval.json and trajectories")] = None,
     greedy: Annotated[bool, typer.Option(help="take the most likely action instead of sampling")] = False,
+    temperature: Annotated[
+        float, typer.Option(help="sample from softmax(logits / T): 1 as trained, below 1 nearer --greedy")
+    ] = 1.0,
     random_policy: Annotated[bool, typer.Option(help="random actions on the run's task (eval-random.json)")] = False,
     seed: Annotated[int, typer.Option(help="seed of starts and sampling")] = 12345,
     video: Annotated[Path | None, typer.Option(help="video of the first episode (.mp4 or .gif)")] = None,
@@ -190,7 +193,7 @@ def eval_(
             try:
                 metrics = evaluate(
                     run_dir, episodes, greedy, random_policy, random_start, seed, pictures, device,
-                    map=map, max_steps=max_steps, backend=backend, recorder=recorder,
+                    map=map, max_steps=max_steps, backend=backend, recorder=recorder, temperature=temperature,
                 )  # fmt: skip
             finally:
                 if pictures is not None:

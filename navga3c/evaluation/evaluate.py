@@ -54,6 +54,7 @@ def evaluate(
     backend: str = "embedded",
     recorder: EpisodeRecorder | None = None,
     checkpoint: Path | None = None,
+    temperature: float = 1.0,
 ) -> dict[str, Any]:
     """Drive ``episodes`` with a run's network and return its metrics (written, with the trajectories CSV
     beside them, when ``write``).
@@ -79,6 +80,7 @@ def evaluate(
     :param backend: the simulator backend (``navga3c.envs.fleets.backends()``)
     :param recorder: watches every step of every episode (e.g. :class:`navga3c.ros2.bag.EpisodeBags`)
     :param checkpoint: the checkpoint to drive (default: the latest, else the run's ``model.pt``)
+    :param temperature: sample from softmax(logits / temperature) (1: the policy as trained)
     """
     net, config = load_trained(run_dir, checkpoint, device=device)
     torch.set_num_threads(config.torch_threads)  # more threads than free cores make small batches crawl
@@ -86,7 +88,8 @@ def evaluate(
     if random_policy:
         policy, name = ScriptedPolicy(baseline("random")), "random"
     else:
-        policy, name = NetworkPolicy(net, greedy, on_step, device), "greedy" if greedy else "sampled"
+        policy = NetworkPolicy(net, greedy, on_step, device, temperature)
+        name = "greedy" if greedy else "sampled" if temperature == 1 else f"sampled at temperature {temperature:g}"
     metrics, results = measure(
         policy,
         episodes,

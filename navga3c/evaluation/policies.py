@@ -118,10 +118,17 @@ class NetworkPolicy:
     :param greedy: take the most likely action instead of sampling from the policy
     :param on_step: observer of episode 0's steps, or None
     :param device: the torch device of ``net``
+    :param temperature: sample from softmax(logits / temperature): 1 is the policy as trained, below 1 nearer
+        the most likely action (not used when ``greedy``)
     """
 
-    def __init__(self, net: NavGA3CNet, greedy: bool, on_step: StepObserver | None, device: str) -> None:
+    def __init__(
+        self, net: NavGA3CNet, greedy: bool, on_step: StepObserver | None, device: str, temperature: float = 1.0
+    ) -> None:
+        if not temperature > 0:
+            raise ValueError(f"temperature {temperature:g}: must be above 0 (greedy for the most likely action)")
         self.net, self.greedy, self.on_step, self.device = net, greedy, on_step, device
+        self.temperature = temperature
         self.state: LSTMState = net.initial_state(1, device)
         self.hits: dict[str, list[float]] = {task.metric: [] for task in net.aux_tasks}
         self.positions = [task for task in net.aux_tasks if task.view == "position"]
@@ -147,7 +154,7 @@ class NetworkPolicy:
     ) -> list[int]:
         with torch.no_grad():  # not inference_mode: a robot's state rows are zeroed in place
             out, self.state = self.net(*batch_tensors(observations, self.device), self.state)
-        probs = torch.softmax(out.logits[0], -1).double().cpu().numpy()
+        probs = torch.softmax(out.logits[0].double() / self.temperature, -1).cpu().numpy()
         guesses = {name: logits[0].argmax(-1).cpu().numpy() for name, logits in out.aux.items()}  # (B, cells)
         self._guesses = guesses
         self._probabilities = {

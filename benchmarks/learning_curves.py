@@ -1,14 +1,19 @@
-"""More learning per frame: the advantage estimators for GA3C's policy lag compared by learning curves.
+"""More learning per minute: training settings compared by learning curves of several seeds.
 
-Trains each variant for ``--minutes`` with every seed, one run after another on this machine, seeds in
-the outer loop so that a change in the machine's load falls on every variant alike: A3C's n-step returns
-(the default and the paper's), GAE with λ = 0.95, and V-trace's clipped importance weights (ρ̄ = c̄ = 1).
-Everything else at the defaults (d2p, coverage reward, corridor). The table gives, per variant, mean ±
-s.d. over seeds of the trailing reward (50 episodes) at some minutes and at the end, the minutes until it
-first reaches 100 and 150, and the frames trained; the plot the curves against frames and minutes.
+Trains each variant of a study for ``--minutes`` with every seed, one run after another on this machine,
+seeds in the outer loop so that a change in the machine's load falls on every variant alike; everything
+else at the defaults (d2p, coverage reward, corridor). Studies:
 
-    .venv/bin/python benchmarks/learning_corrections.py [--minutes 6] [--seeds 3] [--train]
-        [--runs runs/learning-corrections] [--out benchmarks/results/learning-corrections]
+- ``corrections``: the advantage estimators for GA3C's policy lag: A3C's n-step returns (the paper's),
+  GAE with λ = 0.95, and V-trace's clipped importance weights (ρ̄ = c̄ = 1);
+- ``lr``: RMSProp's learning rate, the paper's 0.0005 against larger ones.
+
+The table gives, per variant, mean ± s.d. over seeds of the trailing reward (50 episodes) at some minutes
+and at the end, the minutes until it first reaches 100 and 150, and the frames trained; the plot the
+curves against frames and minutes.
+
+    .venv/bin/python benchmarks/learning_curves.py --study corrections|lr [--minutes 6]
+        [--seeds 3] [--train] [--runs runs/learning-STUDY] [--out benchmarks/results/learning-STUDY]
 """
 
 from __future__ import annotations
@@ -25,18 +30,24 @@ from navga3c.bench.report import report
 from navga3c.experiments.plots import plot_groups, smooth
 from navga3c.experiments.runs import read_episodes, read_seconds
 
-VARIANTS = {
-    "n-step (A3C)": [],
-    "GAE λ=0.95": ["--set", "loss.gae_lambda=0.95"],
-    "V-trace": ["--set", "loss.correction=vtrace"],
+# study -> variant -> (run folder name, arguments of ``navga3c train``)
+STUDIES: dict[str, dict[str, tuple[str, list[str]]]] = {
+    "corrections": {
+        "n-step (A3C)": ("nstep", []),
+        "GAE λ=0.95": ("gae", ["--set", "loss.gae_lambda=0.95"]),
+        "V-trace": ("vtrace", ["--set", "loss.correction=vtrace"]),
+    },
+    "lr": {
+        "lr 0.0005 (paper)": ("lr5e-4", ["--set", "lr=0.0005"]),
+        "lr 0.001": ("lr1e-3", ["--set", "lr=0.001"]),
+    },
 }
 WINDOW = 50
 AT_MINUTES = (2, 4, 6)
 THRESHOLDS = (100, 150)
 
 
-def folder(runs: Path, variant: str, seed: int) -> Path:
-    slug = variant.split(" ")[0].lower().replace("-", "")
+def folder(runs: Path, slug: str, seed: int) -> Path:
     return runs / f"{slug}-s{seed}"
 
 
@@ -80,26 +91,30 @@ def row(variant: str, dirs: list[Path], minutes: float) -> dict[str, Any]:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--study", choices=sorted(STUDIES), required=True)
     parser.add_argument("--minutes", type=float, default=6.0)
     parser.add_argument("--seeds", type=int, default=3)
     parser.add_argument("--train", action="store_true", help="train the runs that are missing first")
-    parser.add_argument("--runs", type=Path, default=Path("runs/learning-corrections"))
-    parser.add_argument("--out", type=Path, default=Path("benchmarks/results/learning-corrections"))
+    parser.add_argument("--runs", type=Path, help="run folders (default: runs/learning-STUDY)")
+    parser.add_argument("--out", type=Path, help="results (default: benchmarks/results/learning-STUDY)")
     args = parser.parse_args()
+    variants = STUDIES[args.study]
+    runs = args.runs or Path(f"runs/learning-{args.study}")
+    out = args.out or Path(f"benchmarks/results/learning-{args.study}")
     for seed in range(args.seeds):
-        for variant, extra in VARIANTS.items():
-            run_dir = folder(args.runs, variant, seed)
+        for slug, extra in variants.values():
+            run_dir = folder(runs, slug, seed)
             if args.train and not finished(run_dir, args.minutes):
                 command = [sys.executable, "-m", "navga3c", "train", "--minutes", str(args.minutes), "--frames",
                            str(10**9), "--seed", str(seed), "--run-dir", str(run_dir), *extra]  # fmt: skip
                 subprocess.run(command, check=True)
-    groups = {v: [folder(args.runs, v, s) for s in range(args.seeds)] for v in VARIANTS}
+    groups = {v: [folder(runs, slug, s) for s in range(args.seeds)] for v, (slug, _) in variants.items()}
     groups = {v: [d for d in dirs if (d / "episodes.csv").is_file()] for v, dirs in groups.items()}
     groups = {v: dirs for v, dirs in groups.items() if dirs}
     rows = [row(v, dirs, args.minutes) for v, dirs in groups.items()]
-    plot = plot_groups(groups, args.out / "curves.png", WINDOW)
-    summary = {"minutes": args.minutes, "seeds": args.seeds, "window": WINDOW, "plot": str(plot)}
-    report("learning per frame: advantage estimators", rows, summary, args.out / "learning-corrections.json")
+    plot = plot_groups(groups, out / "curves.png", WINDOW)
+    summary = {"study": args.study, "minutes": args.minutes, "seeds": args.seeds, "window": WINDOW, "plot": str(plot)}
+    report(f"learning curves: {args.study}", rows, summary, out / f"learning-{args.study}.json")
 
 
 if __name__ == "__main__":
