@@ -14,7 +14,7 @@ from navga3c.evaluation.episodes import PROCEDURAL, VALIDATION
 from navga3c.experiments.generalization import COLUMNS, SAFE_DRIVING, bar_lines, over_seeds, safe_driving_summary
 from navga3c.experiments.keeping import keep_run, written_from
 from navga3c.experiments.pointnav import POINTNAV, kept_summary, pooled
-from navga3c.experiments.studies import CHECKPOINT_CURVE, HeldOut
+from navga3c.experiments.studies import CHECKPOINT_CURVE, HeldOut, validation_for
 from navga3c.ga3c.checkpoint import CheckpointError, load_checkpoint, save_atomically
 from navga3c.ga3c.config import TrainConfig
 from navga3c.ga3c.server import GA3C
@@ -47,6 +47,7 @@ def test_keep_run_chooses_on_validation_and_judges_the_kept_run_once(tmp_path: P
     assert json.loads((kept / "trained.json").read_text())["frames"] == chosen["frames"]
     choice = json.loads((kept / "kept.json").read_text())
     assert choice["checkpoint"] == best["checkpoint"] and set(choice["validation_spl"]) == {"sampled", "greedy"}
+    assert choice["validation"] == {VALIDATION: 2}, "a corridor run is chosen on the study's validation maps"
     judged = "test-greedy.json" if choice["greedy"] else "test.json"
     assert set(json.loads((kept / judged).read_text())) == {PROCEDURAL}, "judged once, as chosen on validation"
     assert not (kept / ("test.json" if choice["greedy"] else "test-greedy.json")).exists()
@@ -61,6 +62,23 @@ def test_keep_run_chooses_on_validation_and_judges_the_kept_run_once(tmp_path: P
     assert sheet.shape[1] > 600 and (sheet[40:300, 20:300] != 255).any(), "top-down views drawn"
     with pytest.raises(ValueError, match="no checkpoints to choose from"):
         keep_run(run, [], tmp_path / "kept", small)
+    # the run went on to the rooms (a curriculum): chosen again, on the rooms' validation maps too
+    TrainConfig(**{**config.model_dump(), "map": "procedural:rooms"}).save(run / "config.yaml")
+    again = keep_run(run, checkpoints, tmp_path / "kept-again", small)
+    families = {VALIDATION: 2, f"{VALIDATION}:rooms": 2}
+    curve = json.loads((again / CHECKPOINT_CURVE).read_text())
+    assert len(curve) == len(checkpoints) and all(row["validation"] == families for row in curve), "measured anew"
+    assert json.loads((again / "kept.json").read_text())["validation"] == families
+    assert set(json.loads((again / "val-families.json").read_text())) == set(families)
+
+
+def test_a_run_is_chosen_on_the_validation_maps_of_every_family_it_trained_on():
+    assert validation_for(POINTNAV, "procedural") == POINTNAV.validation
+    assert validation_for(POINTNAV, "corridor") == POINTNAV.validation, "a fixed map adds no family"
+    every = validation_for(POINTNAV, "procedural:all")
+    assert every.families == {VALIDATION: 20, **{f"{VALIDATION}:{f}": 20 for f in ("slots", "halls", "rooms", "mixed")}}
+    assert every.file == "pointnav-validation-families.json" and every.max_steps == POINTNAV.validation.max_steps
+    assert validation_for(SAFE_DRIVING, "procedural:all") == SAFE_DRIVING.validation, "it has every family already"
 
 
 def test_pooled_metrics_weigh_families_by_episodes_and_collisions_by_kilometres():

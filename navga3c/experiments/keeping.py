@@ -1,6 +1,7 @@
 """Keeping a run trained by the clock (``navga3c train --minutes``) for a study, every choice made on the
-study's validation maps: which checkpoint becomes its ``model.pt`` and whether it acts by sampling or by its
-most likely action. The kept copy is then judged once on the study's held-out set, as chosen.
+study's validation maps (and those of the other families the run trained on): which checkpoint becomes its
+``model.pt`` and whether it acts by sampling or by its most likely action. The kept copy is then judged
+once on the study's held-out set, as chosen.
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ from navga3c.experiments.studies import (
     checkpoint_curve,
     keep_checkpoint,
     run_results,
+    validation_for,
 )
 from navga3c.ga3c.checkpoint import FINAL_WEIGHTS, CheckpointError, load_checkpoint
 from navga3c.ga3c.config import TrainConfig
@@ -53,7 +55,8 @@ def written_from(checkpoints: list[Path], minute: float) -> list[Path]:
 
 
 def keep_run(run_dir: Path, checkpoints: list[Path], root: Path, study: Study, name: str | None = None) -> Path:
-    """Keep ``run_dir`` for ``study``: each of ``checkpoints`` judged on the validation maps, the best (the
+    """Keep ``run_dir`` for ``study``: each of ``checkpoints`` judged on the validation maps
+    (:func:`~navga3c.experiments.studies.validation_for` the run's training maps), the best (the
     study's first metric, then its second) made its ``model.pt``; then sampled against most likely actions,
     the better by the first metric. The run is copied without checkpoints into ``root/name`` (default
     ``<preset>-s<seed>``; its ``episodes.csv`` compressed) and judged there once on the held-out set in the
@@ -63,7 +66,8 @@ def keep_run(run_dir: Path, checkpoints: list[Path], root: Path, study: Study, n
         raise ValueError(f"{run_dir}: a {config.task} run, not one of the {study.name} study ({study.task})")
     if not checkpoints:
         raise ValueError(f"{run_dir}: no checkpoints to choose from")
-    curve = checkpoint_curve(run_dir, study, checkpoints)
+    validation_set = validation_for(study, config.map)
+    curve = checkpoint_curve(run_dir, study, checkpoints, validation_set)
     chosen = keep_checkpoint(run_dir, study, curve, {c.name: c for c in checkpoints})
     kept = root / (name or f"{config.model}-s{config.seed}")
     kept.mkdir(parents=True, exist_ok=True)
@@ -76,12 +80,13 @@ def keep_run(run_dir: Path, checkpoints: list[Path], root: Path, study: Study, n
     key = next(iter(study.metrics))
     validation = {
         mode: float(np.mean([m[key] for m in run_results(kept, held_out).values()]))
-        for mode, held_out in (("sampled", study.validation), ("greedy", greedy_set(study.validation)))
+        for mode, held_out in (("sampled", validation_set), ("greedy", greedy_set(validation_set)))
     }
     higher_is_better = study.metrics[key][1]
     greedy = (validation["greedy"] - validation["sampled"]) * (1 if higher_is_better else -1) > 0
     run_results(kept, greedy_set(study.held_out) if greedy else study.held_out)
-    choice = {"checkpoint": chosen, "greedy": greedy, f"validation_{key}": validation}
+    choice = {"checkpoint": chosen, "greedy": greedy, f"validation_{key}": validation,
+              "validation": validation_set.families}  # fmt: skip
     (kept / KEPT_FILE).write_text(json.dumps(choice, indent=2))
     return kept
 

@@ -20,7 +20,7 @@ import multiprocessing as mp
 import os
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import partial
 from itertools import pairwise
 from pathlib import Path
@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from navga3c.evaluation.episodes import PROCEDURAL
+from navga3c.evaluation.episodes import PROCEDURAL, VALIDATION
 from navga3c.evaluation.evaluate import evaluate, evaluate_baseline
 from navga3c.experiments.claims import compared
 from navga3c.experiments.report import embed_generated
@@ -37,6 +37,8 @@ from navga3c.experiments.sweep import RunExecutor, record_finished, run_folder, 
 from navga3c.ga3c.checkpoint import load_checkpoint
 from navga3c.ga3c.config import merged
 from navga3c.model.presets import model_name
+from navga3c.sim.map_sources import procedural_families
+from navga3c.sim.procedural import FAMILIES
 
 SEED = 30_000  # of the first held-out episode's start (and goal)
 
@@ -115,20 +117,40 @@ def run_results(run_dir: Path, held_out: HeldOut) -> dict[str, dict[str, Any]]:
 CHECKPOINT_CURVE = "checkpoint-validation.json"
 
 
-def checkpoint_curve(run_dir: Path, study: Study, checkpoints: list[Path]) -> list[dict[str, Any]]:
-    """Each of a run's ``checkpoints`` on the study's validation maps: its frames, minutes of training and the
-    study's metrics (mean over the validation families), in ``CHECKPOINT_CURVE``; checkpoints measured
-    before are read from there, the others are judged in parallel over the cores."""
+def validation_for(study: Study, training_map: str) -> HeldOut:
+    """The maps a run of ``study`` trained on ``training_map`` is chosen on: the study's validation maps and
+    those of every other procedural family the run trained on (a curriculum that moved on to
+    ``procedural:all`` is chosen on every family's validation maps, as many episodes each as the study's
+    first), results in a file of their own where that adds families."""
+    validation = study.validation
+    episodes = next(iter(validation.families.values()))
+    trained = procedural_families(training_map) or ()
+    more = {VALIDATION if f == FAMILIES[0] else f"{VALIDATION}:{f}": episodes for f in trained}
+    families = validation.families | more
+    if families == validation.families:
+        return validation
+    return replace(validation, families=families, file=f"{Path(validation.result_file).stem}-families.json")
+
+
+def checkpoint_curve(run_dir: Path, study: Study, checkpoints: list[Path], validation: HeldOut) -> list[dict[str, Any]]:
+    """Each of a run's ``checkpoints`` on ``validation`` (the study's validation maps or more, see
+    :func:`validation_for`): its frames, minutes of training and the study's metrics (mean over the
+    validation families), in ``CHECKPOINT_CURVE``; checkpoints measured before on the same maps are read
+    from there (rows that name no maps were measured on the study's), the others are judged in parallel
+    over the cores."""
     path = run_dir / CHECKPOINT_CURVE
-    curve = {row["checkpoint"]: row for row in (json.loads(path.read_text()) if path.is_file() else [])}
-    jobs = [(c, family) for c in checkpoints if c.name not in curve for family in study.validation.families]
-    results = _in_parallel(partial(_checkpoint_family, run_dir, study.validation), jobs)
+    rows = json.loads(path.read_text()) if path.is_file() else []
+    same = [r for r in rows if r.get("validation", study.validation.families) == validation.families]
+    curve = {row["checkpoint"]: row for row in same}
+    jobs = [(c, family) for c in checkpoints if c.name not in curve for family in validation.families]
+    results = _in_parallel(partial(_checkpoint_family, run_dir, validation), jobs)
     for checkpoint in {c for c, _ in jobs}:
         mine = [r for (c, _), r in zip(jobs, results, strict=True) if c == checkpoint]
         payload = load_checkpoint(checkpoint)
         curve[checkpoint.name] = {
             "checkpoint": checkpoint.name, "frames": int(payload["frames"]), "minutes": payload["seconds"] / 60,
             **{key: float(np.mean([r[key] for r in mine])) for key in study.metrics},
+            "validation": validation.families,
         }  # fmt: skip
     path.write_text(json.dumps(sorted(curve.values(), key=lambda row: row["frames"]), indent=2))
     return sorted(curve.values(), key=lambda row: row["frames"])
