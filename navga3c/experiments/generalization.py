@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 
 from navga3c.envs.metrics import success_rule
-from navga3c.evaluation.episodes import PROCEDURAL, VALIDATION
+from navga3c.evaluation.episodes import PROCEDURAL, VALIDATION, generated_set
 from navga3c.experiments.keeping import episode_pictures, kept_curve, kept_held_out, kept_runs
 from navga3c.experiments.plots import Panel
 from navga3c.experiments.report import embed_generated
@@ -53,16 +53,15 @@ COLUMNS = {  # title → (metrics key, format)
     "max displacement m": ("mean_max_displacement_m", "{:.1f}"),
 }
 INTERVALS = {"no collision": "collision_free_rate_ci95", "collisions/km": "collisions_per_km_ci95"}
-OTHER_FAMILIES = tuple(f for f in FAMILIES if f != "corridors")
 EPISODES_PER_FAMILY = 50
 # The held-out set of the safe-driving bar and of the table of given runs, and the maps its choices are made on.
 BUILDINGS = HeldOut(
-    {"maze": EPISODES_PER_FAMILY, "office": EPISODES_PER_FAMILY, PROCEDURAL: EPISODES_PER_FAMILY,
-     **{f"{PROCEDURAL}:{family}": EPISODES_PER_FAMILY for family in OTHER_FAMILIES}},
+    {"maze": EPISODES_PER_FAMILY, "office": EPISODES_PER_FAMILY,
+     **{generated_set(PROCEDURAL, family): EPISODES_PER_FAMILY for family in FAMILIES}},
     file="buildings.json",
 )  # fmt: skip
 BUILDINGS_VALIDATION = HeldOut(
-    {VALIDATION: 20, **{f"{VALIDATION}:{family}": 20 for family in OTHER_FAMILIES}}, file="buildings-validation.json"
+    {generated_set(VALIDATION, family): 20 for family in FAMILIES}, file="buildings-validation.json"
 )
 CORRIDORS = HeldOut()  # the first held-out set: maze and office 10 episodes each, 20 corridor test maps
 

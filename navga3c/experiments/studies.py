@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from navga3c.evaluation.episodes import PROCEDURAL, VALIDATION
+from navga3c.evaluation.episodes import PROCEDURAL, VALIDATION, generated_set
 from navga3c.evaluation.evaluate import evaluate, evaluate_baseline
 from navga3c.experiments.claims import compared
 from navga3c.experiments.report import embed_generated
@@ -38,7 +38,6 @@ from navga3c.ga3c.checkpoint import load_checkpoint
 from navga3c.ga3c.config import merged
 from navga3c.model.presets import model_name
 from navga3c.sim.map_sources import procedural_families
-from navga3c.sim.procedural import FAMILIES
 
 SEED = 30_000  # of the first held-out episode's start (and goal)
 
@@ -125,7 +124,7 @@ def validation_for(study: Study, training_map: str) -> HeldOut:
     validation = study.validation
     episodes = next(iter(validation.families.values()))
     trained = procedural_families(training_map) or ()
-    more = {VALIDATION if f == FAMILIES[0] else f"{VALIDATION}:{f}": episodes for f in trained}
+    more = {generated_set(VALIDATION, family): episodes for family in trained}
     families = validation.families | more
     if families == validation.families:
         return validation
@@ -137,7 +136,8 @@ def checkpoint_curve(run_dir: Path, study: Study, checkpoints: list[Path], valid
     :func:`validation_for`): its frames, minutes of training and the study's metrics (mean over the
     validation families), in ``CHECKPOINT_CURVE``; checkpoints measured before on the same maps are read
     from there (rows that name no maps were measured on the study's), the others are judged in parallel
-    over the cores."""
+    over the cores, and the file then holds this curve alone (rows of other maps are measured anew when
+    asked for)."""
     path = run_dir / CHECKPOINT_CURVE
     rows = json.loads(path.read_text()) if path.is_file() else []
     same = [r for r in rows if r.get("validation", study.validation.families) == validation.families]
