@@ -6,13 +6,15 @@ else at the defaults (d2p, coverage reward, corridor). Studies:
 
 - ``corrections``: the advantage estimators for GA3C's policy lag: A3C's n-step returns (the paper's),
   GAE with λ = 0.95, and V-trace's clipped importance weights (ρ̄ = c̄ = 1);
-- ``lr``: RMSProp's learning rate, the paper's 0.0005 against larger ones.
+- ``lr``: RMSProp's learning rate, the paper's 0.0005 against larger ones;
+- ``entropy``: the weight of the entropy bonus, the default 0.001 against smaller ones;
+- ``discount``: the discount γ, the default 0.99 against 0.995 (a crash costs more of the future).
 
 The table gives, per variant, mean ± s.d. over seeds of the trailing reward (50 episodes) at some minutes
 and at the end, the minutes until it first reaches 100 and 150, and the frames trained; the plot the
 curves against frames and minutes.
 
-    .venv/bin/python benchmarks/learning_curves.py --study corrections|lr [--minutes 6]
+    .venv/bin/python benchmarks/learning_curves.py --study corrections|lr|entropy|discount [--minutes 6]
         [--seeds 3] [--train] [--runs runs/learning-STUDY] [--out benchmarks/results/learning-STUDY]
 """
 
@@ -40,6 +42,15 @@ STUDIES: dict[str, dict[str, tuple[str, list[str]]]] = {
     "lr": {
         "lr 0.0005 (paper)": ("lr5e-4", ["--set", "lr=0.0005"]),
         "lr 0.001": ("lr1e-3", ["--set", "lr=0.001"]),
+    },
+    "entropy": {
+        "entropy 0.001 (default)": ("ent1e-3", ["--set", "loss.entropy_beta=0.001"]),
+        "entropy 0.0003": ("ent3e-4", ["--set", "loss.entropy_beta=0.0003"]),
+        "entropy 0.0001": ("ent1e-4", ["--set", "loss.entropy_beta=0.0001"]),
+    },
+    "discount": {
+        "γ 0.99 (default)": ("gamma0.99", ["--set", "loss.gamma=0.99"]),
+        "γ 0.995": ("gamma0.995", ["--set", "loss.gamma=0.995"]),
     },
 }
 WINDOW = 50
