@@ -8,14 +8,15 @@ else at the defaults (d2p, coverage reward, corridor). Studies:
   GAE with λ = 0.95, and V-trace's clipped importance weights (ρ̄ = c̄ = 1);
 - ``lr``: RMSProp's learning rate, the paper's 0.0005 against larger ones;
 - ``entropy``: the weight of the entropy bonus, the default 0.001 against smaller ones;
-- ``discount``: the discount γ, the default 0.99 against 0.995 (a crash costs more of the future).
+- ``discount``: the discount γ, the default 0.99 against 0.995 (a crash costs more of the future);
+- ``unroll``: the rollout length t_max, the default 20 against 10 (updates twice as often, less lag).
 
 The table gives, per variant, mean ± s.d. over seeds of the trailing reward (50 episodes) at some minutes
 and at the end, the minutes until it first reaches 100 and 150, and the frames trained; the plot the
 curves against frames and minutes.
 
-    .venv/bin/python benchmarks/learning_curves.py --study corrections|lr|entropy|discount [--minutes 6]
-        [--seeds 3] [--train] [--runs runs/learning-STUDY] [--out benchmarks/results/learning-STUDY]
+    .venv/bin/python benchmarks/learning_curves.py --study corrections|lr|entropy|discount|unroll
+        [--minutes 6] [--seeds 3] [--train] [--runs runs/learning-STUDY] [--out benchmarks/results/learning-STUDY]
 """
 
 from __future__ import annotations
@@ -51,6 +52,10 @@ STUDIES: dict[str, dict[str, tuple[str, list[str]]]] = {
     "discount": {
         "γ 0.99 (default)": ("gamma0.99", ["--set", "loss.gamma=0.99"]),
         "γ 0.995": ("gamma0.995", ["--set", "loss.gamma=0.995"]),
+    },
+    "unroll": {
+        "unroll 20 (default)": ("unroll20", ["--set", "unroll=20"]),
+        "unroll 10": ("unroll10", ["--set", "unroll=10"]),
     },
 }
 WINDOW = 50
