@@ -33,29 +33,29 @@ from navga3c.bench.report import report
 from navga3c.experiments.plots import plot_groups, smooth
 from navga3c.experiments.runs import read_episodes, read_seconds
 
-# study -> variant -> (run folder name, arguments of ``navga3c train``)
+# study -> variant -> (run folder name, the ``--set KEY=VALUE`` fields of ``navga3c train``)
 STUDIES: dict[str, dict[str, tuple[str, list[str]]]] = {
     "corrections": {
         "n-step (A3C)": ("nstep", []),
-        "GAE λ=0.95": ("gae", ["--set", "loss.gae_lambda=0.95"]),
-        "V-trace": ("vtrace", ["--set", "loss.correction=vtrace"]),
+        "GAE λ=0.95": ("gae", ["loss.gae_lambda=0.95"]),
+        "V-trace": ("vtrace", ["loss.correction=vtrace"]),
     },
     "lr": {
-        "lr 0.0005 (paper)": ("lr5e-4", ["--set", "lr=0.0005"]),
-        "lr 0.001": ("lr1e-3", ["--set", "lr=0.001"]),
+        "lr 0.0005 (paper)": ("lr5e-4", ["lr=0.0005"]),
+        "lr 0.001": ("lr1e-3", ["lr=0.001"]),
     },
     "entropy": {
-        "entropy 0.001 (default)": ("ent1e-3", ["--set", "loss.entropy_beta=0.001"]),
-        "entropy 0.0003": ("ent3e-4", ["--set", "loss.entropy_beta=0.0003"]),
-        "entropy 0.0001": ("ent1e-4", ["--set", "loss.entropy_beta=0.0001"]),
+        "entropy 0.001 (default)": ("ent1e-3", ["loss.entropy_beta=0.001"]),
+        "entropy 0.0003": ("ent3e-4", ["loss.entropy_beta=0.0003"]),
+        "entropy 0.0001": ("ent1e-4", ["loss.entropy_beta=0.0001"]),
     },
     "discount": {
-        "γ 0.99 (default)": ("gamma0.99", ["--set", "loss.gamma=0.99"]),
-        "γ 0.995": ("gamma0.995", ["--set", "loss.gamma=0.995"]),
+        "γ 0.99 (default)": ("gamma0.99", ["loss.gamma=0.99"]),
+        "γ 0.995": ("gamma0.995", ["loss.gamma=0.995"]),
     },
     "unroll": {
-        "unroll 20 (default)": ("unroll20", ["--set", "unroll=20"]),
-        "unroll 10": ("unroll10", ["--set", "unroll=10"]),
+        "unroll 20 (default)": ("unroll20", ["unroll=20"]),
+        "unroll 10": ("unroll10", ["unroll=10"]),
     },
 }
 WINDOW = 50
@@ -118,11 +118,12 @@ def main() -> None:
     runs = args.runs or Path(f"runs/learning-{args.study}")
     out = args.out or Path(f"benchmarks/results/learning-{args.study}")
     for seed in range(args.seeds):
-        for slug, extra in variants.values():
+        for slug, fields in variants.values():
             run_dir = folder(runs, slug, seed)
             if args.train and not finished(run_dir, args.minutes):
                 command = [sys.executable, "-m", "navga3c", "train", "--minutes", str(args.minutes), "--frames",
-                           str(10**9), "--seed", str(seed), "--run-dir", str(run_dir), *extra]  # fmt: skip
+                           str(10**9), "--seed", str(seed), "--run-dir", str(run_dir)]  # fmt: skip
+                command += [arg for field in fields for arg in ("--set", field)]
                 subprocess.run(command, check=True)
     groups = {v: [folder(runs, slug, s) for s in range(args.seeds)] for v, (slug, _) in variants.items()}
     groups = {v: [d for d in dirs if (d / "episodes.csv").is_file()] for v, dirs in groups.items()}

@@ -24,6 +24,7 @@ from navga3c.sim.procedural import FAMILIES, TEST_SEEDS, VALIDATION_SEEDS, Gener
 
 PROCEDURAL = "procedural"  # the map argument for held-out procedural maps: episode i on test map i
 VALIDATION = "validation"  # episode i on validation map i (seed 1000 + i): the maps choices are made on
+# Either with ":FAMILY" (procedural:halls, validation:slots): the maps of that family (corridors without).
 GENERATED_SETS = {PROCEDURAL: ("test", TEST_SEEDS), VALIDATION: ("validation", VALIDATION_SEEDS)}
 
 
@@ -31,9 +32,6 @@ def generated_set(kind: str, family: str) -> str:
     """The map argument of a family's test (``kind`` PROCEDURAL) or validation (VALIDATION) maps: the bare
     kind for the corridors, ``kind:family`` for the others."""
     return kind if family == FAMILIES[0] else f"{kind}:{family}"
-
-
-# Either with ":FAMILY" (procedural:halls, validation:slots): the maps of that family (corridors without).
 
 
 class EpisodeRecorder(Protocol):
