@@ -10,13 +10,15 @@ else at the defaults (d2p, coverage reward, corridor). Studies:
 - ``entropy``: the weight of the entropy bonus, the default 0.001 against smaller ones;
 - ``discount``: the discount γ, the default 0.99 against 0.995 (a crash costs more of the future);
 - ``unroll``: the rollout length t_max, the default 20 against 10 (updates twice as often, less lag);
+- ``nearness``: the default model d2p against d1d2n, whose nearness head (the lidar's nearest range per
+  sector, a collision-risk task) was built for safe driving: the runs that miss 150 are those that crash;
 - ``default``: the defaults alone (the learning bar of this build: 150 within 6 minutes, every seed).
 
 The table gives, per variant, mean ± s.d. over seeds of the trailing reward (50 episodes) at some minutes
 and at the end, the minutes until it first reaches 100 and 150, and the frames trained; the plot the
 curves against frames and minutes.
 
-    .venv/bin/python benchmarks/learning_curves.py --study corrections|lr|entropy|discount|unroll|default
+    .venv/bin/python benchmarks/learning_curves.py --study corrections|lr|entropy|discount|unroll|nearness|default
         [--minutes 6] [--seeds 3] [--train] [--runs runs/learning-STUDY] [--out benchmarks/results/learning-STUDY]
 """
 
@@ -57,6 +59,10 @@ STUDIES: dict[str, dict[str, tuple[str, list[str]]]] = {
     "unroll": {
         "unroll 20 (default)": ("unroll20", ["unroll=20"]),
         "unroll 10": ("unroll10", ["unroll=10"]),
+    },
+    "nearness": {
+        "d2p (default)": ("d2p", []),
+        "d1d2n": ("d1d2n", ["model=d1d2n"]),
     },
     "default": {"defaults": ("default", [])},
 }

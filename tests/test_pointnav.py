@@ -94,7 +94,7 @@ def test_the_reward_is_the_geodesic_progress_less_the_slack_and_stop_ends_the_ep
     total += reward
     assert terminated and not info["success"] and not info["collision"], "stopped far from the goal"
     expected = config.distance_weight * (start - info["goal_distance_m"]) - 21 * config.slack
-    expected -= config.failed_stop_penalty  # as much as a collision: stopping at once must not pay
+    expected -= config.failed_stop_penalty
     assert total == pytest.approx(expected, abs=1e-6)
     assert info["spl"] == 0 and info["soft_spl"] == pytest.approx(
         soft_spl(info["goal_distance_m"], info["shortest_m"], info["path_m"])

@@ -11,10 +11,12 @@
   stopping with the goal at most ``success_radius`` (geodesic) away.
 - **Reward**: ``distance_weight`` × the decrease of the geodesic distance to the goal, minus ``slack`` each
   step, plus ``success_reward`` on success; hitting a wall ends the episode with ``-collision_penalty``
-  (Habitat's shape, with weights for a robot that drives 2 cm a step), and so, by default, does stopping
-  away from the goal (``failed_stop_penalty``; Habitat: 0): an episode ended by stopping must not pay
-  more than one ended on a wall, else the first thing a young policy, which collides often, learns is
-  to stop at once.
+  (Habitat's shape, with weights for a robot that drives 2 cm a step); stopping away from the goal ends
+  it with ``-failed_stop_penalty`` (Habitat: 0), less than a wall costs: a young policy then stops
+  often, and so finds the success a stop near the goal brings, before it learns to drive there (when
+  stopping cost as much as a wall, some runs learned to drive to the goal first and then never
+  stopped). Stopping early forfeits the distance still to close, so it pays only a policy that cannot
+  drive yet.
 - **Metrics** (in ``info`` at every step, as if the episode ended there): ``success``, ``spl`` = success ×
   shortest / max(path, shortest), ``soft_spl`` = max(0, 1 − final / shortest) × shortest / max(path,
   shortest), ``goal_distance_m`` (geodesic, now) and ``shortest_m`` (geodesic, from the start).
@@ -53,7 +55,9 @@ class PointNavConfig(BaseModel):
     slack: float = Field(0.005, ge=0, description="taken off every step")
     success_reward: float = Field(5.0, ge=0, description="reward for stopping within the success radius")
     collision_penalty: float = Field(2.0, ge=0, description="reward of the step that hits a wall is minus this")
-    failed_stop_penalty: float = Field(2.0, ge=0, description="taken off for stopping outside the success radius")
+    failed_stop_penalty: float = Field(
+        0.5, ge=0, description="taken off for stopping outside the success radius (less than a wall)"
+    )
 
     @model_validator(mode="after")
     def _range(self) -> PointNavConfig:
