@@ -107,7 +107,7 @@ def kill_mid_episode(victim: str) -> dict:
         return {
             "first": first, "second": env.ros.pids(), "port": port, "port_after": env.ros.port,
             "noticed": noticed, "reward": reward, "ended": (terminated, truncated), "error": info.get("ros_error"),
-            "restarts": env.restarts, "after": [(step[1], step[2], step[3], step[4]["pose"]) for step in after],
+            "failures": env.failures, "after": [(step[1], step[2], step[3], step[4]["pose"]) for step in after],
         }  # fmt: skip
     finally:
         env.close()
@@ -121,7 +121,8 @@ def test_a_killed_simulator_or_master_is_reported_and_replaced(victim: str):
     assert result["ended"] == (False, True) and result["reward"] == 0.0, "the broken episode ends as truncated"
     assert f"the {name} (pid" in result["error"] and "exited with code -9" in result["error"]
     assert result["noticed"] < 0.5, "noticed at the next step, not at a timeout"
-    assert result["restarts"] == 1 and result["port_after"] == result["port"]
+    assert len(result["failures"]) == 1, f"one restart, not one per failure of: {result['failures']}"
+    assert result["port_after"] == result["port"]
     assert not set(result["first"]) & set(result["second"]), "a fresh master and a fresh simulator"
     # the new simulator drives as the embedded one does from the same pose
     embedded = MujocoNavEnv("corridor", image_size=SIZE)

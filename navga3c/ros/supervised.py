@@ -33,23 +33,23 @@ class Supervisor(Protocol):
 
 class SupervisedEnv(gym.Wrapper):
     """``env`` (whose unwrapped env has ``connect()``) on the simulator ``supervisor`` runs, replaced when it
-    dies (see the module docstring); ``where`` names it in logs. ``restarts`` counts the recoveries."""
+    dies (see the module docstring); ``where`` names it in logs. ``failures`` says why each restart was
+    needed, oldest first."""
 
     def __init__(self, env: gym.Env, supervisor: Supervisor, where: str) -> None:
         super().__init__(env)
         self.supervisor, self.where = supervisor, where
-        self.restarts = 0
+        self.failures: list[str] = []
         self._failure: str | None = None
         self._last: tuple[Any, dict[str, Any]] | None = None
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[Any, dict[str, Any]]:
         if self._failure is not None:
-            self._recover()
+            self._recover(self._failure)
         try:
             obs, info = self.env.reset(seed=seed, options=options)
         except RosError as err:
-            self._failure = str(err)
-            self._recover()
+            self._recover(str(err))
             obs, info = self.env.reset(seed=seed, options=options)
         self._last = obs, info
         return obs, info
@@ -70,12 +70,17 @@ class SupervisedEnv(gym.Wrapper):
         self._last = obs, info
         return obs, float(reward), terminated, truncated, info
 
-    def _recover(self) -> None:
-        log.warning("restarting the simulator on %s after: %s", self.where, self._failure)
+    def _recover(self, failure: str) -> None:
+        log.warning("restarting the simulator on %s after: %s", self.where, failure)
         self.supervisor.restart()
         self.env.unwrapped.connect()  # type: ignore[attr-defined]
-        self.restarts += 1
+        self.failures.append(failure)
         self._failure = None
+
+    @property
+    def restarts(self) -> int:
+        """How often the simulator was started again."""
+        return len(self.failures)
 
     def close(self) -> None:
         try:
