@@ -36,10 +36,10 @@ def publish_once(tmp_path: Path, topic: str, kind: str, value: str) -> subproces
                             stdout=subprocess.DEVNULL)  # fmt: skip
 
 
-def echo_once(tmp_path: Path, field: str) -> subprocess.Popen:
-    """``rostopic echo -n 1 FIELD`` in the background, returned once the simulator node is connected to it."""
-    echo = subprocess.Popen(["rostopic", "echo", "-n", "1", field], env=client_env(tmp_path), stdout=subprocess.PIPE,
-                            text=True)  # fmt: skip
+def echo(tmp_path: Path, field: str, messages: int) -> subprocess.Popen:
+    """``rostopic echo -n MESSAGES FIELD`` in the background, returned once the simulator node is connected to it."""
+    echo = subprocess.Popen(["rostopic", "echo", "-n", str(messages), field], env=client_env(tmp_path),
+                            stdout=subprocess.PIPE, text=True)  # fmt: skip
     topic = "/" + field.split("/")[1]
     node = xmlrpc.client.ServerProxy(MasterClient(master_uri(PORT)).call("lookupNode", "/navga3c_sim"))
     deadline = time.monotonic() + 20
@@ -52,14 +52,13 @@ def echo_once(tmp_path: Path, field: str) -> subprocess.Popen:
     pytest.fail(f"rostopic echo {field} did not connect to the simulator node")
 
 
-def position(echo: subprocess.Popen, publisher: subprocess.Popen | None = None) -> tuple[float, float]:
-    """The x, y that ``echo`` printed; then ``publisher``, if any, is stopped."""
+def positions(echo: subprocess.Popen, publisher: subprocess.Popen | None = None) -> list[tuple[float, float]]:
+    """The x, y of each message that ``echo`` printed; then ``publisher``, if any, is stopped."""
     out, _ = echo.communicate(timeout=20)
     if publisher is not None:
         publisher.terminate()
         publisher.wait(10)
-    x, y = (float(re.search(rf"^{axis}: (\S+)$", out, re.M).group(1)) for axis in "xy")
-    return x, y
+    return [(float(x), float(y)) for x, y in re.findall(r"^x: (\S+)\ny: (\S+)$", out, re.M)]
 
 
 def test_rostopic_and_rosservice_see_drive_and_reset_the_simulator(tmp_path: Path):
@@ -85,18 +84,19 @@ def test_rostopic_and_rosservice_see_drive_and_reset_the_simulator(tmp_path: Pat
         services = ros(tmp_path, "rosservice", "list").split()
         assert {"/reset_simulation", "/pause_physics", "/unpause_physics"} <= set(services)
 
-        echo = echo_once(tmp_path, "/odom/pose/pose/position")
+        odom = echo(tmp_path, "/odom/pose/pose/position", 1)  # nothing is sent before a command
         pub = publish_once(tmp_path, "/reset_pose", "geometry_msgs/Pose2D", "{x: 3.0, y: 1.0, theta: 0.0}")
-        assert position(echo, pub) == (3.0, 1.0), "placed where rostopic said"
+        assert positions(odom, pub) == [(3.0, 1.0)], "placed where rostopic said"
 
-        echo = echo_once(tmp_path, "/odom/pose/pose/position")
+        odom = echo(tmp_path, "/odom/pose/pose/position", 2)  # the latched pose at once, then the answer
         pub = publish_once(tmp_path, "/cmd_vel", "geometry_msgs/Twist", "{linear: {x: 0.2}}")
-        x, y = position(echo, pub)
+        latched, (x, y) = positions(odom, pub)
+        assert latched == (3.0, 1.0), "a new subscriber gets the latest odometry at once"
         assert x == pytest.approx(3.02, abs=0.003) and y == pytest.approx(1.0, abs=1e-6), "drove 0.02 m east"
 
-        echo = echo_once(tmp_path, "/odom/pose/pose/position")
+        odom = echo(tmp_path, "/odom/pose/pose/position", 2)
         ros(tmp_path, "rosservice", "call", "/reset_simulation")
-        assert position(echo) == (1.0, 1.0), "back at the corridor map's start"
+        assert positions(odom)[1] == (1.0, 1.0), "back at the corridor map's start"
     finally:
         sim.send_signal(signal.SIGTERM)
         sim.wait(20)

@@ -6,7 +6,8 @@ odometry, bumper, clock), all with the same stamp. ``/reset_pose`` (geometry_msg
 ``/reset_simulation`` service place the robot at rest (at that pose, or at the map's start) and publish one
 set too. While ``/pause_physics`` is in force the latest command is held and is
 executed at ``/unpause_physics``. Nothing is published without a command: a client waits for the set
-newer than its command (:class:`navga3c.ros.env.RosNavEnv`).
+newer than its command (:class:`navga3c.ros.env.RosNavEnv`). The sensor topics are latched: a client that
+subscribes gets the latest set at once, and a set sent while its subscription is being set up is not lost.
 
 All simulator work happens in the thread that calls :meth:`SimNode.spin` (the OpenGL context belongs to
 it); ROS callbacks only queue requests. Run it with ``navga3c ros-sim`` or through the launcher, which
@@ -64,11 +65,11 @@ class SimNode:
         self._held: tuple[float, float] | None = None
         t = spec.topics
         self._pub_clock = lockstep_publisher(t.clock, Clock)
-        self._pub_rgb = lockstep_publisher(t.rgb, Image)
-        self._pub_depth = lockstep_publisher(t.depth, Image)
-        self._pub_scan = lockstep_publisher(t.scan, LaserScan)
-        self._pub_odom = lockstep_publisher(t.odom, Odometry)
-        self._pub_bumper = lockstep_publisher(t.bumper, Range) if t.bumper else None
+        self._pub_rgb = lockstep_publisher(t.rgb, Image, latch=True)
+        self._pub_depth = lockstep_publisher(t.depth, Image, latch=True)
+        self._pub_scan = lockstep_publisher(t.scan, LaserScan, latch=True)
+        self._pub_odom = lockstep_publisher(t.odom, Odometry, latch=True)
+        self._pub_bumper = lockstep_publisher(t.bumper, Range, latch=True) if t.bumper else None
         self._subs = [
             rospy.Subscriber(t.cmd_vel, Twist, self._on_cmd_vel, tcp_nodelay=True),
             rospy.Subscriber(t.reset_pose, Pose2D, self._on_reset_pose, tcp_nodelay=True),

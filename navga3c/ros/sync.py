@@ -22,15 +22,18 @@ from navga3c.ros.fields import is_lockstep_set
 WATCH_INTERVAL = 0.1
 
 
-def lockstep_publisher(topic: str, kind: type) -> rospy.Publisher:
+def lockstep_publisher(topic: str, kind: type, latch: bool = False) -> rospy.Publisher:
     """A publisher that writes to its subscribers in the calling thread (``queue_size=None``).
 
     In lock-step traffic nothing queues up, and skipping rospy's per-connection writer threads saves
     thread switches on every message. rospy warns about the missing queue size: here it is deliberate.
+    ``latch``: each new subscriber gets the latest message as soon as it is connected. A sensor publisher
+    needs it: rospy's subscriber counts a connection as soon as the publisher's header has come, before the
+    publisher has added it, so without a latch a message sent in between would never reach it.
     """
     with warnings.catch_warnings():
         warnings.filterwarnings("ignore", "The publisher should be created with an explicit", SyntaxWarning)
-        return rospy.Publisher(topic, kind, queue_size=None, tcp_nodelay=True)
+        return rospy.Publisher(topic, kind, queue_size=None, tcp_nodelay=True, latch=latch)
 
 
 class SensorSync:
