@@ -38,23 +38,23 @@ def publish_once(tmp_path: Path, topic: str, kind: str, value: str) -> subproces
 
 def echo(tmp_path: Path, field: str, messages: int) -> subprocess.Popen:
     """``rostopic echo -n MESSAGES FIELD`` in the background, returned once the simulator node is connected to it."""
-    echo = subprocess.Popen(["rostopic", "echo", "-n", str(messages), field], env=client_env(tmp_path),
-                            stdout=subprocess.PIPE, text=True)  # fmt: skip
+    process = subprocess.Popen(["rostopic", "echo", "-n", str(messages), field], env=client_env(tmp_path),
+                               stdout=subprocess.PIPE, text=True)  # fmt: skip
     topic = "/" + field.split("/")[1]
     node = xmlrpc.client.ServerProxy(MasterClient(master_uri(PORT)).call("lookupNode", "/navga3c_sim"))
     deadline = time.monotonic() + 20
     while time.monotonic() < deadline:
         _, _, connections = node.getBusInfo("/test")  # the node's Slave API: [id, peer, direction, transport, topic, …]
         if any(c[1].startswith("/rostopic") and c[2] == "o" and c[4] == topic for c in connections):
-            return echo
+            return process
         time.sleep(0.05)
-    echo.kill()
+    process.kill()
     pytest.fail(f"rostopic echo {field} did not connect to the simulator node")
 
 
-def positions(echo: subprocess.Popen, publisher: subprocess.Popen | None = None) -> list[tuple[float, float]]:
-    """The x, y of each message that ``echo`` printed; then ``publisher``, if any, is stopped."""
-    out, _ = echo.communicate(timeout=20)
+def positions(echoing: subprocess.Popen, publisher: subprocess.Popen | None = None) -> list[tuple[float, float]]:
+    """The x, y of each message that ``echoing`` printed; then ``publisher``, if any, is stopped."""
+    out, _ = echoing.communicate(timeout=20)
     if publisher is not None:
         publisher.terminate()
         publisher.wait(10)
