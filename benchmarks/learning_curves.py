@@ -2,7 +2,7 @@
 
 Trains each variant of a study for ``--minutes`` with every seed, one run after another on this machine,
 seeds in the outer loop so that a change in the machine's load falls on every variant alike; everything
-else at the defaults (d2p, coverage reward, corridor). Studies:
+else at the defaults (d1d2n, coverage reward, corridor). Studies:
 
 - ``corrections``: the advantage estimators for GA3C's policy lag: A3C's n-step returns (the paper's),
   GAE with λ = 0.95, and V-trace's clipped importance weights (ρ̄ = c̄ = 1);
@@ -10,8 +10,9 @@ else at the defaults (d2p, coverage reward, corridor). Studies:
 - ``entropy``: the weight of the entropy bonus, the default 0.001 against smaller ones;
 - ``discount``: the discount γ, the default 0.99 against 0.995 (a crash costs more of the future);
 - ``unroll``: the rollout length t_max, the default 20 against 10 (updates twice as often, less lag);
-- ``nearness``: the default model d2p against d1d2n, whose nearness head (the lidar's nearest range per
-  sector, a collision-risk task) was built for safe driving: the runs that miss 150 are those that crash;
+- ``nearness``: d2p (the paper's best model, the default until this study) against d1d2n (the default
+  since), whose nearness head (the lidar's nearest range per sector, a collision-risk task) was built for
+  safe driving: the runs that missed 150 were those that crashed;
 - ``default``: the defaults alone (the learning bar of this build: 150 within 6 minutes, every seed).
 
 The table gives, per variant, mean ± s.d. over seeds of the trailing reward (50 episodes) at some minutes
@@ -61,8 +62,8 @@ STUDIES: dict[str, dict[str, tuple[str, list[str]]]] = {
         "unroll 10": ("unroll10", ["unroll=10"]),
     },
     "nearness": {
-        "d2p (default)": ("d2p", []),
-        "d1d2n": ("d1d2n", ["model=d1d2n"]),
+        "d2p (paper's best)": ("d2p", ["model=d2p"]),
+        "d1d2n (default)": ("d1d2n", ["model=d1d2n"]),
     },
     "default": {"defaults": ("default", [])},
 }

@@ -124,7 +124,7 @@ def main() -> None:
     parser.add_argument("--rounds", type=int, default=3, help="rounds over all variants, alternating")
     parser.add_argument("--json", type=Path, default=Path("benchmarks/results/trainer-roofline.json"))
     args = parser.parse_args()
-    config = TrainConfig()  # the default run: d2p, 84 × 84, unroll and batch as trained
+    config = TrainConfig()  # the default run: d1d2n, 84 × 84, unroll and batch as trained
     peak = {threads: matmul_gflops(threads) for threads in (1, 2)}
     torch.manual_seed(0)
     reference_net = NavGA3CNet(config.image_size, config.image_size, aux=config.aux)

@@ -30,7 +30,7 @@ def bench_env(
 
 @bench_app.command("train")
 def bench_train(
-    model: Annotated[str, typer.Option(help="Table I preset")] = "d2p",
+    model: Annotated[str | None, typer.Option(help="model preset (default: training's, d1d2n)")] = None,
     image_size: Annotated[int, typer.Option(help="square camera image side")] = 84,
     agents: Annotated[int, typer.Option(help="agent processes")] = 2,
     predictors: Annotated[int, typer.Option(help="predictor threads")] = 1,
@@ -64,8 +64,8 @@ def bench_train(
 
     try:
         config = TrainConfig(
-            model=model, image_size=image_size, agents=agents, predictors=predictors, trainers=trainers,
-            robots_per_agent=robots, **parse_sets(set_),
+            image_size=image_size, agents=agents, predictors=predictors, trainers=trainers, robots_per_agent=robots,
+            **({"model": model} if model else {}), **parse_sets(set_),
         )  # fmt: skip
     except ValidationError as err:
         raise fail(f"invalid training config:\n{err}", 2) from None
@@ -92,7 +92,7 @@ def bench_train(
 
 @bench_app.command("ray")
 def bench_ray(
-    model: Annotated[str, typer.Option(help="Table I preset")] = "d2p",
+    model: Annotated[str | None, typer.Option(help="model preset (default: training's, d1d2n)")] = None,
     seconds: Annotated[float, typer.Option(help="measured seconds of each training run")] = 60.0,
     warmup: Annotated[float, typer.Option(help="seconds of each training run before measuring")] = 20.0,
     rounds: Annotated[int, typer.Option(help="runs without and with Ray, alternating")] = 2,
@@ -107,8 +107,8 @@ def bench_ray(
     from navga3c.bench.ray_bench import main
     from navga3c.ga3c.config import TrainConfig
 
-    main(json_path, TrainConfig(model=model), seconds=seconds, warmup=warmup, rounds=rounds, minutes=minutes,
-         out=run_dir)  # fmt: skip
+    config = TrainConfig(**({"model": model} if model else {}))
+    main(json_path, config, seconds=seconds, warmup=warmup, rounds=rounds, minutes=minutes, out=run_dir)
 
 
 @bench_app.command("ros")

@@ -55,7 +55,7 @@ def train(
     ] = None,
     ray_agent_cpus: Annotated[float, typer.Option(help="CPUs each agent actor reserves on its node")] = 1.0,
 ) -> None:
-    """Train NavGA3C with GA3C (default: the paper's best model d2p; 2 agents of 12 robots, 1 predictor, 1 trainer).
+    """Train NavGA3C with GA3C (default: d1d2n, depth and nearness; 2 agents of 12 robots, 1 predictor, 1 trainer).
 
     Every field of the config (docs/training.md) can be set with --set KEY=VALUE, nested ones as
     --set reward.kind=path or --set loss.entropy_beta=0.01."""

@@ -83,7 +83,8 @@ class TrainConfig(BaseModel):
     model_config = ConfigDict(extra="forbid", validate_assignment=True)
 
     model: str = Field(
-        "d2p", description="Table I preset: " + ", ".join(PRESETS) + "; beyond the paper: " + ", ".join(MORE_PRESETS)
+        "d1d2n",
+        description="Table I preset: " + ", ".join(PRESETS) + "; beyond the paper: " + ", ".join(MORE_PRESETS),
     )
     map: str = Field(
         "corridor",
