@@ -15,7 +15,7 @@ from navga3c.envs.baselines import (
     wall_follower,
 )
 from navga3c.envs.dwa import LIDAR_RANGE, arc_points, dwa
-from navga3c.envs.tasks import ACTIONS, NUM_ACTIONS
+from navga3c.envs.tasks import ACTIONS, NUM_ACTIONS, action_velocities
 
 RAYS = 64
 WANDER_OBS = {"prev_action": np.zeros(NUM_ACTIONS, np.float32), "goal": np.zeros(0, np.float32)}  # what they read
@@ -70,6 +70,24 @@ def test_the_dynamic_window_goes_straight_in_the_open_and_turns_off_a_wall_towar
     corridor[:6], corridor[-6:] = 0.85, 0.85  # walls 0.6 m either side, seen at the edges of the view
     turn = ACTIONS[dwa(WANDER_OBS, {"lidar": corridor}, rng)]
     assert abs(turn) < 0.2, "down the middle of a corridor: about straight"
-    arcs = arc_points(ACTIONS, 0.2, 2.0, 0.1)
+    arcs = arc_points(action_velocities(NUM_ACTIONS, stop=False), 2.0, 0.1)
     assert arcs.shape == (NUM_ACTIONS, 20, 2) and np.allclose(arcs[STRAIGHT, -1], [0.4, 0.0])
     assert np.isclose(np.linalg.norm(arcs[0, -1]), 2 * 0.2 / 1.05 * math.sin(1.05), atol=1e-9), "a chord of its arc"
+
+
+def test_with_spins_in_place_the_dynamic_window_turns_on_the_spot_where_every_arc_ahead_touches():
+    rng = np.random.default_rng(0)
+    blocked = room_scan(0.25, left_open=False)  # a wall across the whole view, 0.25 m ahead
+    spins = {"prev_action": np.zeros(NUM_ACTIONS + 2, np.float32), "goal": np.zeros(0, np.float32)}
+    assert dwa(spins, blocked, rng) in (NUM_ACTIONS, NUM_ACTIONS + 1), "a spin, right or left"
+    assert dwa(WANDER_OBS, blocked, rng) < NUM_ACTIONS, "without them: the arc that touches last"
+    assert dwa(spins, {"lidar": np.full(RAYS, LIDAR_RANGE)}, rng) == STRAIGHT, "in the open: straight on"
+    pointnav = {"prev_action": np.zeros(NUM_ACTIONS + 3, np.float32), "goal": np.array([3.0, -0.99, 0.1], np.float32)}
+    assert dwa(pointnav, blocked, rng) in (NUM_ACTIONS + 1, NUM_ACTIONS + 2), "PointNav: a spin, after the stop"
+    behind_left = {**pointnav, "goal": np.array([3.0, -0.8, 0.6], np.float32)}  # bearing 143°
+    turn = dwa(behind_left, {"lidar": np.full(RAYS, LIDAR_RANGE)}, rng)
+    assert turn == NUM_ACTIONS + 2 or (turn < NUM_ACTIONS and ACTIONS[turn] > 0.5), (
+        "nothing in view and the goal behind on the left: a left turn, not straight on"
+    )
+    spin_arcs = arc_points(action_velocities(NUM_ACTIONS + 2, stop=False)[NUM_ACTIONS:], 3.0, 0.1)
+    assert np.allclose(spin_arcs, 0.0), "a spin stays where it is"

@@ -84,6 +84,23 @@ def test_driving_straight_into_a_wall_ends_with_collision():
     env.close()
 
 
+def test_spins_in_place_turn_the_robot_on_the_spot_beside_a_wall():
+    env = MujocoNavEnv("corridor", image_size=32, spin_in_place=True)
+    assert env.action_space == gym.spaces.Discrete(23)
+    start = (1.0, 9.6 - 0.15 - 0.05, math.pi / 2)  # facing the north wall, 5 cm off it: no turn rate clears it
+    env.reset(options={"pose": start})
+    for action, sign in ((21, -1), (22, 1)):  # right, then left
+        before = env.reset(options={"pose": start})[1]["pose"]
+        for _ in range(10):
+            obs, reward, terminated, truncated, info = env.step(action)
+            assert not terminated, "a spin in place touches nothing"
+        assert math.dist(info["pose"][:2], before[:2]) < 0.01, "it stays where it is"
+        turned = (info["pose"][2] - before[2] + math.pi) % (2 * math.pi) - math.pi
+        assert turned == pytest.approx(sign * 1.05, abs=0.1), "a second at the fastest turn rate"
+        assert obs["velocity"][0] == pytest.approx(0.0, abs=0.02) and obs["prev_action"][action] == 1
+    env.close()
+
+
 def test_step_limit_truncates():
     env = MujocoNavEnv("corridor", image_size=32, max_steps=5)
     env.reset(seed=0)

@@ -38,7 +38,7 @@ SMALL = {
 
 def test_trains_checkpoints_resumes_and_leaves_no_process(tmp_path: Path):
     run = tmp_path / "run"
-    config = TrainConfig(model="d1d2p", frames=600, **SMALL)
+    config = TrainConfig(model="d1d2p", frames=600, spin_in_place=True, **SMALL)
     before = own_descendants()
     reason = GA3C(config, run).run()
     assert "frame budget" in reason
@@ -50,6 +50,7 @@ def test_trains_checkpoints_resumes_and_leaves_no_process(tmp_path: Path):
     assert any((run / "tensorboard").iterdir())
     first = load_checkpoint(Checkpoints(run / "checkpoints", 3).latest())
     assert first["frames"] >= 600 and first["updates"] > 0
+    assert first["model"]["policy.weight"].shape[0] == 23, "the 21 turns and the two spins in place"
     assert own_descendants() <= before, "agents are gone"
 
     resumed = GA3C(TrainConfig(**{**config.model_dump(), "frames": 1200}), run, resume=True)

@@ -103,6 +103,19 @@ def test_the_reward_is_the_geodesic_progress_less_the_slack_and_stop_ends_the_ep
     env.close()
 
 
+def test_with_spins_in_place_stop_keeps_its_index_and_the_spins_come_after_it():
+    env = pointnav_env(HALL, spin_in_place=True)
+    assert env.action_space.n == 24 and env.observation_space["prev_action"].shape == (24,)
+    _, info = env.reset(seed=3)
+    before = info["pose"]
+    _, _, terminated, _, info = env.step(STOP + 2)  # spin left
+    assert not terminated and math.dist(info["pose"][:2], before[:2]) < 0.005
+    assert (info["pose"][2] - before[2]) % (2 * math.pi) == pytest.approx(0.105, abs=0.03)
+    _, _, terminated, _, _ = env.step(STOP)
+    assert terminated, "stop still ends the episode"
+    env.close()
+
+
 def test_a_goal_range_no_map_can_hold_is_a_clear_error():
     with pytest.raises(MapError, match="longest path is .* shorter than the PointNav goal range"):
         check_goal_range(load_map("corridor"), PointNavConfig(goal_min_m=40, goal_max_m=50), 0.15)

@@ -122,6 +122,9 @@ def eval_(
         ),
     ] = None,
     task: Annotated[str, typer.Option(help="a baseline's task: wander (the paper's) or pointnav")] = "wander",
+    spin_in_place: Annotated[
+        bool, typer.Option(help="a baseline's task with the two spins in place (dwa turns on the spot with them)")
+    ] = False,
     map: Annotated[
         str | None,
         typer.Option(
@@ -180,7 +183,7 @@ def eval_(
             start = random_start if random_start is not None else task == "pointnav"
             metrics = evaluate_baseline(
                 baseline, out, map or "corridor", episodes, start, seed, limit, backend=backend, task=task,
-                recorder=recorder,
+                recorder=recorder, spin_in_place=spin_in_place,
             )  # fmt: skip
             written = out / EVAL_FILE
         else:

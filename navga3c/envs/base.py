@@ -8,7 +8,8 @@ actions are, where episodes start, what a step earns and when an episode ends.
 commands a simulator or robot over topics.
 
 Actions: ``Discrete(21)``, angular velocity ``ACTIONS[a]`` rad/s (``linspace(-1.05, 1.05, 21)``, positive
-turns left) at ``FORWARD_SPEED`` = 0.2 m/s; PointNav adds a 22nd, stop.
+turns left) at ``FORWARD_SPEED`` = 0.2 m/s; PointNav adds a 22nd, stop; ``spin_in_place`` two more, turning
+in place right and left (:func:`navga3c.envs.tasks.action_velocities`).
 
 Observation (a ``Dict``):
   ``rgb``          uint8 (H, W, 3) camera image;
@@ -77,14 +78,20 @@ def observation(
 
 
 def make_task(
-    name: str, reward: RewardConfig, pointnav: PointNavConfig | dict[str, Any] | None, sim: SimConfig, step: float
+    name: str,
+    reward: RewardConfig,
+    pointnav: PointNavConfig | dict[str, Any] | None,
+    sim: SimConfig,
+    step: float,
+    spin_in_place: bool = False,
 ) -> Task:
-    """The task ``name`` with its settings (``reward``: the wander task's; ``pointnav``: PointNav's)."""
+    """The task ``name`` with its settings (``reward``: the wander task's; ``pointnav``: PointNav's;
+    ``spin_in_place``: with the spins in place)."""
     task_shape(name)
     if name == "pointnav":
         config = pointnav if isinstance(pointnav, PointNavConfig) else PointNavConfig(**(pointnav or {}))
-        return PointNavTask(config, sim.robot_radius)
-    return WanderTask(reward, sim.robot_radius, step)
+        return PointNavTask(config, sim.robot_radius, spin_in_place)
+    return WanderTask(reward, sim.robot_radius, step, spin_in_place)
 
 
 def make_sim_config(sim: SimConfig | dict[str, Any] | None, image_size: int | tuple[int, int] | None) -> SimConfig:
@@ -113,6 +120,7 @@ class NavEnvBase(gym.Env, ABC):
         map_every: int = 10,
         task: str = "wander",
         pointnav: PointNavConfig | dict[str, Any] | None = None,
+        spin_in_place: bool = False,
     ) -> None:
         """
         :param map: a shipped map name (``corridor``, ``maze``, ``office``), a map file, a folder or comma list of
@@ -128,6 +136,7 @@ class NavEnvBase(gym.Env, ABC):
         :param map_every: episodes a robot drives one map before drawing the next (map distributions only)
         :param task: ``wander`` (the paper's) or ``pointnav`` (:mod:`navga3c.envs.tasks`)
         :param pointnav: the PointNav task's settings (:class:`~navga3c.envs.pointnav.PointNavConfig` or a dict)
+        :param spin_in_place: add the two spins in place to the task's actions (:mod:`navga3c.envs.tasks`)
         """
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
@@ -145,7 +154,7 @@ class NavEnvBase(gym.Env, ABC):
         self.random_start = random_start
         self.render_mode = render_mode
         self._nominal_step = FORWARD_SPEED * self.sim_config.control_period
-        self.task = make_task(task, self.reward_config, pointnav, self.sim_config, self._nominal_step)
+        self.task = make_task(task, self.reward_config, pointnav, self.sim_config, self._nominal_step, spin_in_place)
         actions, goal_size = self.task.shape.num_actions, self.task.shape.goal_size
         h, w = self.sim_config.image_height, self.sim_config.image_width
         low_reward, high_reward = self.task.reward_bounds()

@@ -2,16 +2,19 @@
 Avoidance") on the robot's lidar: the classical local planner a roboticist holds a learned policy against.
 
 The robot's forward speed is fixed (``FORWARD_SPEED``), so the dynamic window is the 21 turn rates of the
-action space. For each, the arc it drives over ``HORIZON`` seconds is laid over the obstacle points of
-the current scan; an arc is admissible if the robot's disc, its radius plus ``MARGIN``, stays clear of
-every point along it. Among the admissible arcs the planner maximises
+action space, and the two spins in place where the task has them (``spin_in_place``). For each, the arc
+it drives over ``HORIZON`` seconds is laid over the obstacle points of the current scan; an arc is
+admissible if the robot's disc, its radius plus ``MARGIN``, stays clear of every point along it (a spin
+stays where it is: admissible unless the robot already touches). Among the admissible arcs the planner maximises
 
     G(ω) = W_HEADING · heading(ω) + W_CLEARANCE · clearance(ω)
 
 with heading the agreement of the arc's final heading with the most open direction of the scan (the
 wander task has no goal: it is to keep going) or, on the PointNav task, with the goal's bearing (stopping
 within ``STOP_DISTANCE`` of it), and clearance the smallest distance of the arc to an obstacle, capped
-at ``CLEARANCE_CAP``. With no admissible arc it takes the one that drives furthest before a contact. It
+at ``CLEARANCE_CAP``. With no admissible arc it takes the one that drives furthest before a contact. A
+spin turns ``SPIN_RATE`` × ``HORIZON``, about half a turn, on the spot: it wins where no arc ahead is
+admissible and clear, as the rotate-in-place recovery of ROS's planners does. It
 sees what the lidar sees (the camera's 90°): nothing beside or behind it, and keeps no map. The constants
 were chosen on the validation maps of the five procedural families only (``benchmarks/tune_dwa.py``;
 benchmarks/results/tune-dwa.json).
@@ -24,7 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from navga3c.envs.tasks import ACTIONS, FORWARD_SPEED
+from navga3c.envs.tasks import ACTIONS, action_velocities
 
 HORIZON = 3.0  # seconds of each arc
 STEP = 0.1  # seconds between the arc's samples
@@ -38,10 +41,11 @@ LIDAR_RANGE = 10.0  # what a ray that hits nothing reads (SimConfig.lidar_range)
 STOP_DISTANCE = 0.25  # metres from a PointNav goal at which planners stop (inside the default success radius)
 
 
-def arc_points(rates: np.ndarray, speed: float, horizon: float, step: float) -> np.ndarray:
-    """(actions, samples, 2) positions in the robot's frame along the arc of each turn rate (x ahead, y left)."""
+def arc_points(velocities: np.ndarray, horizon: float, step: float) -> np.ndarray:
+    """(actions, samples, 2) positions in the robot's frame (x ahead, y left) along the arc of each action's
+    (forward m/s, angular rad/s) in ``velocities`` (actions, 2)."""
     t = np.arange(1, int(round(horizon / step)) + 1) * step
-    w = rates[:, None]
+    speed, w = velocities[:, :1], velocities[:, 1:]
     straight = np.abs(w) < 1e-9
     safe = np.where(straight, 1.0, w)
     x = np.where(straight, speed * t, speed / safe * np.sin(safe * t))
@@ -82,30 +86,42 @@ class DynamicWindow:
     ) -> None:
         self.horizon, self.margin, self.w_heading, self.w_clearance = horizon, margin, w_heading, w_clearance
         self.reach = robot_radius + margin
-        self.arcs = arc_points(ACTIONS, FORWARD_SPEED, horizon, STEP)
+        self._windows: dict[tuple[int, bool], tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+
+    def window(self, num_actions: int, stop: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The actions that move (a task's stop left out) of a task with ``num_actions`` actions, their turn
+        rates and their arcs (:func:`arc_points`)."""
+        key = (num_actions, stop)
+        if key not in self._windows:
+            velocities = action_velocities(num_actions, stop)
+            moving = np.flatnonzero(np.abs(velocities).sum(axis=1) > 0)
+            self._windows[key] = moving, velocities[moving, 1], arc_points(velocities[moving], self.horizon, STEP)
+        return self._windows[key]
 
     def __call__(self, obs: dict[str, np.ndarray], info: dict[str, Any], rng: np.random.Generator) -> int:
         goal = obs["goal"]
         if len(goal) and float(goal[0]) <= STOP_DISTANCE:
             return len(ACTIONS)  # PointNav's stop
+        actions, rates, arcs = self.window(len(obs["prev_action"]), stop=len(goal) > 0)
         ranges = np.asarray(info["lidar"], dtype=np.float64)
         points = scan_points(ranges)
-        if len(points) == 0:
-            return int(np.abs(ACTIONS).argmin())
-        distances = np.linalg.norm(self.arcs[:, :, None, :] - points[None, None, :, :], axis=-1).min(axis=-1)
+        if len(points):
+            distances = np.linalg.norm(arcs[:, :, None, :] - points[None, None, :, :], axis=-1).min(axis=-1)
+        else:  # nothing in view: every arc is clear, the heading decides
+            distances = np.full(arcs.shape[:2], np.inf)
         contact = distances < self.reach  # (actions, samples)
         admissible = ~contact.any(axis=1)
         if not admissible.any():  # every arc touches: the one that drives furthest first
-            return int(np.where(contact.any(axis=1), contact.argmax(axis=1), contact.shape[1]).argmax())
+            return int(actions[np.where(contact.any(axis=1), contact.argmax(axis=1), contact.shape[1]).argmax()])
         if len(goal):  # the angle between the arc's final heading and the goal's bearing
-            turned = ACTIONS * self.horizon - math.atan2(float(goal[2]), float(goal[1]))
+            turned = rates * self.horizon - math.atan2(float(goal[2]), float(goal[1]))
             off = np.abs((turned + math.pi) % (2 * math.pi) - math.pi)
         else:
-            off = np.abs(ACTIONS * self.horizon - open_direction(ranges))
+            off = np.abs(rates * self.horizon - open_direction(ranges))
         heading = 1 - off / math.pi
         clearance = np.minimum(distances.min(axis=1), CLEARANCE_CAP) / CLEARANCE_CAP
         score = np.where(admissible, self.w_heading * heading + self.w_clearance * clearance, -np.inf)
-        return int(score.argmax())
+        return int(actions[score.argmax()])
 
 
 dwa = DynamicWindow()

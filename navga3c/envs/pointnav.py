@@ -7,7 +7,8 @@
   up to ``START_TRIES`` times.
 - **Goal sensor** (``goal`` in the observation, "GPS + compass"): the straight-line distance to the goal
   in metres and the cosine and sine of its bearing in the robot's frame (left positive).
-- **Actions**: the 21 turn rates at 0.2 m/s, and ``STOP`` (22nd), which ends the episode. **Success**:
+- **Actions**: the 21 turn rates at 0.2 m/s, and ``STOP`` (22nd), which ends the episode (then, with
+  ``spin_in_place``, the two spins in place). **Success**:
   stopping with the goal at most ``success_radius`` (geodesic) away.
 - **Reward**: ``distance_weight`` × the decrease of the geodesic distance to the goal, minus ``slack`` each
   step, plus ``success_reward`` on success; hitting a wall ends the episode with ``-collision_penalty``
@@ -33,7 +34,7 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from navga3c.envs.geodesic import DistanceField, FreeSpace
 from navga3c.envs.metrics import wilson_interval
-from navga3c.envs.tasks import NUM_ACTIONS, TASKS, Pose, StepOutcome, Task
+from navga3c.envs.tasks import NUM_ACTIONS, Pose, StepOutcome, Task
 from navga3c.sim.maps import Map, MapError
 
 STOP = NUM_ACTIONS  # the stop action's index
@@ -82,9 +83,9 @@ class PointNavTask(Task):
     """Go to the goal and stop there (see the module docstring)."""
 
     name = "pointnav"
-    shape = TASKS["pointnav"]
 
-    def __init__(self, config: PointNavConfig, robot_radius: float) -> None:
+    def __init__(self, config: PointNavConfig, robot_radius: float, spin_in_place: bool = False) -> None:
+        super().__init__(spin_in_place)
         self.config, self.robot_radius = config, robot_radius
         self._space: FreeSpace | None = None
         self._field: DistanceField | None = None
@@ -131,9 +132,6 @@ class PointNavTask(Task):
         self._distance = self._shortest = self.field.at(float(pose[0]), float(pose[1]))
         self._path, self._success = 0.0, None
         self._start = (float(pose[0]), float(pose[1]))
-
-    def velocities(self, action: int) -> tuple[float, float]:
-        return (0.0, 0.0) if action == STOP else super().velocities(action)
 
     def outcome(
         self, action: int, pose: np.ndarray, moved: float, ranges: np.ndarray, collided: bool, path_m: float

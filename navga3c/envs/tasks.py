@@ -9,6 +9,11 @@ robot is told beyond its camera (``goal``), what a step earns and when an episod
 - ``pointnav`` (:class:`navga3c.envs.pointnav.PointNavTask`): reach a goal given relative to the robot and
   stop there (docs/pointnav.md).
 
+Either task may add two actions beyond the paper's (``spin_in_place``): turning in place, right and left, at the
+fastest turn rate, which a differential drive can do and a robot needs to leave a dead end narrower than
+its turning circle. The actions are laid out as :func:`action_velocities` says: the turn rates, the
+task's stop, then the spins.
+
 :data:`TASKS` names them with what the network needs to know of each (:class:`TaskShape`).
 """
 
@@ -28,6 +33,7 @@ TaskName = Literal["wander", "pointnav"]
 NUM_ACTIONS = 21  # the turn rates: every action of the wander task
 ACTIONS = np.linspace(-1.05, 1.05, NUM_ACTIONS)  # rad/s, positive turns left
 FORWARD_SPEED = 0.2  # m/s while turning at any of the rates
+SPIN_RATE = float(ACTIONS[-1])  # rad/s of the spins in place: the fastest turn
 Pose = tuple[float, float, float]
 
 
@@ -42,11 +48,25 @@ class TaskShape:
 TASKS: dict[str, TaskShape] = {"wander": TaskShape(NUM_ACTIONS, 0), "pointnav": TaskShape(NUM_ACTIONS + 1, 3)}
 
 
-def task_shape(name: str) -> TaskShape:
+def task_shape(name: str, spin_in_place: bool = False) -> TaskShape:
+    """What a network for task ``name`` takes and gives; ``spin_in_place``: with the two spins in place."""
     try:
-        return TASKS[name]
+        shape = TASKS[name]
     except KeyError:
         raise ValueError(f"unknown task {name!r}: choose one of {', '.join(TASKS)}") from None
+    return TaskShape(shape.num_actions + 2, shape.goal_size) if spin_in_place else shape
+
+
+def action_velocities(num_actions: int, stop: bool) -> np.ndarray:
+    """(num_actions, 2): the forward (m/s) and angular (rad/s) velocity of each action of a task with
+    ``num_actions`` actions, ``stop`` if it has a stop action: the turn rates at the forward speed, the stop
+    (0, 0), then the spins in place, right and left, if ``num_actions`` leaves room for them."""
+    base = NUM_ACTIONS + stop
+    if num_actions not in (base, base + 2):
+        raise ValueError(f"{num_actions} actions: a task has {base} (the turns{', stop' * stop}) or {base + 2}")
+    rows = [(FORWARD_SPEED, float(rate)) for rate in ACTIONS] + [(0.0, 0.0)] * stop
+    rows += [(0.0, -SPIN_RATE), (0.0, SPIN_RATE)] * (num_actions > base)
+    return np.array(rows)
 
 
 @dataclass
@@ -63,10 +83,16 @@ class Task(ABC):
 
     name: str
     shape: TaskShape
+    velocity_table: np.ndarray  # (actions, 2), :func:`action_velocities`
+
+    def __init__(self, spin_in_place: bool) -> None:
+        self.shape = task_shape(self.name, spin_in_place)
+        self.velocity_table = action_velocities(self.shape.num_actions, stop=self.shape.goal_size > 0)
 
     def velocities(self, action: int) -> tuple[float, float]:
         """The forward (m/s) and angular (rad/s) velocity ``action`` commands."""
-        return FORWARD_SPEED, float(ACTIONS[action])
+        forward, angular = self.velocity_table[action]
+        return float(forward), float(angular)
 
     @abstractmethod
     def begin(self, world: Map, draw_start: Callable[[], Pose], rng: np.random.Generator) -> Pose:
@@ -104,9 +130,11 @@ class WanderTask(Task):
     """The paper's task: go far into new ground, avoid walls (the reward of :mod:`navga3c.envs.signals`)."""
 
     name = "wander"
-    shape = TASKS["wander"]
 
-    def __init__(self, reward: RewardConfig, robot_radius: float, nominal_step: float) -> None:
+    def __init__(
+        self, reward: RewardConfig, robot_radius: float, nominal_step: float, spin_in_place: bool = False
+    ) -> None:
+        super().__init__(spin_in_place)
         self.config, self.robot_radius, self.nominal_step = reward, robot_radius, nominal_step
         self._progress = progress_memory(reward)
         self._goal = np.zeros(0, np.float32)

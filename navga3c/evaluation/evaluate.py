@@ -105,6 +105,7 @@ def evaluate(
         reward=reward or config.reward,
         task=config.task,
         pointnav=config.pointnav,
+        spin_in_place=config.spin_in_place,
     )
     if isinstance(policy, NetworkPolicy):
         per_episode = metrics.pop("per_episode")
@@ -129,6 +130,7 @@ def evaluate_baseline(
     task: str = "wander",
     pointnav: PointNavConfig | None = None,
     recorder: EpisodeRecorder | None = None,
+    spin_in_place: bool = False,
 ) -> dict[str, Any]:
     """Drive ``episodes`` with a scripted baseline (no run folder needed); the metrics in the form of
     :func:`evaluate`'s.
@@ -136,6 +138,7 @@ def evaluate_baseline(
     :param name: the baseline (:func:`navga3c.envs.baselines.baseline`)
     :param task: ``wander`` or ``pointnav`` (``oracle`` and ``straight-to-goal`` need a goal)
     :param pointnav: the PointNav task's settings (default :class:`~navga3c.envs.pointnav.PointNavConfig`'s)
+    :param spin_in_place: with the task's spins in place (the ``dwa`` baseline uses them)
     :param out: folder for ``out_name`` and its trajectories CSV, or None to write nothing
     :param reward: the reward to score by (default :class:`~navga3c.envs.signals.RewardConfig`'s)
     :param out_name: the JSON's file name in ``out``
@@ -160,6 +163,7 @@ def evaluate_baseline(
         reward=reward or RewardConfig(),
         task=task,
         pointnav=pointnav or PointNavConfig(),
+        spin_in_place=spin_in_place,
     )
     if out is not None:
         _write(out / out_name, metrics, results)

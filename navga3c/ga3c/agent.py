@@ -63,6 +63,7 @@ class AgentSpec:
             map_every=config.map_every,
             task=config.task,
             pointnav=config.pointnav,
+            spin_in_place=config.spin_in_place,
         )
 
 

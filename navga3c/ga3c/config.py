@@ -100,6 +100,9 @@ class TrainConfig(BaseModel):
     )
     sim: SimConfig = Field(default_factory=SimConfig, description="simulator, camera and lidar (size: image_size)")
     task: TaskName = Field("wander", description="wander (the paper's: go far, avoid walls) or pointnav (reach a goal)")
+    spin_in_place: bool = Field(
+        False, description="two more actions, turning in place right and left (beyond the paper's turn rates)"
+    )
     reward: RewardConfig = Field(default_factory=RewardConfig, description="terms and weights of the wander reward")
     pointnav: PointNavConfig = Field(
         default_factory=PointNavConfig, description="goals, success and reward of the pointnav task"

@@ -14,7 +14,7 @@ from navga3c.model.network import NavGA3CNet
 
 def network(config: TrainConfig) -> NavGA3CNet:
     """A fresh network for a run's camera, task (its actions and goal input) and auxiliary tasks."""
-    shape = task_shape(config.task)
+    shape = task_shape(config.task, config.spin_in_place)
     return NavGA3CNet(
         config.image_size, config.image_size, shape.num_actions, aux=config.aux, goal_size=shape.goal_size
     )

@@ -29,7 +29,7 @@ import numpy as np
 
 from navga3c.envs.base import observation
 from navga3c.envs.signals import RewardConfig, progress_memory, step_reward
-from navga3c.envs.tasks import ACTIONS, FORWARD_SPEED, NUM_ACTIONS
+from navga3c.envs.tasks import FORWARD_SPEED, NUM_ACTIONS, action_velocities, task_shape
 from navga3c.ros import RosError
 from navga3c.ros.fields import SensorTopics, contact, image_array, odom_pose_velocity, scan_ranges
 from navga3c.sim.scene import SimConfig
@@ -42,12 +42,14 @@ Policy = Callable[[dict[str, np.ndarray], Any], tuple[int, Any]]
 
 @dataclass
 class TrainedPolicy:
-    """A policy with its initial recurrent state and the settings it was trained with."""
+    """A policy with its initial recurrent state and the settings it was trained with (``velocities``: what
+    each of its actions commands, :func:`navga3c.envs.tasks.action_velocities`)."""
 
     policy: Policy
     initial_state: Any
     sim: SimConfig = field(default_factory=SimConfig)
     reward: RewardConfig = field(default_factory=RewardConfig)
+    velocities: np.ndarray = field(default_factory=lambda: action_velocities(NUM_ACTIONS, stop=False))
 
 
 def load_policy(run_dir: Path, device: str = "cpu") -> TrainedPolicy:
@@ -66,7 +68,8 @@ def load_policy(run_dir: Path, device: str = "cpu") -> TrainedPolicy:
             out, state = net(*batch_tensors([obs], device), state)
         return int(out.logits[0, 0].argmax()), state
 
-    return TrainedPolicy(policy, net.initial_state(1, device), sim=config.sim, reward=config.reward)
+    velocities = action_velocities(task_shape(config.task, config.spin_in_place).num_actions, stop=False)
+    return TrainedPolicy(policy, net.initial_state(1, device), config.sim, config.reward, velocities)
 
 
 @dataclass
@@ -101,6 +104,7 @@ class Driver(ABC):
         self.topics, self.sim, self.reward = topics, sim or SimConfig(), reward or RewardConfig()
         self.sensors, self.timeout = sensors, timeout
         self._after: dict[str, int] = {}
+        self._actions = NUM_ACTIONS  # of the policy being driven
 
     @abstractmethod
     def _command(self, linear: float, angular: float) -> None:
@@ -129,7 +133,7 @@ class Driver(ABC):
         if rgb.shape != expected:
             raise RosError(f"{self.topics.rgb}: a {rgb.shape} image; the policy was trained on {expected}")
         _, velocity = odom_pose_velocity(messages[self.topics.odom])
-        return observation(rgb, velocity, reward, action, NO_GOAL, NUM_ACTIONS)
+        return observation(rgb, velocity, reward, action, NO_GOAL, self._actions)
 
     def drive(self, trained: TrainedPolicy, steps: int, period: float = 0.0) -> DriveResult:
         """Drive for at most ``steps`` control periods (see the module docstring); the robot is stopped after."""
@@ -137,6 +141,7 @@ class Driver(ABC):
             raise ValueError(f"steps must be ≥ 1 and period ≥ 0, got steps={steps}, period={period}")
         t, nominal = self.topics, FORWARD_SPEED * self.sim.control_period
         state, actions, rewards, distance, collided = trained.initial_state, [], [], 0.0, False
+        self._actions = len(trained.velocities)
         try:
             messages = self._act(0.0, 0.0, period)
             obs = self._observation(messages, 0.0, None)
@@ -146,10 +151,11 @@ class Driver(ABC):
             progress.reset(pose[0] - ox, pose[1] - oy, np.ones((1, 1), bool), DRIVE_AREA_M)
             for _ in range(steps):
                 action, state = trained.policy(obs, state)
-                if not 0 <= int(action) < NUM_ACTIONS:
-                    raise ValueError(f"the policy chose action {action!r}; actions are 0..{NUM_ACTIONS - 1}")
+                if not 0 <= int(action) < self._actions:
+                    raise ValueError(f"the policy chose action {action!r}; actions are 0..{self._actions - 1}")
                 action = int(action)
-                messages = self._act(FORWARD_SPEED, ACTIONS[action], period)
+                forward, angular = trained.velocities[action]
+                messages = self._act(float(forward), float(angular), period)
                 actions.append(action)
                 before, (pose, _) = pose, odom_pose_velocity(messages[t.odom])
                 moved = math.hypot(pose[0] - before[0], pose[1] - before[1])
