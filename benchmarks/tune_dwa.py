@@ -1,7 +1,9 @@
 """The dynamic-window planner's settings, chosen on the validation maps only (seeds 1000 and up of every
 procedural family): each setting of a small grid drives the same episodes from random starts; the best
-has the most episodes without a collision, then the fewest collisions per km, then the most ground
-covered. The test maps are not touched. ``--spin-in-place`` gives the planner the task's two spins in place
+has the most successful episodes (the step limit without a collision, at least 20 cells covered), then
+the fewest collisions per km, then the most ground covered. (Ranked first by episodes without a
+collision, a planner that may turn on the spot wins by covering almost nothing.) The test maps are not
+touched. ``--spin-in-place`` gives the planner the task's two spins in place
 (it turns on the spot where no arc ahead is admissible): the same grid, for the robot that can.
 
     .venv/bin/python benchmarks/tune_dwa.py [--episodes 4] [--max-steps 1000] [--spin-in-place]
@@ -40,6 +42,7 @@ def drive(planner: DynamicWindow, episodes: int, max_steps: int, spin_in_place: 
                              random_start=True, reward=RewardConfig(), spin_in_place=spin_in_place)  # fmt: skip
         per_family[family] = metrics
     return {
+        "success_rate": float(np.mean([m["success_rate"] for m in per_family.values()])),
         "collision_free_rate": float(np.mean([m["collision_free_rate"] for m in per_family.values()])),
         "collisions_per_km": float(np.mean([m["collisions_per_km"] for m in per_family.values()])),
         "mean_coverage_cells": float(np.mean([m["mean_coverage_cells"] for m in per_family.values()])),
@@ -61,7 +64,7 @@ def main() -> None:
         print(json.dumps(rows[-1]), flush=True)
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps({"rows": rows, "partial": True}, indent=2))
-    best = max(rows, key=lambda r: (r["collision_free_rate"], -r["collisions_per_km"], r["mean_coverage_cells"]))
+    best = max(rows, key=lambda r: (r["success_rate"], -r["collisions_per_km"], r["mean_coverage_cells"]))
     summary = {"episodes_per_family": args.episodes, "max_steps": args.max_steps, "families": list(FAMILIES),
                "spin_in_place": args.spin_in_place, "chosen": {k: best[k] for k in GRID}}  # fmt: skip
     report("dynamic-window settings on the validation maps", rows, summary, args.json)
