@@ -10,12 +10,12 @@ import pytest
 
 
 def rollout(env, seed: int, steps: int) -> list[dict]:
-    """Random actions from ``seed``, resetting at episode ends; everything each step gave."""
+    """Random actions of the env's task from ``seed``, resetting at episode ends; everything each step gave."""
     obs, info = env.reset(seed=seed)
     rng = np.random.default_rng(seed)
     frames = [{"obs": obs, "info": info, "depth": env.unwrapped.last_depth}]
     for _ in range(steps):
-        obs, reward, terminated, truncated, info = env.step(int(rng.integers(21)))
+        obs, reward, terminated, truncated, info = env.step(int(rng.integers(env.action_space.n)))
         frames.append({"obs": obs, "info": info, "depth": env.unwrapped.last_depth, "reward": reward,
                        "ended": (terminated, truncated)})  # fmt: skip
         if terminated or truncated:

@@ -20,7 +20,9 @@ SIZE = 32
 
 
 def ros_rollout(seed: int, steps: int, base_port: int) -> tuple[list[dict], list[int], int]:
-    env = ManagedRosEnv("corridor", image_size=SIZE, random_start=True, max_steps=40, base_port=base_port)
+    env = ManagedRosEnv(
+        "corridor", image_size=SIZE, random_start=True, max_steps=40, base_port=base_port, spin_in_place=True
+    )
     try:
         return rollout(env, seed, steps), env.ros.pids(), env.ros.port
     finally:
@@ -28,10 +30,11 @@ def ros_rollout(seed: int, steps: int, base_port: int) -> tuple[list[dict], list
 
 
 def test_ros_env_equals_embedded_env_step_for_step():
+    """With the spins in place among the random actions: a Twist of no forward speed drives the same."""
     steps = 150
     ros, pids, _ = in_process(ros_rollout, 3, steps, 11411)
     started(pids)
-    embedded_env = MujocoNavEnv("corridor", image_size=SIZE, random_start=True, max_steps=40)
+    embedded_env = MujocoNavEnv("corridor", image_size=SIZE, random_start=True, max_steps=40, spin_in_place=True)
     embedded = rollout(embedded_env, 3, steps)
     embedded_env.close()
     ends = [f["ended"] for f in embedded[1:]]

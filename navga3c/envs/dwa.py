@@ -4,8 +4,9 @@ Avoidance") on the robot's lidar: the classical local planner a roboticist holds
 The robot's forward speed is fixed (``FORWARD_SPEED``), so the dynamic window is the 21 turn rates of the
 action space, and the two spins in place where the task has them (``spin_in_place``). For each, the arc
 it drives over ``HORIZON`` seconds is laid over the obstacle points of the current scan; an arc is
-admissible if the robot's disc, its radius plus ``MARGIN``, stays clear of every point along it (a spin
-stays where it is: admissible unless the robot already touches). Among the admissible arcs the planner maximises
+admissible if the robot's disc, its radius plus ``MARGIN`` (``SPIN_MARGIN`` with the spins), stays clear
+of every point along it (a spin stays where it is: admissible unless the robot already touches). Among
+the admissible arcs the planner maximises
 
     G(ω) = W_HEADING · heading(ω) + W_CLEARANCE · clearance(ω)
 
@@ -14,10 +15,10 @@ wander task has no goal: it is to keep going) or, on the PointNav task, with the
 within ``STOP_DISTANCE`` of it), and clearance the smallest distance of the arc to an obstacle, capped
 at ``CLEARANCE_CAP``. With no admissible arc it takes the one that drives furthest before a contact. A
 spin turns ``SPIN_RATE`` × ``HORIZON``, about half a turn, on the spot: it wins where no arc ahead is
-admissible and clear, as the rotate-in-place recovery of ROS's planners does. It
-sees what the lidar sees (the camera's 90°): nothing beside or behind it, and keeps no map. The constants
-were chosen on the validation maps of the five procedural families only (``benchmarks/tune_dwa.py``;
-benchmarks/results/tune-dwa.json).
+admissible and clear, as the rotate-in-place recovery of ROS's planners does. It sees what the lidar
+sees (the camera's 90°): nothing beside or behind it, and keeps no map. The constants were chosen on the
+validation maps of the five procedural families only (``benchmarks/tune_dwa.py``;
+benchmarks/results/tune-dwa.json, and tune-dwa-spin.json for the robot that turns in place).
 """
 
 from __future__ import annotations
@@ -33,6 +34,7 @@ HORIZON = 3.0  # seconds of each arc
 STEP = 0.1  # seconds between the arc's samples
 ROBOT_RADIUS = 0.15  # the default robot (SimConfig.robot_radius)
 MARGIN = 0.03  # metres kept beyond the radius
+SPIN_MARGIN = 0.1  # the same, where the task has the spins in place (benchmarks/results/tune-dwa-spin.json)
 CLEARANCE_CAP = 0.8  # metres: clearance beyond this counts the same
 OPEN_SMOOTHING = 5  # rays averaged when finding the most open direction
 W_HEADING, W_CLEARANCE = 1.0, 0.5
@@ -79,37 +81,42 @@ class DynamicWindow:
     def __init__(
         self,
         horizon: float = HORIZON,
-        margin: float = MARGIN,
+        margin: float | None = None,
         w_heading: float = W_HEADING,
         w_clearance: float = W_CLEARANCE,
         robot_radius: float = ROBOT_RADIUS,
     ) -> None:
+        """``margin``: metres kept beyond ``robot_radius``; default ``MARGIN``, or ``SPIN_MARGIN`` on a task
+        with the spins in place (each chosen on the validation maps for its actions)."""
         self.horizon, self.margin, self.w_heading, self.w_clearance = horizon, margin, w_heading, w_clearance
-        self.reach = robot_radius + margin
-        self._windows: dict[tuple[int, bool], tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+        self.robot_radius = robot_radius
+        self._windows: dict[tuple[int, bool], tuple[np.ndarray, np.ndarray, np.ndarray, float]] = {}
 
-    def window(self, num_actions: int, stop: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def window(self, num_actions: int, stop: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
         """The actions that move (a task's stop left out) of a task with ``num_actions`` actions, their turn
-        rates and their arcs (:func:`arc_points`)."""
+        rates, their arcs (:func:`arc_points`) and the distance within which an obstacle point touches."""
         key = (num_actions, stop)
         if key not in self._windows:
             velocities = action_velocities(num_actions, stop)
             moving = np.flatnonzero(np.abs(velocities).sum(axis=1) > 0)
-            self._windows[key] = moving, velocities[moving, 1], arc_points(velocities[moving], self.horizon, STEP)
+            spins = len(moving) > len(ACTIONS)
+            margin = self.margin if self.margin is not None else SPIN_MARGIN if spins else MARGIN
+            arcs = arc_points(velocities[moving], self.horizon, STEP)
+            self._windows[key] = moving, velocities[moving, 1], arcs, self.robot_radius + margin
         return self._windows[key]
 
     def __call__(self, obs: dict[str, np.ndarray], info: dict[str, Any], rng: np.random.Generator) -> int:
         goal = obs["goal"]
         if len(goal) and float(goal[0]) <= STOP_DISTANCE:
             return len(ACTIONS)  # PointNav's stop
-        actions, rates, arcs = self.window(len(obs["prev_action"]), stop=len(goal) > 0)
+        actions, rates, arcs, reach = self.window(len(obs["prev_action"]), stop=len(goal) > 0)
         ranges = np.asarray(info["lidar"], dtype=np.float64)
         points = scan_points(ranges)
         if len(points):
             distances = np.linalg.norm(arcs[:, :, None, :] - points[None, None, :, :], axis=-1).min(axis=-1)
         else:  # nothing in view: every arc is clear, the heading decides
             distances = np.full(arcs.shape[:2], np.inf)
-        contact = distances < self.reach  # (actions, samples)
+        contact = distances < reach  # (actions, samples)
         admissible = ~contact.any(axis=1)
         if not admissible.any():  # every arc touches: the one that drives furthest first
             return int(actions[np.where(contact.any(axis=1), contact.argmax(axis=1), contact.shape[1]).argmax()])
