@@ -40,7 +40,8 @@ def poses(env, seed: int, steps: int) -> np.ndarray:
 
 
 def drive_on_own_master(seed: int, steps: int) -> tuple[int, list[int], np.ndarray]:
-    env = ManagedRosEnv("corridor", image_size=SIZE, random_start=True, base_port=11451)  # all three race for it
+    # All three race for the port; three simulators starting at once on two busy cores may take over 10 s.
+    env = ManagedRosEnv("corridor", image_size=SIZE, random_start=True, base_port=11451, timeout=30)
     try:
         return env.ros.port, env.ros.pids(), poses(env, seed, steps)
     finally:
@@ -48,11 +49,11 @@ def drive_on_own_master(seed: int, steps: int) -> tuple[int, list[int], np.ndarr
 
 
 def test_three_masters_at_once_are_independent():
-    import multiprocessing.pool
+    from concurrent.futures import ThreadPoolExecutor
 
     steps = 60
-    with multiprocessing.pool.ThreadPool(3) as pool:
-        results = pool.starmap(in_process, [(drive_on_own_master, seed, steps) for seed in (0, 1, 2)])
+    with ThreadPoolExecutor(3) as pool:  # its futures carry a child's failure (multiprocessing's pool would hang)
+        results = list(pool.map(lambda seed: in_process(drive_on_own_master, seed, steps), (0, 1, 2)))
     for _, pids, _ in results:
         started(pids)
     ports = [port for port, _, _ in results]
