@@ -18,6 +18,7 @@ ray = pytest.importorskip("ray", reason="Ray is installed by scripts/setup.sh")
 from ray.cluster_utils import Cluster  # noqa: E402
 
 from navga3c.cluster.connect import (  # noqa: E402
+    JOIN_SECONDS,
     LOOPBACK,
     SYSTEM_CONFIG,
     ClusterError,
@@ -181,9 +182,14 @@ def test_an_address_where_no_cluster_answers_is_one_clear_error():
     assert result.returncode == 1 and "no Ray head node answers" in result.stderr
 
 
-def test_a_port_that_is_no_ray_head_is_one_clear_error_within_30_s():
+def test_a_port_that_is_no_ray_head_is_one_clear_error_once_the_join_gives_up():
+    """Within ``JOIN_SECONDS`` of the driver's start (docs/cluster.md: 30 s in all on an idle machine); the
+    start itself, Python and the imports, is timed here, as a loaded machine can take 10 s for it."""
     import socket
 
+    began = time.monotonic()
+    subprocess.run([sys.executable, "-c", "import navga3c.ga3c.server, ray"], check=True, timeout=90)
+    startup = time.monotonic() - began
     with socket.socket() as server:
         server.bind((LOOPBACK, 0))
         server.listen(8)
@@ -193,7 +199,7 @@ def test_a_port_that_is_no_ray_head_is_one_clear_error_within_30_s():
             [sys.executable, "-m", "navga3c", "train", "--ray", address, "--frames", "10"],
             capture_output=True, text=True, env={**os.environ, "NO_COLOR": "1"}, timeout=90,
         )  # fmt: skip
-    assert time.monotonic() - began < 30
+    assert time.monotonic() - began < startup + JOIN_SECONDS + 5, "it gave up joining on time"
     assert (
         result.returncode == 1
         and f"error: --ray {address}: the server there did not let this driver join" in result.stderr
