@@ -9,8 +9,9 @@ if ! "$PYTHON" -c 'import sys; sys.exit(sys.version_info[:2] != (3, 11))'; then
     echo "setup: needs Python 3.11 (the pinned PyTorch wheel and Debian's ROS are built for it); got $("$PYTHON" -V)" >&2
     exit 1
 fi
-if [ ! -x .venv/bin/python ]; then
-    "$PYTHON" -m venv .venv
+if ! .venv/bin/python -m pip --version >/dev/null 2>&1; then
+    # none yet, or one that a stopped set-up left without pip: make it (again)
+    "$PYTHON" -m venv --clear .venv
 fi
 .venv/bin/python -m pip install --quiet --upgrade pip
 # torch first, pinned, so that nothing else can pull a CUDA build.
