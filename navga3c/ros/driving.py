@@ -104,7 +104,6 @@ class Driver(ABC):
         self.topics, self.sim, self.reward = topics, sim or SimConfig(), reward or RewardConfig()
         self.sensors, self.timeout = sensors, timeout
         self._after: dict[str, int] = {}
-        self._actions = NUM_ACTIONS  # of the policy being driven
 
     @abstractmethod
     def _command(self, linear: float, angular: float) -> None:
@@ -127,13 +126,15 @@ class Driver(ABC):
         self._after = {name: self._stamp_ns(m) for name, m in messages.items()}
         return messages
 
-    def _observation(self, messages: dict[str, Any], reward: float, action: int | None) -> dict[str, np.ndarray]:
+    def _observation(
+        self, messages: dict[str, Any], reward: float, action: int | None, actions: int
+    ) -> dict[str, np.ndarray]:
         rgb = image_array(messages[self.topics.rgb], self.topics.rgb)
         expected = (self.sim.image_height, self.sim.image_width, 3)
         if rgb.shape != expected:
             raise RosError(f"{self.topics.rgb}: a {rgb.shape} image; the policy was trained on {expected}")
         _, velocity = odom_pose_velocity(messages[self.topics.odom])
-        return observation(rgb, velocity, reward, action, NO_GOAL, self._actions)
+        return observation(rgb, velocity, reward, action, NO_GOAL, actions)
 
     def drive(self, trained: TrainedPolicy, steps: int, period: float = 0.0) -> DriveResult:
         """Drive for at most ``steps`` control periods (see the module docstring); the robot is stopped after."""
@@ -141,18 +142,18 @@ class Driver(ABC):
             raise ValueError(f"steps must be ≥ 1 and period ≥ 0, got steps={steps}, period={period}")
         t, nominal = self.topics, FORWARD_SPEED * self.sim.control_period
         state, actions, rewards, distance, collided = trained.initial_state, [], [], 0.0, False
-        self._actions = len(trained.velocities)
+        choices = len(trained.velocities)
         try:
             messages = self._act(0.0, 0.0, period)
-            obs = self._observation(messages, 0.0, None)
+            obs = self._observation(messages, 0.0, None, choices)
             pose, _ = odom_pose_velocity(messages[t.odom])
             progress = progress_memory(trained.reward)  # no map here: a square of ground around the start
             ox, oy = pose[0] - DRIVE_AREA_M / 2, pose[1] - DRIVE_AREA_M / 2
             progress.reset(pose[0] - ox, pose[1] - oy, np.ones((1, 1), bool), DRIVE_AREA_M)
             for _ in range(steps):
                 action, state = trained.policy(obs, state)
-                if not 0 <= int(action) < self._actions:
-                    raise ValueError(f"the policy chose action {action!r}; actions are 0..{self._actions - 1}")
+                if not 0 <= int(action) < choices:
+                    raise ValueError(f"the policy chose action {action!r}; actions are 0..{choices - 1}")
                 action = int(action)
                 forward, angular = trained.velocities[action]
                 messages = self._act(float(forward), float(angular), period)
@@ -167,7 +168,7 @@ class Driver(ABC):
                 )  # fmt: skip
                 rewards.append(reward)
                 distance += moved
-                obs = self._observation(messages, reward, action)
+                obs = self._observation(messages, reward, action, choices)
                 if collided:
                     break
         finally:
