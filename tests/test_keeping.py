@@ -11,10 +11,17 @@ import pytest
 from PIL import Image
 
 from navga3c.evaluation.episodes import PROCEDURAL, VALIDATION
-from navga3c.experiments.generalization import COLUMNS, SAFE_DRIVING, bar_lines, over_seeds, safe_driving_summary
+from navga3c.experiments.generalization import (
+    COLUMNS,
+    SAFE_DRIVING,
+    SAFE_DRIVING_SPIN,
+    bar_lines,
+    over_seeds,
+    safe_driving_summary,
+)
 from navga3c.experiments.keeping import keep_run, written_from
 from navga3c.experiments.pointnav import POINTNAV, kept_summary, pooled
-from navga3c.experiments.studies import CHECKPOINT_CURVE, HeldOut, validation_for
+from navga3c.experiments.studies import CHECKPOINT_CURVE, HeldOut, baseline_results, validation_for
 from navga3c.ga3c.checkpoint import CheckpointError, load_checkpoint, save_atomically
 from navga3c.ga3c.config import TrainConfig
 from navga3c.ga3c.server import GA3C
@@ -102,6 +109,8 @@ def test_a_safe_driving_run_kept_and_summarised_with_the_bar_per_family(tmp_path
                     held_out=HeldOut({"procedural:slots": 1, "maze": 1}, 60, file="test.json"))  # fmt: skip
     with pytest.raises(ValueError, match="a wander run, not one of the pointnav study"):
         keep_run(run, sorted((run / "checkpoints").glob("ckpt-*.pt")), tmp_path / "kept", POINTNAV)
+    with pytest.raises(ValueError, match="a run that has no spins in place, not one of the safe-driving-spin study"):
+        keep_run(run, sorted((run / "checkpoints").glob("ckpt-*.pt")), tmp_path / "kept", SAFE_DRIVING_SPIN)
     kept = keep_run(run, sorted((run / "checkpoints").glob("ckpt-*.pt")), tmp_path / "kept", small, "d1d2n-long-s0")
     assert kept.name == "d1d2n-long-s0" and (kept / "model.pt").is_file(), "kept under the name given"
     assert [s["sitting"] for s in json.loads((kept / "sittings.json").read_text())] == [1], "its one sitting"
@@ -135,3 +144,12 @@ def test_the_mean_over_seeds_keeps_the_coverage_grid_the_runs_were_scored_on():
     run = {"maze": {"episodes": 50, "coverage_cell_m": 0.5, **{key: 1.0 for key, _ in COLUMNS.values()}}}
     mean = over_seeds([run, run])["maze"]
     assert (mean["coverage_cell_m"], mean["episodes"], mean["collisions_per_km_sd"]) == (0.5, 50, 0.0)
+
+
+def test_the_spin_study_drives_its_baselines_with_the_spins_and_keeps_them_apart(tmp_path: Path):
+    held_out = HeldOut({"maze": 1}, 60, file="test.json")
+    assert SAFE_DRIVING_SPIN.spin_in_place and not SAFE_DRIVING.spin_in_place
+    with_spins = baseline_results("dwa", tmp_path, held_out, spin_in_place=SAFE_DRIVING_SPIN.spin_in_place)
+    without = baseline_results("dwa", tmp_path, held_out, spin_in_place=SAFE_DRIVING.spin_in_place)
+    assert with_spins["maze"]["spin_in_place"] and not without["maze"]["spin_in_place"]
+    assert sorted(path.name for path in (tmp_path / "baselines").iterdir()) == ["dwa-test-spin.json", "dwa-test.json"]

@@ -133,8 +133,9 @@ def experiment_generalization(
     study: Annotated[
         str,
         typer.Option(
-            help="generalization (trained on corridors, judged on maze, office, corridor test maps) or safe-driving "
-            "(trained on every map family, judged on all of them, 50 episodes each)"
+            help="generalization (trained on corridors, judged on maze, office, corridor test maps), safe-driving "
+            "(trained on every map family, judged on all of them, 50 episodes each) or safe-driving-spin (the "
+            "same with the spins in place)"
         ),
     ] = "generalization",
     root: Annotated[
@@ -160,13 +161,15 @@ def experiment_generalization(
     success, the collision-free rate, coverage, collisions/km, displacement, with 95% intervals. With --train,
     first train (or resume) a study's runs into --root, evaluate its finished ones and summarise the study
     (mean ± s.d. per preset and map family, each preset against NavGA3C, a figure). With --study safe-driving
-    --keep RUN, keep a run trained by the clock instead and summarise every kept one (docs/safe-driving.md)."""
+    --keep RUN, keep a run trained by the clock instead and summarise every kept one (docs/safe-driving.md;
+    --study safe-driving-spin: runs trained with --set spin_in_place=true, docs/safe-driving-spin.md)."""
     from dataclasses import replace
 
     from navga3c.experiments.generalization import (
         BUILDINGS,
         GENERALIZATION,
         SAFE_DRIVING,
+        SAFE_DRIVING_SPIN,
         generalization,
         safe_driving_summary,
     )
@@ -174,18 +177,19 @@ def experiment_generalization(
     from navga3c.ga3c.checkpoint import CheckpointError
 
     studies = {"generalization": (GENERALIZATION, "experiments/generalization-study"),
-               "safe-driving": (SAFE_DRIVING, "experiments/generalization")}  # fmt: skip
+               "safe-driving": (SAFE_DRIVING, "experiments/generalization"),
+               "safe-driving-spin": (SAFE_DRIVING_SPIN, "experiments/safe-driving-spin")}  # fmt: skip
     if study not in studies:
         raise fail(f"--study {study}: choose one of {', '.join(studies)}", 2)
     chosen_study, default_root = studies[study]
     chosen = _chosen_presets(presets, chosen_study.presets)
     try:
         if keep is not None:
-            if chosen_study is not SAFE_DRIVING:
-                raise fail("--keep keeps a run for --study safe-driving", 2)
+            if chosen_study not in (SAFE_DRIVING, SAFE_DRIVING_SPIN):
+                raise fail("--keep keeps a run for --study safe-driving or safe-driving-spin", 2)
             kept_root = root or Path(default_root)
-            _keep(keep, checkpoints, from_minute, kept_root, SAFE_DRIVING, kept_name)
-            typer.echo(safe_driving_summary(kept_root, summary))
+            _keep(keep, checkpoints, from_minute, kept_root, chosen_study, kept_name)
+            typer.echo(safe_driving_summary(kept_root, summary, chosen_study))
             return
         if train or summary_only:
             _study(chosen_study, train and not summary_only, summary, root or Path(default_root), seeds, frames,

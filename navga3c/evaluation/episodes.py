@@ -200,6 +200,7 @@ def measure(
         "max_steps": max_steps,
         "random_start": env_options["random_start"],
         "task": env_options.get("task", "wander"),
+        "spin_in_place": env_options.get("spin_in_place", False),
         "reward_kind": env_options["reward"].kind,
         "episodes": episodes,
         "mean_reward": float(np.mean([r["reward"] for r in results])),

@@ -18,11 +18,15 @@ domain randomization and random starts, one frame budget for all:
   :data:`CORRIDORS`, its results ``generalization.json``);
 - :data:`SAFE_DRIVING`: trained on every family (``procedural:all``) into ``experiments/generalization/``,
   chosen on 20 validation maps of each family (:data:`BUILDINGS_VALIDATION`), judged on :data:`BUILDINGS` by
-  the share of episodes without a collision, collisions per km and coverage.
+  the share of episodes without a collision, collisions per km and coverage;
+- :data:`SAFE_DRIVING_SPIN`: the same with the robot's spins in place (``spin_in_place``), its runs kept
+  into ``experiments/safe-driving-spin/`` and its baselines (the dynamic-window planner among them) given
+  the spins too.
 """
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -110,6 +114,9 @@ SAFE_DRIVING = Study(
     },  # fmt: skip
     baselines=REFERENCE_BASELINES,
     footnote=lambda rows: "coverage: cells of the 0.5 m grid visited.",
+)
+SAFE_DRIVING_SPIN = replace(
+    SAFE_DRIVING, name="safe-driving-spin", settings={**SAFE_DRIVING.settings, "spin_in_place": True}
 )
 
 
@@ -200,11 +207,11 @@ def _caption(episode: dict[str, Any]) -> str:
 
 def safe_driving_summary(root: Path, docs: Path, study: Study = SAFE_DRIVING) -> str:
     """The runs kept under ``root`` on the held-out buildings, each acting as chosen on the validation maps,
-    their mean over seeds and the reference baselines (``docs/safe-driving.md``, put into ``results.md``
-    where it has the section), with which families meet the bar; the figures: collision-free rate,
-    collisions per km and coverage per family (``figures/safe-driving.png``), the runs' checkpoints on the
-    validation maps against minutes (``figures/safe-driving-curve.png``) and the first kept run's first
-    eight episodes on the family it collides most on (``figures/safe-driving-episodes.png``). The table."""
+    their mean over seeds and the reference baselines (``docs/NAME.md``, NAME the study's, put into
+    ``results.md`` where it has the section), with which families meet the bar; the figures: collision-free
+    rate, collisions per km and coverage per family (``figures/NAME.png``), the runs' checkpoints on the
+    validation maps against minutes (``figures/NAME-curve.png``) and the first kept run's first eight
+    episodes on the family it collides most on (``figures/NAME-episodes.png``). The table."""
     from navga3c.experiments.plots import plot_checkpoint_curves, plot_study
 
     kept = kept_runs(root)
@@ -217,24 +224,26 @@ def safe_driving_summary(root: Path, docs: Path, study: Study = SAFE_DRIVING) ->
     mean = over_seeds(list(results.values()))
     if len(kept) > 1:
         rows[f"mean of {len(kept)} runs"] = mean
-    baselines = {name: baseline_results(name, root, study.held_out) for name in study.baselines}
+    baselines = {name: baseline_results(name, root, study.held_out, spin_in_place=study.spin_in_place)
+                 for name in study.baselines}  # fmt: skip
     rows |= {f"baseline: {name}": families for name, families in baselines.items()}
     table = markdown(rows, study.held_out, acting="each run acting as chosen on the validation maps (greedy: "
                      "its most likely action, else sampled)")  # fmt: skip
     table += "\n" + "\n".join(bar_lines(mean, baselines["dwa"], len(kept))) + "\n"
     docs.mkdir(parents=True, exist_ok=True)
-    (docs / "safe-driving.md").write_text(table)
-    embed_generated(docs / "results.md", {"safe-driving": docs / "safe-driving.md"})
+    (docs / f"{study.name}.md").write_text(table)
+    embed_generated(docs / "results.md", {study.name: docs / f"{study.name}.md"})
     figures = docs / "figures"
     study_rows = [{"preset": TrainConfig.load(RunFolder(folder).config).model,
                    **{f"{family}_{key}": m[key] for family, m in families.items() for key in study.metrics}}
                   for folder, families in results.items()]  # fmt: skip
     presets = tuple(dict.fromkeys(row["preset"] for row in study_rows))
     panels = {key: title for key, (title, _, _) in study.metrics.items()}
-    plot_study(study_rows, presets, list(study.held_out.families), baselines, figures / "safe-driving.png", panels)
+    plot_study(study_rows, presets, list(study.held_out.families), baselines, figures / f"{study.name}.png", panels)
+    spins = " with the spins in place" if study.spin_in_place else ""
     plot_checkpoint_curves([(folder, *kept_curve(folder)) for folder in kept], SAFE_PANELS,
-                           "safe driving: runs on every procedural family, checkpoints judged on validation maps",
-                           figures / "safe-driving-curve.png")  # fmt: skip
+                           f"safe driving{spins}: runs on every procedural family, checkpoints judged on "
+                           "validation maps", figures / f"{study.name}-curve.png")  # fmt: skip
     worst = min(results[kept[0]], key=lambda family: results[kept[0]][family]["collision_free_rate"])
-    episode_pictures(kept[0], study, worst, 8, figures / "safe-driving-episodes.png", _caption)
+    episode_pictures(kept[0], study, worst, 8, figures / f"{study.name}-episodes.png", _caption)
     return table

@@ -68,10 +68,11 @@ def _run_family(run_dir: Path, held_out: HeldOut, family: str, checkpoint: Path 
                              max_steps=held_out.max_steps, write=False, checkpoint=checkpoint))  # fmt: skip
 
 
-def _baseline_family(name: str, task: str, held_out: HeldOut, family: str) -> dict[str, Any]:
+def _baseline_family(name: str, task: str, spin_in_place: bool, held_out: HeldOut, family: str) -> dict[str, Any]:
     episodes = held_out.families[family]
     return _summary(evaluate_baseline(name, None, family, episodes, random_start=True, seed=SEED,
-                                      max_steps=held_out.max_steps, task=task))  # fmt: skip
+                                      max_steps=held_out.max_steps, task=task,
+                                      spin_in_place=spin_in_place))  # fmt: skip
 
 
 EVAL_PROCESSES = "NAVGA3C_EVAL_PROCESSES"  # environment variable: most processes an evaluation spreads over
@@ -170,12 +171,16 @@ def keep_checkpoint(run_dir: Path, study: Study, curve: list[dict[str, Any]], ch
     return str(best["checkpoint"])
 
 
-def baseline_results(name: str, folder: Path, held_out: HeldOut, task: str = "wander") -> dict[str, dict[str, Any]]:
+def baseline_results(
+    name: str, folder: Path, held_out: HeldOut, task: str = "wander", spin_in_place: bool = False
+) -> dict[str, dict[str, Any]]:
     """A baseline's metrics on each map of ``held_out``, evaluated once into ``folder/baselines/NAME-SET.json``
-    (SET: the stem of the held-out set's result file)."""
-    path = folder / "baselines" / f"{name}-{Path(held_out.result_file).stem}.json"
+    (SET: the stem of the held-out set's result file; ``NAME-SET-spin.json`` with the spins in place)."""
+    spins = "-spin" if spin_in_place else ""
+    path = folder / "baselines" / f"{name}-{Path(held_out.result_file).stem}{spins}.json"
     if not path.is_file():
-        results = _each_family(partial(_baseline_family, name, task, held_out), list(held_out.families))
+        job = partial(_baseline_family, name, task, spin_in_place, held_out)
+        results = _each_family(job, list(held_out.families))
         path.parent.mkdir(parents=True, exist_ok=True)
         path.write_text(json.dumps(results, indent=2))
     return json.loads(path.read_text())
@@ -197,6 +202,11 @@ class Study:
     baselines: tuple[str, ...]
     task: str = "wander"
     footnote: Callable[[list[dict[str, Any]]], str] = lambda rows: ""  # what success means, for the table
+
+    @property
+    def spin_in_place(self) -> bool:
+        """Whether its runs (and its baselines) can turn on the spot."""
+        return bool(self.settings.get("spin_in_place", False))
 
 
 def held_out_evaluation(folder: Path, seed: int, study: Study, held_out: HeldOut) -> None:
