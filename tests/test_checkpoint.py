@@ -1,5 +1,5 @@
 """Checkpoints: atomic, the last K kept, a damaged newest one skipped on resume, the episode log rewound to
-the checkpoint, clear errors."""
+the checkpoint, a new run refused where one has trained, clear errors."""
 
 import csv
 import json
@@ -11,7 +11,7 @@ import torch
 from navga3c.ga3c.checkpoint import CheckpointError, Checkpoints, load_checkpoint
 from navga3c.ga3c.config import TrainConfig
 from navga3c.ga3c.run_folder import RunFolder
-from navga3c.ga3c.server import GA3C
+from navga3c.ga3c.server import GA3C, TrainingError
 from navga3c.ga3c.stats import EPISODE_FIELDS
 
 SMALL = {"image_size": 32, "agents": 2, "robots_per_agent": 2, "unroll": 10}
@@ -78,3 +78,20 @@ def test_checkpoints_are_atomic_and_the_last_k_are_kept(tmp_path: Path):
     assert [p.name for p in checkpoints.paths()] == ["ckpt-000000000020.pt", "ckpt-000000000030.pt"]
     assert not list(tmp_path.glob("*.tmp"))
     assert load_checkpoint(checkpoints.latest())["frames"] == 30
+
+
+def test_a_new_run_is_refused_in_a_folder_where_a_run_has_trained_and_nothing_of_it_changes(tmp_path: Path):
+    run = tmp_path / "run"
+    first = GA3C(TrainConfig(**SMALL), run)
+    first.stats.frames = 500
+    checkpoint = first.save_checkpoint()
+    first.link.close()
+    before = checkpoint.read_bytes()
+    with pytest.raises(TrainingError, match=rf"{run} holds a run already \(ckpt-000000000500.pt\): resume it"):
+        GA3C(TrainConfig(**SMALL), run)
+    assert RunFolder(run).checkpoints().paths() == [checkpoint] and checkpoint.read_bytes() == before
+    assert not RunFolder(run).episodes.exists() and not RunFolder(run).sittings.exists()
+    started = RunFolder(tmp_path / "stopped-before-training")
+    started.path.mkdir()
+    TrainConfig(**SMALL).save(started.config)
+    GA3C(TrainConfig(**SMALL), started.path).link.close()  # a config alone: nothing trained there, a fresh run

@@ -116,6 +116,12 @@ class RunFolder:
     def checkpoints(self, keep: int = 1) -> Checkpoints:
         return Checkpoints(self.path / CHECKPOINTS_DIR, keep)
 
+    def trained_in(self) -> list[Path]:
+        """What shows that a run has trained here (its episode log, checkpoints, final weights): a new run
+        must not write into such a folder, whose logs and checkpoints it would mix with its own."""
+        found = [path for path in (self.episodes, self.packed_episodes, self.final_weights) if path.is_file()]
+        return found + self.checkpoints().paths()
+
 
 def _replace_text(path: Path, text: str) -> None:
     """Write ``path`` whole beside it first, then rename it into place: a reader never sees half a file."""

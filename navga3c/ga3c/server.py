@@ -127,6 +127,12 @@ class GA3C:
         agents: AgentRuntime | None = None,
     ) -> None:
         self.config, self.run_dir = config, run_dir
+        self.folder = RunFolder(run_dir)
+        if not resume and (trained := self.folder.trained_in()):
+            raise TrainingError(
+                f"{run_dir} holds a run already ({', '.join(p.name for p in trained[:3])}): resume it "
+                f"(navga3c train --resume {run_dir}) or train into another folder"
+            )
         self.device = resolve_device(config.device)
         first = MapSource(config.map).first()  # a bad map (or map list) is one clear error here, before any agent
         if config.task == "pointnav":  # and so is a goal range it cannot hold
@@ -134,7 +140,6 @@ class GA3C:
         torch.set_num_threads(config.torch_threads)
         torch.manual_seed(config.seed)
         self.shared = SharedModel(config, self.device)
-        self.folder = RunFolder(run_dir)
         self.checkpoints = self.folder.checkpoints(config.keep_checkpoints)
         self._next_key = 0
         counters: dict[str, Any] = {}
