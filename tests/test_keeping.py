@@ -3,6 +3,7 @@ maps only, the best one its ``model.pt``, the kept folder judged once on the hel
 safe-driving bar per family, the curves and the episode pictures."""
 
 import json
+import shutil
 from dataclasses import replace
 from pathlib import Path
 
@@ -24,6 +25,7 @@ from navga3c.experiments.pointnav import POINTNAV, kept_summary, pooled
 from navga3c.experiments.studies import CHECKPOINT_CURVE, HeldOut, baseline_results, validation_for
 from navga3c.ga3c.checkpoint import CheckpointError, load_checkpoint, save_atomically
 from navga3c.ga3c.config import TrainConfig
+from navga3c.ga3c.run_folder import RunFolder
 from navga3c.ga3c.server import GA3C
 
 
@@ -111,6 +113,11 @@ def test_a_safe_driving_run_kept_and_summarised_with_the_bar_per_family(tmp_path
         keep_run(run, sorted((run / "checkpoints").glob("ckpt-*.pt")), tmp_path / "kept", POINTNAV)
     with pytest.raises(ValueError, match="a run that has no spins in place, not one of the safe-driving-spin study"):
         keep_run(run, sorted((run / "checkpoints").glob("ckpt-*.pt")), tmp_path / "kept", SAFE_DRIVING_SPIN)
+    spin_run = tmp_path / "spin-run"  # the run's folder with the spins in its config: what keep_run reads first
+    shutil.copytree(run, spin_run)
+    TrainConfig(**{**config.model_dump(), "spin_in_place": True}).save(RunFolder(spin_run).config)
+    with pytest.raises(ValueError, match="a run that has spins in place, not one of the safe-driving study"):
+        keep_run(spin_run, sorted((spin_run / "checkpoints").glob("ckpt-*.pt")), tmp_path / "kept", SAFE_DRIVING)
     kept = keep_run(run, sorted((run / "checkpoints").glob("ckpt-*.pt")), tmp_path / "kept", small, "d1d2n-long-s0")
     assert kept.name == "d1d2n-long-s0" and (kept / "model.pt").is_file(), "kept under the name given"
     assert [s["sitting"] for s in json.loads((kept / "sittings.json").read_text())] == [1], "its one sitting"

@@ -103,7 +103,7 @@ GENERALIZATION = Study(
 )
 SAFE_DRIVING = Study(
     name="safe-driving",
-    settings={**STUDY_SETTINGS, "map": f"{PROCEDURAL}:all"},
+    settings={**STUDY_SETTINGS, "map": f"{PROCEDURAL}:all", "spin_in_place": False},
     presets=("d1d2n",),
     held_out=BUILDINGS,
     validation=BUILDINGS_VALIDATION,

@@ -64,7 +64,7 @@ def keep_run(run_dir: Path, checkpoints: list[Path], root: Path, study: Study, n
     config = TrainConfig.load(RunFolder(run_dir).config)
     if config.task != study.task:
         raise ValueError(f"{run_dir}: a {config.task} run, not one of the {study.name} study ({study.task})")
-    if config.spin_in_place != study.spin_in_place:
+    if "spin_in_place" in study.settings and config.spin_in_place != study.spin_in_place:  # kept apart
         has = "has" if config.spin_in_place else "has no"
         raise ValueError(f"{run_dir}: a run that {has} spins in place, not one of the {study.name} study")
     if not checkpoints:

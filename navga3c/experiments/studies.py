@@ -205,7 +205,8 @@ class Study:
 
     @property
     def spin_in_place(self) -> bool:
-        """Whether its runs (and its baselines) can turn on the spot."""
+        """Whether its runs (and its baselines) turn on the spot; a study that names ``spin_in_place`` in its
+        settings keeps only runs that match it."""
         return bool(self.settings.get("spin_in_place", False))
 
 
