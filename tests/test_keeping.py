@@ -29,7 +29,9 @@ from navga3c.ga3c.run_folder import RunFolder
 from navga3c.ga3c.server import GA3C
 
 
-def test_keep_run_chooses_on_validation_and_judges_the_kept_run_once(tmp_path: Path):
+def test_keep_run_chooses_on_validation_and_judges_the_kept_run_once(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+):
     run = tmp_path / "run"
     config = TrainConfig(model="d2", task="pointnav", map="procedural", random_start=True, frames=400,
                          image_size=32, agents=1, robots_per_agent=4, max_steps=60, checkpoint_every=0.5,
@@ -47,6 +49,9 @@ def test_keep_run_chooses_on_validation_and_judges_the_kept_run_once(tmp_path: P
                     held_out=HeldOut({PROCEDURAL: 2}, 60, file="test.json"))  # fmt: skip
     kept = keep_run(run, checkpoints, tmp_path / "kept", small)
     assert kept == tmp_path / "kept" / "d2-s0"
+    progress = capsys.readouterr().err
+    assert f"evaluated 1 of {len(checkpoints)}: {checkpoints[0].name} validation" in progress, progress
+    assert f"evaluated {len(checkpoints)} of {len(checkpoints)}: {checkpoints[-1].name} validation" in progress
     curve = json.loads((kept / CHECKPOINT_CURVE).read_text())
     assert [row["checkpoint"] for row in curve] == [c.name for c in checkpoints], "every checkpoint, by frames"
     best = max(curve, key=lambda row: (row["spl"], -row["collisions_per_km"]))

@@ -18,8 +18,10 @@ from __future__ import annotations
 import json
 import multiprocessing as mp
 import os
+import time
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
+from contextlib import nullcontext
 from dataclasses import dataclass, field, replace
 from functools import partial
 from itertools import pairwise
@@ -27,6 +29,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from rich.console import Console
 
 from navga3c.evaluation.episodes import PROCEDURAL, VALIDATION, generated_set
 from navga3c.evaluation.evaluate import evaluate, evaluate_baseline
@@ -91,12 +94,25 @@ def eval_processes() -> int:
 def _in_parallel(job: Callable[[Any], dict[str, Any]], items: list[Any]) -> list[dict[str, Any]]:
     """``job`` for every item, in up to :func:`eval_processes` processes (spawned: each with its own GL
     context); in this process where there is one item or one process. Each episode's result is its own
-    however the items are spread (:func:`navga3c.evaluation.episodes.run_episodes`)."""
+    however the items are spread (:func:`navga3c.evaluation.episodes.run_episodes`). A line on standard
+    error as each item is done, in order (an experiment's evaluations take minutes to hours)."""
     workers = min(len(items), eval_processes())
-    if workers <= 1:
-        return [job(item) for item in items]
-    with ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn")) as pool:
-        return list(pool.map(job, items))
+    started, console = time.monotonic(), Console(stderr=True, highlight=False)
+    results: list[dict[str, Any]] = []
+    with ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn")) if workers > 1 else nullcontext() as pool:
+        for item, result in zip(items, pool.map(job, items) if pool else map(job, items), strict=True):
+            results.append(result)
+            if len(items) > 1:
+                minutes = (time.monotonic() - started) / 60
+                console.print(f"evaluated {len(results)} of {len(items)}: {_label(item)} ({minutes:.1f} min)")
+    return results
+
+
+def _label(item: Any) -> str:
+    """A map family, a checkpoint or a (checkpoint, family) job, as the progress lines name it."""
+    if isinstance(item, tuple):
+        return " ".join(_label(part) for part in item)
+    return item.name if isinstance(item, Path) else str(item)
 
 
 def _each_family(job: Callable[[str], dict[str, Any]], families: list[str]) -> dict[str, dict[str, Any]]:
