@@ -19,9 +19,8 @@ import json
 import multiprocessing as mp
 import os
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from concurrent.futures import ProcessPoolExecutor
-from contextlib import nullcontext
 from dataclasses import dataclass, field, replace
 from functools import partial
 from itertools import pairwise
@@ -97,15 +96,21 @@ def _in_parallel(job: Callable[[Any], dict[str, Any]], items: list[Any]) -> list
     however the items are spread (:func:`navga3c.evaluation.episodes.run_episodes`). A line on standard
     error as each item is done, in order (an experiment's evaluations take minutes to hours)."""
     workers = min(len(items), eval_processes())
-    started, console = time.monotonic(), Console(stderr=True, highlight=False)
-    results: list[dict[str, Any]] = []
-    with ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn")) if workers > 1 else nullcontext() as pool:
-        for item, result in zip(items, pool.map(job, items) if pool else map(job, items), strict=True):
-            results.append(result)
-            if len(items) > 1:
-                minutes = (time.monotonic() - started) / 60
-                console.print(f"evaluated {len(results)} of {len(items)}: {_label(item)} ({minutes:.1f} min)")
-    return results
+    if workers <= 1:
+        return _reported(items, map(job, items))
+    with ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn")) as pool:
+        return _reported(items, pool.map(job, items))
+
+
+def _reported(items: list[Any], results: Iterator[dict[str, Any]]) -> list[dict[str, Any]]:
+    """``results`` (those of ``items``, in order) gathered, a progress line printed as each comes."""
+    started, console, gathered = time.monotonic(), Console(stderr=True, highlight=False), []
+    for item, result in zip(items, results, strict=True):
+        gathered.append(result)
+        if len(items) > 1:
+            minutes = (time.monotonic() - started) / 60
+            console.print(f"evaluated {len(gathered)} of {len(items)}: {_label(item)} ({minutes:.1f} min)")
+    return gathered
 
 
 def _label(item: Any) -> str:
