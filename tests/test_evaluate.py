@@ -9,7 +9,7 @@ import pytest
 import torch
 
 from navga3c.evaluation.evaluate import evaluate
-from navga3c.evaluation.pictures import prediction_frame
+from navga3c.evaluation.pictures import BACKGROUND, prediction_frame, tiled
 from navga3c.evaluation.policies import StepView
 from navga3c.experiments.generalization import generalization
 from navga3c.experiments.studies import EVAL_PROCESSES, HeldOut, eval_processes, run_results
@@ -107,3 +107,12 @@ def test_sampling_near_temperature_zero_is_greedy_and_zero_is_refused(run_dir: P
     assert cold["policy"] == "sampled at temperature 1e-06" and greedy["policy"] == "greedy"
     with pytest.raises(ValueError, match="temperature 0: must be above 0"):
         evaluate(run_dir, temperature=0.0, **kwargs)
+
+
+def test_a_sheet_of_wide_maps_has_rows_as_tall_as_their_pictures():
+    wide = np.full((80, 160, 3), 7, dtype=np.uint8)  # a 2:1 map, fitted to 320 x 160
+    sheet = tiled([(f"episode {i}", wide) for i in range(5)], side=320, columns=4)
+    assert sheet.shape[0] == 2 * (160 + 28) + 2 * 10 + 10, "two rows of 160-pixel pictures under their captions"
+    second_row_top = 10 + 160 + 28 + 10 + 18
+    assert (sheet[second_row_top, 10:330] == 7).all(), "the fifth picture starts right below the first row"
+    assert (sheet[second_row_top, 340:660] == BACKGROUND).all(), "and nothing beside it"

@@ -124,12 +124,18 @@ class LastViews:
 
 
 def tiled(views: list[tuple[str, np.ndarray]], side: int = 320, columns: int = 4) -> np.ndarray:
-    """Pictures with captions in rows of ``columns``, each fitted into ``side`` pixels."""
-    rows = -(-len(views) // columns)
-    sheet = Image.new("RGB", (columns * (side + 10) + 10, rows * (side + 30) + 10), BACKGROUND)
+    """Pictures with captions in rows of ``columns``, each fitted into ``side`` pixels; a row is as tall as
+    its tallest picture, so that wide maps leave no empty band below them."""
+    fitted = [(caption, _fit(view, side)) for caption, view in views]
+    rows = [fitted[start : start + columns] for start in range(0, len(fitted), columns)]
+    heights = [max(picture.height for _, picture in row) + 28 for row in rows]
+    sheet = Image.new("RGB", (columns * (side + 10) + 10, sum(heights) + 10 * len(rows) + 10), BACKGROUND)
     draw = ImageDraw.Draw(sheet)
-    for i, (caption, view) in enumerate(views):
-        x, y = 10 + (i % columns) * (side + 10), 10 + (i // columns) * (side + 30)
-        draw.text((x, y), caption, fill=TEXT)
-        sheet.paste(_fit(view, side), (x, y + 18))
+    y = 10
+    for row, height in zip(rows, heights, strict=True):
+        for column, (caption, picture) in enumerate(row):
+            x = 10 + column * (side + 10)
+            draw.text((x, y), caption, fill=TEXT)
+            sheet.paste(picture, (x, y + 18))
+        y += height + 10
     return np.asarray(sheet)
