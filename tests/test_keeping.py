@@ -106,7 +106,9 @@ def test_pooled_metrics_weigh_families_by_episodes_and_collisions_by_kilometres(
     assert all_["collisions_per_km"] == pytest.approx(5 / ((300 + 100) / 1000)), "5 collisions over 0.4 km"
 
 
-def test_a_safe_driving_run_kept_and_summarised_with_the_bar_per_family(tmp_path: Path):
+def test_a_safe_driving_run_kept_and_summarised_with_the_bar_per_family(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+):
     run = tmp_path / "run"
     config = TrainConfig(model="d1d2n", map="procedural:all", random_start=True, frames=300, image_size=32,
                          agents=1, robots_per_agent=4, max_steps=60, checkpoint_every=0.5)  # fmt: skip
@@ -132,6 +134,16 @@ def test_a_safe_driving_run_kept_and_summarised_with_the_bar_per_family(tmp_path
     assert (docs / "safe-driving.md").read_text() == table
     for figure in ("safe-driving.png", "safe-driving-curve.png", "safe-driving-episodes.png"):
         assert (docs / "figures" / figure).stat().st_size > 10_000, figure
+    # a kept run whose weights are not in its folder (as in the repository) is in the table, not in the pictures
+    shutil.copytree(kept, tmp_path / "kept" / "d1d2n-a-s1")
+    (tmp_path / "kept" / "d1d2n-a-s1" / "model.pt").unlink()
+    pictures = docs / "figures" / "safe-driving-episodes.png"
+    pictures.unlink()
+    assert "| d1d2n-a-s1" in safe_driving_summary(tmp_path / "kept", docs, small) and pictures.is_file()
+    before = pictures.read_bytes()
+    (kept / "model.pt").unlink()
+    assert "| d1d2n-long-s0" in safe_driving_summary(tmp_path / "kept", docs, small)
+    assert "has its model.pt to drive" in capsys.readouterr().err and pictures.read_bytes() == before
 
 
 def test_the_safe_driving_bar_is_judged_per_family_on_the_mean_over_seeds():

@@ -125,7 +125,11 @@ def experiment_generalization(
         bool, typer.Option(help="first train the study: presets × seeds on procedural maps with randomization")
     ] = False,
     summary_only: Annotated[
-        bool, typer.Option(help="only summarise the study's finished runs (runs.csv, table, figure)")
+        bool,
+        typer.Option(
+            help="only summarise the study's finished runs (runs.csv, table, figure); for safe-driving and "
+            "safe-driving-spin, the kept runs (their table, figures and episode pictures)"
+        ),
     ] = False,
     summary: Annotated[
         Path, typer.Option(help="folder for the study's runs.csv rows, generalization-study.md and figure")
@@ -162,7 +166,8 @@ def experiment_generalization(
     first train (or resume) a study's runs into --root, evaluate its finished ones and summarise the study
     (mean ± s.d. per preset and map family, each preset against NavGA3C, a figure). With --study safe-driving
     --keep RUN, keep a run trained by the clock instead and summarise every kept one (docs/safe-driving.md;
-    --study safe-driving-spin: runs trained with --set spin_in_place=true, docs/safe-driving-spin.md)."""
+    --study safe-driving-spin: runs trained with --set spin_in_place=true, docs/safe-driving-spin.md); with
+    --summary-only, summarise the kept ones again without keeping another."""
     from dataclasses import replace
 
     from navga3c.experiments.generalization import (
@@ -184,11 +189,13 @@ def experiment_generalization(
     chosen_study, default_root = studies[study]
     chosen = _chosen_presets(presets, chosen_study.presets)
     try:
-        if keep is not None:
-            if chosen_study not in (SAFE_DRIVING, SAFE_DRIVING_SPIN):
+        kept_study = chosen_study in (SAFE_DRIVING, SAFE_DRIVING_SPIN)
+        if keep is not None or (summary_only and kept_study):
+            if not kept_study:
                 raise fail("--keep keeps a run for --study safe-driving or safe-driving-spin", 2)
             kept_root = root or Path(default_root)
-            _keep(keep, checkpoints, from_minute, kept_root, chosen_study, kept_name)
+            if keep is not None:
+                _keep(keep, checkpoints, from_minute, kept_root, chosen_study, kept_name)
             typer.echo(safe_driving_summary(kept_root, summary, chosen_study))
             return
         if train or summary_only:
@@ -210,7 +217,11 @@ def experiment_generalization(
 @experiment_app.command("pointnav")
 def experiment_pointnav(
     summary_only: Annotated[
-        bool, typer.Option(help="only summarise the study's finished runs (runs.csv, table, figure)")
+        bool,
+        typer.Option(
+            help="only summarise the study's finished runs (runs.csv, table, figure); for safe-driving and "
+            "safe-driving-spin, the kept runs (their table, figures and episode pictures)"
+        ),
     ] = False,
     summary: Annotated[
         Path, typer.Option(help="folder for the study's runs.csv rows, pointnav-study.md and figure")

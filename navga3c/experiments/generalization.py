@@ -31,6 +31,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from rich.console import Console
 
 from navga3c.envs.metrics import success_rule
 from navga3c.evaluation.episodes import PROCEDURAL, VALIDATION, generated_set
@@ -38,6 +39,7 @@ from navga3c.experiments.keeping import episode_pictures, kept_curve, kept_held_
 from navga3c.experiments.plots import Panel
 from navga3c.experiments.report import embed_generated
 from navga3c.experiments.studies import HeldOut, Study, baseline_results, run_results
+from navga3c.ga3c.checkpoint import FINAL_WEIGHTS
 from navga3c.ga3c.config import TrainConfig
 from navga3c.ga3c.run_folder import RunFolder
 from navga3c.sim.procedural import FAMILIES
@@ -210,8 +212,9 @@ def safe_driving_summary(root: Path, docs: Path, study: Study = SAFE_DRIVING) ->
     their mean over seeds and the reference baselines (``docs/NAME.md``, NAME the study's, put into
     ``results.md`` where it has the section), with which families meet the bar; the figures: collision-free
     rate, collisions per km and coverage per family (``figures/NAME.png``), the runs' checkpoints on the
-    validation maps against minutes (``figures/NAME-curve.png``) and the first kept run's first eight
-    episodes on the family it collides most on (``figures/NAME-episodes.png``). The table."""
+    validation maps against minutes (``figures/NAME-curve.png``) and the first eight episodes of the first
+    kept run whose weights are in its folder, on the family it collides most on (``figures/NAME-episodes.png``,
+    left as it was where no kept run has its weights). The table."""
     from navga3c.experiments.plots import plot_checkpoint_curves, plot_study
 
     kept = kept_runs(root)
@@ -244,6 +247,14 @@ def safe_driving_summary(root: Path, docs: Path, study: Study = SAFE_DRIVING) ->
     plot_checkpoint_curves([(folder, *kept_curve(folder)) for folder in kept], SAFE_PANELS,
                            f"safe driving{spins}: runs on every procedural family, checkpoints judged on "
                            "validation maps", figures / f"{study.name}-curve.png")  # fmt: skip
-    worst = min(results[kept[0]], key=lambda family: results[kept[0]][family]["collision_free_rate"])
-    episode_pictures(kept[0], study, worst, 8, figures / f"{study.name}-episodes.png", _caption)
+    pictured = next((folder for folder in kept if (folder / FINAL_WEIGHTS).is_file()), None)
+    if pictured is None:
+        Console(stderr=True, highlight=False).print(
+            f"no kept run under {root} has its {FINAL_WEIGHTS} to drive: "
+            f"figures/{study.name}-episodes.png left as it was",
+            soft_wrap=True,
+        )
+    else:
+        worst = min(results[pictured], key=lambda family: results[pictured][family]["collision_free_rate"])
+        episode_pictures(pictured, study, worst, 8, figures / f"{study.name}-episodes.png", _caption)
     return table
