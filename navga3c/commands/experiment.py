@@ -217,11 +217,7 @@ def experiment_generalization(
 @experiment_app.command("pointnav")
 def experiment_pointnav(
     summary_only: Annotated[
-        bool,
-        typer.Option(
-            help="only summarise the study's finished runs (runs.csv, table, figure); for safe-driving and "
-            "safe-driving-spin, the kept runs (their table, figures and episode pictures)"
-        ),
+        bool, typer.Option(help="only summarise the study's finished runs (runs.csv, table, figure)")
     ] = False,
     summary: Annotated[
         Path, typer.Option(help="folder for the study's runs.csv rows, pointnav-study.md and figure")
