@@ -190,9 +190,9 @@ def experiment_generalization(
     chosen = _chosen_presets(presets, chosen_study.presets)
     try:
         kept_study = chosen_study in (SAFE_DRIVING, SAFE_DRIVING_SPIN)
+        if keep is not None and not kept_study:
+            raise fail("--keep keeps a run for --study safe-driving or safe-driving-spin", 2)
         if keep is not None or (summary_only and kept_study):
-            if not kept_study:
-                raise fail("--keep keeps a run for --study safe-driving or safe-driving-spin", 2)
             kept_root = root or Path(default_root)
             if keep is not None:
                 _keep(keep, checkpoints, from_minute, kept_root, chosen_study, kept_name)

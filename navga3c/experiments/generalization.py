@@ -247,7 +247,7 @@ def safe_driving_summary(root: Path, docs: Path, study: Study = SAFE_DRIVING) ->
     plot_checkpoint_curves([(folder, *kept_curve(folder)) for folder in kept], SAFE_PANELS,
                            f"safe driving{spins}: runs on every procedural family, checkpoints judged on "
                            "validation maps", figures / f"{study.name}-curve.png")  # fmt: skip
-    pictured = next((folder for folder in kept if (folder / FINAL_WEIGHTS).is_file()), None)
+    pictured = next((folder for folder in kept if RunFolder(folder).final_weights.is_file()), None)
     if pictured is None:
         Console(stderr=True, highlight=False).print(
             f"no kept run under {root} has its {FINAL_WEIGHTS} to drive: "
