@@ -95,6 +95,16 @@ def test_a_run_is_chosen_on_the_validation_maps_of_every_family_it_trained_on():
     assert validation_for(SAFE_DRIVING, "procedural:all") == SAFE_DRIVING.validation, "it has every family already"
 
 
+def test_a_choice_can_be_made_on_more_validation_episodes_per_family_in_a_file_of_their_own():
+    every = validation_for(POINTNAV, "procedural:all", 60)
+    assert every.families == {VALIDATION: 60, **{f"{VALIDATION}:{f}": 60 for f in ("slots", "halls", "rooms", "mixed")}}
+    assert every.file == "pointnav-validation-families-60.json"
+    corridors = validation_for(POINTNAV, "procedural", 60)
+    assert corridors.families == {VALIDATION: 60} and corridors.file == "pointnav-validation-60.json"
+    assert validation_for(POINTNAV, "procedural", 20) == POINTNAV.validation, "the study's own count"
+    assert set(validation_for(SAFE_DRIVING, "corridor", 100).families.values()) == {100}
+
+
 def test_pooled_metrics_weigh_families_by_episodes_and_collisions_by_kilometres():
     a = {"episodes": 50, "success_rate": 1.0, "spl": 0.9, "soft_spl": 0.8, "mean_steps": 300, "mean_path_m": 6.0,
          "collision_rate": 0.0}  # fmt: skip

@@ -42,6 +42,10 @@ KeptNameOption = Annotated[
 FromMinuteOption = Annotated[
     float, typer.Option(help="with --keep: choose only among the checkpoints written from this minute of training on")
 ]
+ValidationEpisodesOption = Annotated[
+    int | None,
+    typer.Option(min=1, help="with --keep: validation episodes per map family for the choice [the study's]"),
+]
 
 
 @experiment_app.command("table1")
@@ -159,6 +163,7 @@ def experiment_generalization(
     checkpoints: CheckpointsOption = None,
     from_minute: FromMinuteOption = 0.0,
     kept_name: KeptNameOption = None,
+    validation_episodes: ValidationEpisodesOption = None,
 ) -> None:
     """Evaluate runs on maps they never trained on (maze, office and the test maps of every procedural family,
     50 episodes each), from random starts, beside the dynamic-window planner, the wall-follower and random:
@@ -195,7 +200,7 @@ def experiment_generalization(
         if keep is not None or (summary_only and kept_study):
             kept_root = root or Path(default_root)
             if keep is not None:
-                _keep(keep, checkpoints, from_minute, kept_root, chosen_study, kept_name)
+                _keep(keep, checkpoints, from_minute, kept_root, chosen_study, kept_name, validation_episodes)
             typer.echo(safe_driving_summary(kept_root, summary, chosen_study))
             return
         if train or summary_only:
@@ -236,6 +241,7 @@ def experiment_pointnav(
     checkpoints: CheckpointsOption = None,
     from_minute: FromMinuteOption = 0.0,
     kept_name: KeptNameOption = None,
+    validation_episodes: ValidationEpisodesOption = None,
 ) -> None:
     """Train (or resume) the PointNav study's runs into --root (presets × seeds on procedural maps), evaluate
     each finished one on the validation maps and, once, on held-out test maps, maze and office, and summarise:
@@ -246,7 +252,8 @@ def experiment_pointnav(
     chosen = _chosen_presets(presets, POINTNAV.presets)
     try:
         if keep is not None:
-            typer.echo(kept_summary(_keep(keep, checkpoints, from_minute, root, POINTNAV, kept_name), root, summary))
+            kept = _keep(keep, checkpoints, from_minute, root, POINTNAV, kept_name, validation_episodes)
+            typer.echo(kept_summary(kept, root, summary))
             return
         _study(POINTNAV, not summary_only, summary, root, seeds, frames, chosen, max_runs, set_, ray, cpus_per_run)
     except (CheckpointError, FileNotFoundError, ValueError) as err:
@@ -254,10 +261,12 @@ def experiment_pointnav(
 
 
 def _keep(
-    run_dir: Path, checkpoints: Path | None, from_minute: float, root: Path, study: Study, name: str | None
-) -> Path:
+    run_dir: Path, checkpoints: Path | None, from_minute: float, root: Path, study: Study, name: str | None,
+    validation_episodes: int | None,
+) -> Path:  # fmt: skip
     """Keep a run trained by the clock for ``study`` (:func:`navga3c.experiments.keeping.keep_run`) as ``root/name``,
-    choosing among its checkpoints written from minute ``from_minute`` of training on."""
+    choosing among its checkpoints written from minute ``from_minute`` of training on, on ``validation_episodes``
+    per family where given."""
     from navga3c.experiments.keeping import keep_run, written_from
 
     found = sorted((checkpoints or run_dir / "checkpoints").glob("ckpt-*.pt"))
@@ -265,7 +274,7 @@ def _keep(
         found = written_from(found, from_minute)
         if not found:
             raise ValueError(f"{run_dir}: no checkpoint was written from minute {from_minute:g} of training on")
-    kept = keep_run(run_dir, found, root, study, name)
+    kept = keep_run(run_dir, found, root, study, name, validation_episodes)
     typer.echo(f"kept {kept} ({len(found)} checkpoints judged on the validation maps)")
     return kept
 

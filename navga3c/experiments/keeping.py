@@ -54,9 +54,13 @@ def written_from(checkpoints: list[Path], minute: float) -> list[Path]:
     return chosen
 
 
-def keep_run(run_dir: Path, checkpoints: list[Path], root: Path, study: Study, name: str | None = None) -> Path:
+def keep_run(
+    run_dir: Path, checkpoints: list[Path], root: Path, study: Study, name: str | None = None,
+    validation_episodes: int | None = None,
+) -> Path:  # fmt: skip
     """Keep ``run_dir`` for ``study``: each of ``checkpoints`` judged on the validation maps
-    (:func:`~navga3c.experiments.studies.validation_for` the run's training maps), the best (the
+    (:func:`~navga3c.experiments.studies.validation_for` the run's training maps, ``validation_episodes``
+    per family where given), the best (the
     study's first metric, then its second) made its ``model.pt``; then sampled against most likely actions,
     the better by the first metric. The run is copied without checkpoints into ``root/name`` (default
     ``<preset>-s<seed>``; its ``episodes.csv`` compressed) and judged there once on the held-out set in the
@@ -69,7 +73,7 @@ def keep_run(run_dir: Path, checkpoints: list[Path], root: Path, study: Study, n
         raise ValueError(f"{run_dir}: a run that {has} spins in place, not one of the {study.name} study")
     if not checkpoints:
         raise ValueError(f"{run_dir}: no checkpoints to choose from")
-    validation_set = validation_for(study, config.map)
+    validation_set = validation_for(study, config.map, validation_episodes)
     curve = checkpoint_curve(run_dir, study, checkpoints, validation_set)
     chosen = keep_checkpoint(run_dir, study, curve, {c.name: c for c in checkpoints})
     kept = root / (name or f"{config.model}-s{config.seed}")

@@ -138,19 +138,23 @@ def run_results(run_dir: Path, held_out: HeldOut) -> dict[str, dict[str, Any]]:
 CHECKPOINT_CURVE = "checkpoint-validation.json"
 
 
-def validation_for(study: Study, training_map: str) -> HeldOut:
+def validation_for(study: Study, training_map: str, episodes: int | None = None) -> HeldOut:
     """The maps a run of ``study`` trained on ``training_map`` is chosen on: the study's validation maps and
     those of every other procedural family the run trained on (a curriculum that moved on to
     ``procedural:all`` is chosen on every family's validation maps, as many episodes each as the study's
-    first), results in a file of their own where that adds families."""
+    first), ``episodes`` per family where given (a choice that must see rare collisions needs hundreds),
+    results in a file of their own where that changes the study's set."""
     validation = study.validation
-    episodes = next(iter(validation.families.values()))
-    trained = procedural_families(training_map) or ()
-    more = {generated_set(VALIDATION, family): episodes for family in trained}
-    families = validation.families | more
+    per_family = episodes or next(iter(validation.families.values()))
+    families = {family: episodes or n for family, n in validation.families.items()}
+    for family in procedural_families(training_map) or ():
+        families.setdefault(generated_set(VALIDATION, family), per_family)
     if families == validation.families:
         return validation
-    return replace(validation, families=families, file=f"{Path(validation.result_file).stem}-families.json")
+    stem = Path(validation.result_file).stem
+    wider = "-families" if set(families) != set(validation.families) else ""
+    counted = f"-{episodes}" if episodes is not None else ""
+    return replace(validation, families=families, file=f"{stem}{wider}{counted}.json")
 
 
 def checkpoint_curve(run_dir: Path, study: Study, checkpoints: list[Path], validation: HeldOut) -> list[dict[str, Any]]:
