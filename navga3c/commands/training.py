@@ -142,6 +142,13 @@ def eval_(
         float, typer.Option(help="sample from softmax(logits / T): 1 as trained, below 1 nearer --greedy")
     ] = 1.0,
     random_policy: Annotated[bool, typer.Option(help="random actions on the run's task (eval-random.json)")] = False,
+    shield: Annotated[
+        bool,
+        typer.Option(
+            help="drive behind the lidar safety shield: an action whose arc the scan sees blocked is replaced by "
+            "the nearest safe one (docs/results.md, 'The lidar safety shield')"
+        ),
+    ] = False,
     seed: Annotated[int, typer.Option(help="seed of starts and sampling")] = 12345,
     video: Annotated[Path | None, typer.Option(help="video of the first episode (.mp4 or .gif)")] = None,
     device: Annotated[str, typer.Option(help="torch device")] = "cpu",
@@ -183,7 +190,7 @@ def eval_(
             start = random_start if random_start is not None else task == "pointnav"
             metrics = evaluate_baseline(
                 baseline, out, map or "corridor", episodes, start, seed, limit, backend=backend, task=task,
-                recorder=recorder, spin_in_place=spin_in_place,
+                recorder=recorder, spin_in_place=spin_in_place, shield=shield,
             )  # fmt: skip
             written = out / EVAL_FILE
         else:
@@ -197,6 +204,7 @@ def eval_(
                 metrics = evaluate(
                     run_dir, episodes, greedy, random_policy, random_start, seed, pictures, device,
                     map=map, max_steps=max_steps, backend=backend, recorder=recorder, temperature=temperature,
+                    shield=shield,
                 )  # fmt: skip
             finally:
                 if pictures is not None:

@@ -74,6 +74,12 @@ def open_direction(ranges: np.ndarray, fov: float = LIDAR_FOV) -> float:
     return float(-fov / 2 + fov * middle / (len(ranges) - 1))
 
 
+def furthest(actions: np.ndarray, contact: np.ndarray) -> int:
+    """Of ``actions`` whose arcs all touch (``contact``: actions × samples), the one that drives furthest
+    before it does."""
+    return int(actions[np.where(contact.any(axis=1), contact.argmax(axis=1), contact.shape[1]).argmax()])
+
+
 class DynamicWindow:
     """The planner with its settings (the module's constants by default); a baseline: ``(obs, info, rng) →
     action``, the scan read from ``info["lidar"]``."""
@@ -105,21 +111,28 @@ class DynamicWindow:
             self._windows[key] = moving, velocities[moving, 1], arcs, self.robot_radius + margin
         return self._windows[key]
 
+    def arcs(
+        self, points: np.ndarray, num_actions: int, stop: bool
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The moving actions of :meth:`window`, their turn rates, the distance of each arc sample to the
+        nearest obstacle of ``points`` (n, 2; the robot's frame) as (actions, samples), and whether the
+        robot touches there."""
+        actions, rates, arcs, reach = self.window(num_actions, stop)
+        if len(points):
+            distances = np.linalg.norm(arcs[:, :, None, :] - points[None, None, :, :], axis=-1).min(axis=-1)
+        else:  # nothing in view: every arc is clear
+            distances = np.full(arcs.shape[:2], np.inf)
+        return actions, rates, distances, distances < reach
+
     def __call__(self, obs: dict[str, np.ndarray], info: dict[str, Any], rng: np.random.Generator) -> int:
         goal = obs["goal"]
         if len(goal) and float(goal[0]) <= STOP_DISTANCE:
             return len(ACTIONS)  # PointNav's stop
-        actions, rates, arcs, reach = self.window(len(obs["prev_action"]), stop=len(goal) > 0)
         ranges = np.asarray(info["lidar"], dtype=np.float64)
-        points = scan_points(ranges)
-        if len(points):
-            distances = np.linalg.norm(arcs[:, :, None, :] - points[None, None, :, :], axis=-1).min(axis=-1)
-        else:  # nothing in view: every arc is clear, the heading decides
-            distances = np.full(arcs.shape[:2], np.inf)
-        contact = distances < reach  # (actions, samples)
+        actions, rates, distances, contact = self.arcs(scan_points(ranges), len(obs["prev_action"]), len(goal) > 0)
         admissible = ~contact.any(axis=1)
-        if not admissible.any():  # every arc touches: the one that drives furthest first
-            return int(actions[np.where(contact.any(axis=1), contact.argmax(axis=1), contact.shape[1]).argmax()])
+        if not admissible.any():
+            return furthest(actions, contact)
         if len(goal):  # the angle between the arc's final heading and the goal's bearing
             turned = rates * self.horizon - math.atan2(float(goal[2]), float(goal[1]))
             off = np.abs((turned + math.pi) % (2 * math.pi) - math.pi)

@@ -208,6 +208,7 @@ def measure(
         **summarize(per_episode, max_steps, SUCCESS_CELLS),
         **(summarize_goals(per_episode) if pointnav else {}),
         "full_episode_rate": float(np.mean([not r["collided"] and r["steps"] >= max_steps for r in results])),
+        **policy.metrics(),
         "per_episode": per_episode,
     }
     return metrics, results

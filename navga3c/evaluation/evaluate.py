@@ -2,7 +2,8 @@
 (:func:`evaluate_baseline`) and write what the paper reports (reward and distance per episode, collisions),
 the navigation metrics (path, largest displacement, coverage, collisions per km, success; PointNav's success,
 SPL and soft SPL) and how well the auxiliary heads predict, as ``eval.json``, with every pose in the
-trajectories CSV beside it.
+trajectories CSV beside it. Either may drive behind the lidar safety shield (``shield``,
+:mod:`navga3c.envs.shield`).
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ from navga3c.envs.pointnav import PointNavConfig
 from navga3c.envs.signals import RewardConfig
 from navga3c.envs.tasks import task_shape
 from navga3c.evaluation.episodes import EpisodeRecorder, measure
-from navga3c.evaluation.policies import FleetPolicy, NetworkPolicy, ScriptedPolicy, StepObserver
+from navga3c.evaluation.policies import FleetPolicy, NetworkPolicy, ScriptedPolicy, ShieldedPolicy, StepObserver
 from navga3c.evaluation.trajectories import trajectories_path, write_trajectories
 from navga3c.ga3c.run_folder import EVAL_FILE, RANDOM_POLICY_EVAL_FILE
 from navga3c.ga3c.trained import load_trained
@@ -55,6 +56,7 @@ def evaluate(
     recorder: EpisodeRecorder | None = None,
     checkpoint: Path | None = None,
     temperature: float = 1.0,
+    shield: bool = False,
 ) -> dict[str, Any]:
     """Drive ``episodes`` with a run's network and return its metrics (written, with the trajectories CSV
     beside them, when ``write``).
@@ -81,6 +83,7 @@ def evaluate(
     :param recorder: watches every step of every episode (e.g. :class:`navga3c.ros2.bag.EpisodeBags`)
     :param checkpoint: the checkpoint to drive (default: the latest, else the run's ``model.pt``)
     :param temperature: sample from softmax(logits / temperature) (1: the policy as trained)
+    :param shield: drive behind the lidar safety shield (:class:`~navga3c.evaluation.policies.ShieldedPolicy`)
     """
     net, config = load_trained(run_dir, checkpoint, device=device)
     torch.set_num_threads(config.torch_threads)  # more threads than free cores make small batches crawl
@@ -90,12 +93,14 @@ def evaluate(
     else:
         policy = NetworkPolicy(net, greedy, on_step, device, temperature)
         name = "greedy" if greedy else "sampled" if temperature == 1 else f"sampled at temperature {temperature:g}"
+    if shield:
+        policy = ShieldedPolicy(policy)
     metrics, results = measure(
         policy,
         episodes,
         robots,
         seed,
-        {"policy": name, "model": config.model},
+        {"policy": name, "model": config.model, "shield": shield},
         map=map or config.map,
         backend=backend,
         recorder=recorder,
@@ -107,9 +112,6 @@ def evaluate(
         pointnav=config.pointnav,
         spin_in_place=config.spin_in_place,
     )
-    if isinstance(policy, NetworkPolicy):
-        per_episode = metrics.pop("per_episode")
-        metrics.update(policy.metrics(), per_episode=per_episode)
     if write:
         _write(run_dir / (out_name or (RANDOM_POLICY_EVAL_FILE if random_policy else EVAL_FILE)), metrics, results)
     return metrics
@@ -131,6 +133,7 @@ def evaluate_baseline(
     pointnav: PointNavConfig | None = None,
     recorder: EpisodeRecorder | None = None,
     spin_in_place: bool = False,
+    shield: bool = False,
 ) -> dict[str, Any]:
     """Drive ``episodes`` with a scripted baseline (no run folder needed); the metrics in the form of
     :func:`evaluate`'s.
@@ -148,12 +151,13 @@ def evaluate_baseline(
     task_shape(task)
     if name in GOAL_BASELINES and task != "pointnav":
         raise ValueError(f"the {name} baseline drives to a goal: evaluate it on the pointnav task")
+    scripted = ScriptedPolicy(baseline(name))
     metrics, results = measure(
-        ScriptedPolicy(baseline(name)),
+        ShieldedPolicy(scripted) if shield else scripted,
         episodes,
         robots,
         seed,
-        {"policy": name, "model": None},
+        {"policy": name, "model": None, "shield": shield},
         map=map,
         backend=backend,
         recorder=recorder,

@@ -1,6 +1,7 @@
 """What chooses the actions of an evaluation fleet, one step for every robot at a time: a scripted baseline
 (:class:`ScriptedPolicy`) or a trained network (:class:`NetworkPolicy`, which also measures its auxiliary
-heads and shows what they predict, step by step, for the pictures of the paper's Fig. 4)."""
+heads and shows what they predict, step by step, for the pictures of the paper's Fig. 4), either behind
+the lidar safety shield (:class:`ShieldedPolicy`, :mod:`navga3c.envs.shield`)."""
 
 from __future__ import annotations
 
@@ -13,6 +14,7 @@ import numpy as np
 import torch
 
 from navga3c.envs.baselines import Baseline
+from navga3c.envs.shield import LidarShield, ScanMemory
 from navga3c.envs.signals import DEPTH_ROWS
 from navga3c.ga3c.link import OBSERVATION_KEYS
 from navga3c.model.aux_tasks import AuxTask
@@ -52,6 +54,9 @@ class FleetPolicy(Protocol):
         """What the policy's heads predicted for ``robot`` at the last :meth:`actions`, as uint8 pictures
         (auxiliary task name → picture); none for a scripted policy."""
 
+    def metrics(self) -> dict[str, float]:
+        """What the policy measured of itself over every step driven (``eval.json`` entries)."""
+
 
 class ScriptedPolicy:
     """A scripted baseline (:mod:`navga3c.envs.baselines`) for every robot."""
@@ -78,6 +83,57 @@ class ScriptedPolicy:
 
     def predictions(self, robot: int) -> dict[str, np.ndarray]:
         return {}
+
+    def metrics(self) -> dict[str, float]:
+        return {}
+
+
+class ShieldedPolicy:
+    """Another policy's actions through the lidar safety shield (:class:`~navga3c.envs.shield.LidarShield`),
+    each robot's last scans remembered (:class:`~navga3c.envs.shield.ScanMemory`) from the step's ``info``;
+    measures how often it overrides (``shield_override_rate``: the share of steps driven with another
+    action than the policy's)."""
+
+    def __init__(self, policy: FleetPolicy, shield: LidarShield | None = None) -> None:
+        self.policy, self.shield = policy, shield or LidarShield()
+        self.memories: list[ScanMemory] = []
+        self.steps = self.overrides = 0
+
+    def begin(self, robots: int) -> None:
+        self.policy.begin(robots)
+        self.memories = [ScanMemory() for _ in range(robots)]
+
+    def start(self, robot: int) -> None:
+        self.policy.start(robot)
+        self.memories[robot].clear()
+
+    def actions(
+        self,
+        envs: Sequence[Any],
+        observations: list[dict[str, np.ndarray]],
+        infos: list[dict[str, Any]],
+        running: Sequence[Episode | None],
+    ) -> list[int]:
+        wanted = self.policy.actions(envs, observations, infos, running)
+        driven = []
+        for robot, (action, obs, info) in enumerate(zip(wanted, observations, infos, strict=True)):
+            if running[robot] is None:
+                driven.append(action)
+                continue
+            memory = self.memories[robot]
+            memory.add(info["lidar"], info["pose"])
+            points = memory.around(info["pose"])
+            safe = self.shield(action, points, info["lidar"], len(obs["prev_action"]), stop=len(obs["goal"]) > 0)
+            self.steps += 1
+            self.overrides += safe != action
+            driven.append(safe)
+        return driven
+
+    def predictions(self, robot: int) -> dict[str, np.ndarray]:
+        return self.policy.predictions(robot)
+
+    def metrics(self) -> dict[str, float]:
+        return {**self.policy.metrics(), "shield_override_rate": self.overrides / max(self.steps, 1)}
 
 
 @dataclass(frozen=True)

@@ -47,13 +47,14 @@ SEED = 30_000  # of the first held-out episode's start (and goal)
 @dataclass(frozen=True)
 class HeldOut:
     """Maps to judge on (map → episodes; ``procedural`` and ``validation``: one episode per generated map), the
-    step limit, whether runs take their most likely action instead of sampling one, and the file each run's
-    results go to."""
+    step limit, whether runs take their most likely action instead of sampling one, whether they drive
+    behind the lidar safety shield (:mod:`navga3c.envs.shield`), and the file each run's results go to."""
 
     families: dict[str, int] = field(default_factory=lambda: {"maze": 10, "office": 10, PROCEDURAL: 20})
     max_steps: int = 1000
     greedy: bool = False
     file: str | None = None
+    shield: bool = False
 
     @property
     def result_file(self) -> str:
@@ -67,14 +68,15 @@ def _summary(metrics: dict[str, Any]) -> dict[str, Any]:
 def _run_family(run_dir: Path, held_out: HeldOut, family: str, checkpoint: Path | None = None) -> dict[str, Any]:
     episodes = held_out.families[family]
     return _summary(evaluate(run_dir, episodes, greedy=held_out.greedy, random_start=True, seed=SEED, map=family,
-                             max_steps=held_out.max_steps, write=False, checkpoint=checkpoint))  # fmt: skip
+                             max_steps=held_out.max_steps, write=False, checkpoint=checkpoint,
+                             shield=held_out.shield))  # fmt: skip
 
 
 def _baseline_family(name: str, task: str, spin_in_place: bool, held_out: HeldOut, family: str) -> dict[str, Any]:
     episodes = held_out.families[family]
     return _summary(evaluate_baseline(name, None, family, episodes, random_start=True, seed=SEED,
-                                      max_steps=held_out.max_steps, task=task,
-                                      spin_in_place=spin_in_place))  # fmt: skip
+                                      max_steps=held_out.max_steps, task=task, spin_in_place=spin_in_place,
+                                      shield=held_out.shield))  # fmt: skip
 
 
 EVAL_PROCESSES = "NAVGA3C_EVAL_PROCESSES"  # environment variable: most processes an evaluation spreads over

@@ -1,0 +1,83 @@
+"""A safety layer on the lidar for any policy, as a mobile robot's safety controller overrides a command that
+would drive it into what its scanner sees: the admissibility test of the dynamic-window planner
+(:mod:`navga3c.envs.dwa`) applied to the action the policy chose.
+
+The lidar sees the camera's 90° ahead, and a robot turning hard meets with its side what it saw a moment
+before. So the shield keeps the obstacle points of the last ``MEMORY_STEPS`` scans in the odometry frame
+(:class:`ScanMemory`, the rolling window of a ROS local costmap) and judges the arcs against them all. An
+action whose arc over the planner's horizon keeps the robot's disc (radius plus margin) clear of every
+point passes unchanged, as do the stop of the PointNav task and, unless the robot already touches (the
+margin left out: a spin sweeps only the robot's own disc), the spins in place. Otherwise the shield drives
+the admissible action nearest in turn rate to the one chosen (the least change to the command; among
+equals the one nearer the scan's most open direction): with the spins, a blocked arc at the fastest turn
+rate becomes the spin that way. With no admissible action (a task without the spins, boxed in) it drives
+the arc that goes furthest before a contact, as the planner does. It knows nothing of the goal: the policy
+decides where to go, the shield only what not to hit. Its horizon and margins are the planner's, chosen
+on the validation maps (``benchmarks/tune_dwa.py``).
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+
+import numpy as np
+
+from navga3c.envs.dwa import DynamicWindow, furthest, open_direction, scan_points
+from navga3c.envs.tasks import action_velocities
+
+MEMORY_STEPS = 30  # scans remembered: 3 s at the default control period, as long as the planner's horizon
+MEMORY_RADIUS = 1.0  # metres around the robot within which remembered points count (the arcs reach 0.6 m)
+
+
+def _frame(pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The rotation (robot → world) and the position of the robot at ``pose`` (x, y, yaw)."""
+    c, s = math.cos(float(pose[2])), math.sin(float(pose[2]))
+    return np.array([[c, -s], [s, c]]), np.asarray(pose[:2], np.float64)
+
+
+class ScanMemory:
+    """The obstacle points of the last ``steps`` scans of one robot, kept in the frame its poses are given in."""
+
+    def __init__(self, steps: int = MEMORY_STEPS) -> None:
+        self.scans: deque[np.ndarray] = deque(maxlen=steps)
+
+    def clear(self) -> None:
+        """Forget everything (a new episode)."""
+        self.scans.clear()
+
+    def add(self, ranges: np.ndarray, pose: np.ndarray) -> None:
+        """Remember the scan ``ranges`` taken at ``pose``."""
+        rotation, position = _frame(pose)
+        self.scans.append(scan_points(np.asarray(ranges, np.float64)) @ rotation.T + position)
+
+    def around(self, pose: np.ndarray, radius: float = MEMORY_RADIUS) -> np.ndarray:
+        """The remembered points within ``radius`` of the robot at ``pose``, in its frame (n, 2)."""
+        rotation, position = _frame(pose)
+        points = np.concatenate([*self.scans, np.zeros((0, 2))]) - position
+        return points[np.einsum("ij,ij->i", points, points) < radius**2] @ rotation
+
+
+class LidarShield:
+    """``shield(action, points, ranges, num_actions, stop) → action``: the action to drive instead of
+    ``action`` (the same where it is safe) given the obstacle ``points`` around the robot (its frame; a
+    :class:`ScanMemory`'s) and its current scan ``ranges``, on a task with ``num_actions`` actions
+    (``stop``: one of them is the stop)."""
+
+    def __init__(self, planner: DynamicWindow | None = None) -> None:
+        self.planner = planner or DynamicWindow()
+
+    def __call__(self, action: int, points: np.ndarray, ranges: np.ndarray, num_actions: int, stop: bool) -> int:
+        actions, rates, distances, contact = self.planner.arcs(points, num_actions, stop)
+        chosen = np.flatnonzero(actions == action)
+        admissible = np.logical_not(contact.any(axis=1))
+        spins = action_velocities(num_actions, stop)[actions, 0] == 0  # they sweep only the robot's own disc
+        admissible[spins] = distances[spins].min(axis=1) > self.planner.robot_radius
+        if not len(chosen) or admissible[chosen[0]]:  # the stop, or an arc that stays clear
+            return action
+        if not admissible.any():
+            return furthest(actions, contact)
+        change = np.abs(rates - rates[chosen[0]])
+        off_open = np.abs(rates * self.planner.horizon - open_direction(np.asarray(ranges, np.float64)))
+        order = np.lexsort((off_open, change))  # the smallest change first, then the more open
+        return int(actions[next(i for i in order if admissible[i])])
