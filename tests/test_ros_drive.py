@@ -42,12 +42,20 @@ def drive_scripted() -> dict:
             policy = TrainedPolicy(TurnThenStraight(15), [], sim=SIM)
             into_wall = driver.drive(policy, steps=200)
             rospy.ServiceProxy("/reset_simulation", Empty)()  # back to the start, away from the wall
+            shielded = driver.drive(TrainedPolicy(TurnThenStraight(15), [], sim=SIM), steps=100, shield=True)
+            rospy.ServiceProxy("/reset_simulation", Empty)()
             clock = time.monotonic()
             paced = driver.drive(TrainedPolicy(lambda obs, n: (0, n + 1), 0, sim=SIM), steps=10, period=0.03)
             paced_s = time.monotonic() - clock
             with pytest.raises(ValueError, match="the policy chose action 21; actions are 0..20"):
                 driver.drive(TrainedPolicy(lambda obs, state: (21, state), None, sim=SIM), steps=3)
-            return {"pids": sim.pids(), "into_wall": into_wall, "paced": paced, "paced_s": paced_s}
+            return {
+                "pids": sim.pids(),
+                "into_wall": into_wall,
+                "shielded": shielded,
+                "paced": paced,
+                "paced_s": paced_s,
+            }
         finally:
             driver.close()
 
@@ -58,6 +66,9 @@ def test_drive_node_runs_a_policy_on_live_topics_until_a_wall():
     run = result["into_wall"]
     assert run.collided and 15 < run.steps < 60, "a quarter turn, then straight into the west wall"
     assert run.actions[:15] == [20] * 15 and set(run.actions[15:]) == {10}
+    shielded = result["shielded"]
+    assert not shielded.collided and shielded.steps == 100, "behind the shield the same policy keeps off the wall"
+    assert 0 < shielded.overridden < 100 and shielded.actions[:15] == [20] * 15, "only the blocked actions replaced"
     seen = run.state
     assert len(seen) == run.steps
     assert seen[0]["prev_action"].sum() == 0 and seen[0]["prev_reward"][0] == 0, "the first observation is a reset"

@@ -55,7 +55,9 @@ def ros_sim(
             master.stop()
 
 
-def _drive(connect: Callable[[TrainedPolicy], Driver], run_dir: Path, steps: int, period: float, device: str) -> None:
+def _drive(
+    connect: Callable[[TrainedPolicy], Driver], run_dir: Path, steps: int, period: float, device: str, shield: bool
+) -> None:
     """Load the run's policy, drive with it, print what it did; every failure one clear error."""
     from navga3c.ga3c.checkpoint import CheckpointError
     from navga3c.ros import RosError
@@ -63,11 +65,12 @@ def _drive(connect: Callable[[TrainedPolicy], Driver], run_dir: Path, steps: int
 
     try:
         trained = load_policy(run_dir, device)
-        result = connect(trained).drive(trained, steps, period)
+        result = connect(trained).drive(trained, steps, period, shield)
     except (RosError, CheckpointError, FileNotFoundError, ValueError) as err:
         raise fail(str(err)) from None
     typer.echo(
         f"drove {result.steps} steps, {result.distance:.2f} m, reward {sum(result.rewards):.2f}"
+        + (f", {result.overridden} actions replaced by the shield" if shield else "")
         + (", stopped at a wall" if result.collided else "")
     )
 
@@ -76,6 +79,10 @@ RunDirArgument = Annotated[Path, typer.Argument(help="run folder written by navg
 StepsOption = Annotated[int, typer.Option(help="control periods to drive at most")]
 PeriodOption = Annotated[float, typer.Option(help="seconds per command on a robot; 0: lock-step with the sim")]
 DeviceOption = Annotated[str, typer.Option(help="torch device")]
+ShieldOption = Annotated[
+    bool,
+    typer.Option(help="behind the lidar safety shield: an action the scan sees blocked becomes the nearest clear one"),
+]
 
 
 def ros_drive(
@@ -84,6 +91,7 @@ def ros_drive(
     steps: StepsOption = 1000,
     period: PeriodOption = 0.0,
     device: DeviceOption = "cpu",
+    shield: ShieldOption = False,
 ) -> None:
     """Drive with a trained policy on live topics (camera, odometry, scan in; /cmd_vel out) until a wall is hit."""
 
@@ -92,7 +100,7 @@ def ros_drive(
 
         return RosDriver(master, sim=trained.sim, reward=trained.reward)
 
-    _drive(driver, run_dir, steps, period, device)
+    _drive(driver, run_dir, steps, period, device, shield)
 
 
 def ros2_drive(
@@ -101,6 +109,7 @@ def ros2_drive(
     steps: StepsOption = 1000,
     period: PeriodOption = 0.0,
     device: DeviceOption = "cpu",
+    shield: ShieldOption = False,
 ) -> None:
     """Drive with a trained policy on live ROS 2 topics (camera, odometry, scan in; /cmd_vel out) until a wall is
     hit; DDS on this machine only unless CYCLONEDDS_URI says otherwise (docs/ros2.md)."""
@@ -110,7 +119,7 @@ def ros2_drive(
 
         return Ros2Driver(domain, sim=trained.sim, reward=trained.reward)
 
-    _drive(driver, run_dir, steps, period, device)
+    _drive(driver, run_dir, steps, period, device, shield)
 
 
 def ros2_sim(

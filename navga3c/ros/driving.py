@@ -5,7 +5,9 @@ Camera, odometry and scan in, ``/cmd_vel`` out, as on a real turtlebot. Each con
 assembles the observation the network was trained on (``rgb``, ``prev_reward``, ``velocity``,
 ``prev_action``, the same layout and the same lidar-based reward as the environments), asks the policy
 for an action and publishes its Twist. It starts with a stop command and stops the robot when it ends:
-after ``steps`` periods, or at the first contact with a wall (bumper, or lidar without one).
+after ``steps`` periods, or at the first contact with a wall (bumper, or lidar without one). With
+``shield``, every action goes through the lidar safety shield first (:mod:`navga3c.envs.shield`, on the
+scan and odometry topics), which replaces one the scan sees blocked.
 
 ``period=0`` is lock-step: the next observation is the first set of sensor messages after the command
 (the simulator node's way). With ``period > 0`` (a robot), a command is held for that many seconds and
@@ -28,6 +30,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from navga3c.envs.base import observation
+from navga3c.envs.shield import LidarShield, ScanMemory
 from navga3c.envs.signals import RewardConfig, progress_memory, step_reward
 from navga3c.envs.tasks import FORWARD_SPEED, NUM_ACTIONS, action_velocities, task_shape
 from navga3c.ros import RosError
@@ -74,7 +77,8 @@ def load_policy(run_dir: Path, device: str = "cpu") -> TrainedPolicy:
 
 @dataclass
 class DriveResult:
-    """What a drive did: control periods, metres, whether it ended at a wall, actions and rewards, policy state."""
+    """What a drive did: control periods, metres, whether it ended at a wall, the actions driven and rewards,
+    policy state, and how many of the policy's actions the shield replaced."""
 
     steps: int
     distance: float
@@ -82,6 +86,7 @@ class DriveResult:
     actions: list[int]
     rewards: list[float]
     state: Any
+    overridden: int = 0
 
 
 class Sensors(Protocol):
@@ -136,13 +141,15 @@ class Driver(ABC):
         _, velocity = odom_pose_velocity(messages[self.topics.odom])
         return observation(rgb, velocity, reward, action, NO_GOAL, actions)
 
-    def drive(self, trained: TrainedPolicy, steps: int, period: float = 0.0) -> DriveResult:
-        """Drive for at most ``steps`` control periods (see the module docstring); the robot is stopped after."""
+    def drive(self, trained: TrainedPolicy, steps: int, period: float = 0.0, shield: bool = False) -> DriveResult:
+        """Drive for at most ``steps`` control periods (see the module docstring), behind the lidar safety
+        shield if ``shield``; the robot is stopped after."""
         if steps < 1 or period < 0:
             raise ValueError(f"steps must be ≥ 1 and period ≥ 0, got steps={steps}, period={period}")
         t, nominal = self.topics, FORWARD_SPEED * self.sim.control_period
         state, actions, rewards, distance, collided = trained.initial_state, [], [], 0.0, False
-        choices = len(trained.velocities)
+        choices, overridden = len(trained.velocities), 0
+        guard, memory = (LidarShield(), ScanMemory()) if shield else (None, None)
         try:
             messages = self._act(0.0, 0.0, period)
             obs = self._observation(messages, 0.0, None, choices)
@@ -150,11 +157,16 @@ class Driver(ABC):
             progress = progress_memory(trained.reward)  # no map here: a square of ground around the start
             ox, oy = pose[0] - DRIVE_AREA_M / 2, pose[1] - DRIVE_AREA_M / 2
             progress.reset(pose[0] - ox, pose[1] - oy, np.ones((1, 1), bool), DRIVE_AREA_M)
+            ranges = scan_ranges(messages[t.scan])
             for _ in range(steps):
                 action, state = trained.policy(obs, state)
                 if not 0 <= int(action) < choices:
                     raise ValueError(f"the policy chose action {action!r}; actions are 0..{choices - 1}")
                 action = int(action)
+                if guard is not None and memory is not None:
+                    memory.add(ranges, pose)
+                    safe = guard(action, memory.around(pose), ranges, choices, stop=False)
+                    action, overridden = safe, overridden + (safe != action)
                 forward, angular = trained.velocities[action]
                 messages = self._act(float(forward), float(angular), period)
                 actions.append(action)
@@ -173,4 +185,4 @@ class Driver(ABC):
                     break
         finally:
             self._command(0.0, 0.0)
-        return DriveResult(len(actions), distance, collided, actions, rewards, state)
+        return DriveResult(len(actions), distance, collided, actions, rewards, state, overridden)
