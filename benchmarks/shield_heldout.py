@@ -31,8 +31,8 @@ def _rows(policy: str, plain: dict[str, Any], shielded: dict[str, Any]) -> list[
             low, high = metrics["collision_free_rate_ci95"]
             km_low, km_high = metrics["collisions_per_km_ci95"]
             rows.append({"policy": policy, "maps": family, "shield": shield,
-                         "no collision": metrics["collision_free_rate"], "95% low": low, "95% high": high,
-                         "collisions/km": metrics["collisions_per_km"], "km 95% low": km_low, "km 95% high": km_high,
+                         "no collision": metrics["collision_free_rate"], "low": low, "high": high,
+                         "per km": metrics["collisions_per_km"], "km low": km_low, "km high": km_high,
                          "cells": metrics["mean_coverage_cells"],
                          "overridden": metrics.get("shield_override_rate", 0.0)})  # fmt: skip
     return rows
@@ -51,15 +51,14 @@ def main() -> None:
         parser.error("give run folders or --baseline NAME")
     plain: HeldOut = BUILDINGS_VALIDATION if args.validation else BUILDINGS
     shielded = replace(plain, shield=True, file=f"{Path(plain.result_file).stem}-shield.json")
-    rows = []
+    results: dict[str, tuple[dict[str, Any], dict[str, Any]]] = {}
     for run in args.runs:
-        rows += _rows(str(run), run_results(run, plain), run_results(run, shielded))
+        results[str(run)] = run_results(run, plain), run_results(run, shielded)
     for name in args.baseline:
         label = f"baseline: {name}" + " (spins)" * args.spin_in_place
-        results = (
-            baseline_results(name, args.out, held, spin_in_place=args.spin_in_place) for held in (plain, shielded)
-        )
-        rows += _rows(label, *results)
+        pair = [baseline_results(name, args.out, held, spin_in_place=args.spin_in_place) for held in (plain, shielded)]
+        results[label] = pair[0], pair[1]
+    rows = [row for policy, pair in results.items() for row in _rows(policy, *pair)]
     summary = {"maps": "validation" if args.validation else "held-out", "episodes": plain.families,
                "max_steps": plain.max_steps}  # fmt: skip
     report("the lidar safety shield: without and with it, the same episodes", rows, summary, args.json)
