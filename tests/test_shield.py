@@ -5,7 +5,7 @@ import math
 
 import numpy as np
 
-from navga3c.envs.dwa import LIDAR_RANGE, scan_points
+from navga3c.envs.dwa import LIDAR_RANGE
 from navga3c.envs.shield import LidarShield, ScanMemory
 from navga3c.envs.tasks import ACTIONS, NUM_ACTIONS
 from navga3c.evaluation.evaluate import evaluate_baseline
@@ -25,9 +25,12 @@ def wall_ahead(distance: float, left_open: bool = False) -> np.ndarray:
     return ranges
 
 
+AT_REST = np.zeros(3)  # the pose of a robot whose shield has seen nothing before
+
+
 def judge(action: int, ranges: np.ndarray, actions: int = NUM_ACTIONS, stop: bool = False) -> int:
     """The shield's action for ``action`` with only the current scan ``ranges`` in its memory."""
-    return LidarShield()(action, scan_points(ranges), ranges, actions, stop)
+    return LidarShield()(action, ranges, AT_REST, actions, stop)
 
 
 def test_a_clear_action_passes_and_a_blocked_one_becomes_the_nearest_clear_one():
@@ -55,9 +58,11 @@ def test_what_the_lidar_saw_ahead_still_blocks_a_turn_once_it_is_beside_the_robo
     turned = np.array([2.0, 1.0, math.pi / 2])  # a quarter turn left on the spot: the wall is on its right
     beside = memory.around(turned)
     assert len(beside) == RAYS and np.all(beside[:, 1] < -0.29), "the wall, now on the right, in the robot's frame"
-    hardest_right = 0
-    assert LidarShield()(hardest_right, beside, OPEN, NUM_ACTIONS, False) != hardest_right, "into the unseen wall"
-    assert LidarShield()(hardest_right, scan_points(OPEN), OPEN, NUM_ACTIONS, False) == hardest_right
+    hardest_right, shield = 0, LidarShield()
+    shield.memory.add(wall_ahead(0.3), np.array([2.0, 1.0, 0.0]))
+    assert shield(hardest_right, OPEN, turned, NUM_ACTIONS, False) != hardest_right, "into the unseen wall"
+    shield.reset()
+    assert shield(hardest_right, OPEN, turned, NUM_ACTIONS, False) == hardest_right, "forgotten: nothing seen"
     memory.clear()
     assert len(memory.around(turned)) == 0
 

@@ -49,7 +49,7 @@ class ScanMemory:
     def add(self, ranges: np.ndarray, pose: np.ndarray) -> None:
         """Remember the scan ``ranges`` taken at ``pose``."""
         rotation, position = _frame(pose)
-        self.scans.append(scan_points(np.asarray(ranges, np.float64)) @ rotation.T + position)
+        self.scans.append(scan_points(ranges) @ rotation.T + position)
 
     def around(self, pose: np.ndarray, radius: float = MEMORY_RADIUS) -> np.ndarray:
         """The remembered points within ``radius`` of the robot at ``pose``, in its frame (n, 2)."""
@@ -59,16 +59,23 @@ class ScanMemory:
 
 
 class LidarShield:
-    """``shield(action, points, ranges, num_actions, stop) → action``: the action to drive instead of
-    ``action`` (the same where it is safe) given the obstacle ``points`` around the robot (its frame; a
-    :class:`ScanMemory`'s) and its current scan ``ranges``, on a task with ``num_actions`` actions
-    (``stop``: one of them is the stop)."""
+    """One robot's shield: ``shield(action, ranges, pose, num_actions, stop) → action``, the action to drive
+    instead of ``action`` (the same where it is safe) given the scan ``ranges`` taken at ``pose`` (added to
+    its :class:`ScanMemory`), on a task with ``num_actions`` actions (``stop``: one of them is the stop).
+    :meth:`reset` it when a new episode starts."""
 
     def __init__(self, planner: DynamicWindow | None = None) -> None:
         self.planner = planner or DynamicWindow()
+        self.memory = ScanMemory()
 
-    def __call__(self, action: int, points: np.ndarray, ranges: np.ndarray, num_actions: int, stop: bool) -> int:
-        actions, rates, distances, contact = self.planner.arcs(points, num_actions, stop)
+    def reset(self) -> None:
+        """Forget the scans of the episode before."""
+        self.memory.clear()
+
+    def __call__(self, action: int, ranges: np.ndarray, pose: np.ndarray, num_actions: int, stop: bool) -> int:
+        scan = np.asarray(ranges, np.float64)
+        self.memory.add(scan, pose)
+        actions, rates, distances, contact = self.planner.arcs(self.memory.around(pose), num_actions, stop)
         chosen = np.flatnonzero(actions == action)
         admissible = np.logical_not(contact.any(axis=1))
         spins = action_velocities(num_actions, stop)[actions, 0] == 0  # they sweep only the robot's own disc
@@ -78,6 +85,6 @@ class LidarShield:
         if not admissible.any():
             return furthest(actions, contact)
         change = np.abs(rates - rates[chosen[0]])
-        off_open = np.abs(rates * self.planner.horizon - open_direction(np.asarray(ranges, np.float64)))
+        off_open = np.abs(rates * self.planner.horizon - open_direction(scan))
         order = np.lexsort((off_open, change))  # the smallest change first, then the more open
         return int(actions[next(i for i in order if admissible[i])])

@@ -14,7 +14,7 @@ import numpy as np
 import torch
 
 from navga3c.envs.baselines import Baseline
-from navga3c.envs.shield import LidarShield, ScanMemory
+from navga3c.envs.shield import LidarShield
 from navga3c.envs.signals import DEPTH_ROWS
 from navga3c.ga3c.link import OBSERVATION_KEYS
 from navga3c.model.aux_tasks import AuxTask
@@ -89,23 +89,22 @@ class ScriptedPolicy:
 
 
 class ShieldedPolicy:
-    """Another policy's actions through the lidar safety shield (:class:`~navga3c.envs.shield.LidarShield`),
-    each robot's last scans remembered (:class:`~navga3c.envs.shield.ScanMemory`) from the step's ``info``;
-    measures how often it overrides (``shield_override_rate``: the share of steps driven with another
-    action than the policy's)."""
+    """Another policy's actions through the lidar safety shield, a :class:`~navga3c.envs.shield.LidarShield`
+    per robot fed the step's ``info`` (scan and pose); measures how often it overrides
+    (``shield_override_rate``: the share of steps driven with another action than the policy's)."""
 
-    def __init__(self, policy: FleetPolicy, shield: LidarShield | None = None) -> None:
-        self.policy, self.shield = policy, shield or LidarShield()
-        self.memories: list[ScanMemory] = []
+    def __init__(self, policy: FleetPolicy) -> None:
+        self.policy = policy
+        self.shields: list[LidarShield] = []
         self.steps = self.overrides = 0
 
     def begin(self, robots: int) -> None:
         self.policy.begin(robots)
-        self.memories = [ScanMemory() for _ in range(robots)]
+        self.shields = [LidarShield() for _ in range(robots)]
 
     def start(self, robot: int) -> None:
         self.policy.start(robot)
-        self.memories[robot].clear()
+        self.shields[robot].reset()
 
     def actions(
         self,
@@ -120,10 +119,8 @@ class ShieldedPolicy:
             if running[robot] is None:
                 driven.append(action)
                 continue
-            memory = self.memories[robot]
-            memory.add(info["lidar"], info["pose"])
-            points = memory.around(info["pose"])
-            safe = self.shield(action, points, info["lidar"], len(obs["prev_action"]), stop=len(obs["goal"]) > 0)
+            shield = self.shields[robot]
+            safe = shield(action, info["lidar"], info["pose"], len(obs["prev_action"]), stop=len(obs["goal"]) > 0)
             self.steps += 1
             self.overrides += safe != action
             driven.append(safe)

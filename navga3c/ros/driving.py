@@ -30,7 +30,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from navga3c.envs.base import observation
-from navga3c.envs.shield import LidarShield, ScanMemory
+from navga3c.envs.shield import LidarShield
 from navga3c.envs.signals import RewardConfig, progress_memory, step_reward
 from navga3c.envs.tasks import FORWARD_SPEED, NUM_ACTIONS, action_velocities, task_shape
 from navga3c.ros import RosError
@@ -149,7 +149,7 @@ class Driver(ABC):
         t, nominal = self.topics, FORWARD_SPEED * self.sim.control_period
         state, actions, rewards, distance, collided = trained.initial_state, [], [], 0.0, False
         choices, overridden = len(trained.velocities), 0
-        guard, memory = (LidarShield(), ScanMemory()) if shield else (None, None)
+        guard = LidarShield() if shield else None
         try:
             messages = self._act(0.0, 0.0, period)
             obs = self._observation(messages, 0.0, None, choices)
@@ -163,9 +163,8 @@ class Driver(ABC):
                 if not 0 <= int(action) < choices:
                     raise ValueError(f"the policy chose action {action!r}; actions are 0..{choices - 1}")
                 action = int(action)
-                if guard is not None and memory is not None:
-                    memory.add(ranges, pose)
-                    safe = guard(action, memory.around(pose), ranges, choices, stop=False)
+                if guard is not None:
+                    safe = guard(action, ranges, pose, choices, stop=False)
                     action, overridden = safe, overridden + (safe != action)
                 forward, angular = trained.velocities[action]
                 messages = self._act(float(forward), float(angular), period)
