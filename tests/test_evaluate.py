@@ -1,12 +1,19 @@
 """Evaluation of a run's network, driven as a fleet: each episode's result is its own, however many run at once."""
 
+import contextlib
 import json
+import os
+import signal
+import subprocess
+import sys
+import time
 from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 import pytest
 import torch
+from procs import alive, descendants, wait_for
 
 from navga3c.evaluation.evaluate import evaluate
 from navga3c.evaluation.pictures import BACKGROUND, prediction_frame, tiled
@@ -88,6 +95,42 @@ def test_families_in_two_processes_give_what_one_process_gives(run_dir: Path, mo
     here = run_results(run_dir, replace(held_out, file="here.json"))
     monkeypatch.setenv(EVAL_PROCESSES, "2")  # the families in two spawned processes, as on a 2-core machine
     assert run_results(run_dir, replace(held_out, file="spread.json")) == here
+
+
+EVALUATION_SCRIPT = """
+import signal, sys
+signal.signal(signal.SIGINT, signal.default_int_handler)  # as in a terminal (a background shell ignores it)
+from pathlib import Path
+from navga3c.envs.shield import ShieldSettings
+from navga3c.experiments.studies import HeldOut, baseline_results
+held_out = HeldOut(dict.fromkeys(["maze", "office", "procedural:halls", "procedural:rooms"], 10), 1000,
+                   shield=ShieldSettings(3.0))  # minutes of work for each of two processes
+baseline_results("random", Path(sys.argv[1]), held_out, spin_in_place=True)
+"""
+
+
+@pytest.mark.alone  # it promises to stop within seconds
+@pytest.mark.parametrize("stop", [signal.SIGINT, signal.SIGKILL], ids=["ctrl-c", "killed"])
+def test_a_stopped_evaluation_in_processes_stops_at_once_and_leaves_none_behind(tmp_path: Path, stop: int):
+    env = {**os.environ, EVAL_PROCESSES: "2"}
+    argv = [sys.executable, "-c", EVALUATION_SCRIPT, str(tmp_path)]
+    driver = subprocess.Popen(argv, env=env, stderr=subprocess.PIPE, start_new_session=True)
+    try:
+        assert wait_for(lambda: len(alive(descendants(driver.pid))) >= 3, 90), "two processes (and the tracker)"
+        time.sleep(5)  # both well into their episodes
+        workers = alive(descendants(driver.pid))
+        if stop == signal.SIGINT:
+            os.killpg(driver.pid, stop)  # Ctrl-C in a terminal reaches the whole group
+        else:
+            driver.send_signal(stop)  # the evaluation alone, killed outright
+        driver.wait(timeout=30)
+        assert driver.returncode != 0
+        assert stop != signal.SIGINT or b"KeyboardInterrupt" in driver.stderr.read(), "Ctrl-C is reported as such"
+        assert wait_for(lambda: not alive(workers), 10), "no evaluation process is left to run the queued families"
+        assert not (tmp_path / "baselines").exists(), "nothing written for an evaluation that did not finish"
+    finally:  # whatever failed, nothing this test started keeps running
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(driver.pid, signal.SIGKILL)
 
 
 def test_the_evaluation_process_count_is_checked(monkeypatch: pytest.MonkeyPatch):

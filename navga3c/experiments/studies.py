@@ -20,7 +20,6 @@ import multiprocessing as mp
 import os
 import time
 from collections.abc import Callable, Iterator
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field, replace
 from functools import partial
 from itertools import pairwise
@@ -30,6 +29,7 @@ from typing import Any
 import numpy as np
 from rich.console import Console
 
+from navga3c.envs.shield import ShieldSettings
 from navga3c.evaluation.episodes import PROCEDURAL, VALIDATION, generated_set
 from navga3c.evaluation.evaluate import evaluate, evaluate_baseline
 from navga3c.experiments.claims import compared
@@ -38,6 +38,7 @@ from navga3c.experiments.runs import read_episodes, read_trained, write_study_ro
 from navga3c.experiments.sweep import RunExecutor, record_finished, run_folder, runs_at_budget, train_and_evaluate
 from navga3c.ga3c.checkpoint import load_checkpoint
 from navga3c.ga3c.config import merged
+from navga3c.lifetime import die_with_parent
 from navga3c.model.presets import model_name
 from navga3c.sim.map_sources import procedural_families
 
@@ -54,7 +55,7 @@ class HeldOut:
     max_steps: int = 1000
     greedy: bool = False
     file: str | None = None
-    shield: bool = False
+    shield: ShieldSettings | None = None
 
     @property
     def result_file(self) -> str:
@@ -96,12 +97,14 @@ def _in_parallel(job: Callable[[Any], dict[str, Any]], items: list[Any]) -> list
     """``job`` for every item, in up to :func:`eval_processes` processes (spawned: each with its own GL
     context); in this process where there is one item or one process. Each episode's result is its own
     however the items are spread (:func:`navga3c.evaluation.episodes.run_episodes`). A line on standard
-    error as each item is done, in order (an experiment's evaluations take minutes to hours)."""
+    error as each item is done, in order (an experiment's evaluations take minutes to hours). Ctrl-C stops
+    it at once: the pool's processes are terminated, none is left to finish the items still queued; they die
+    with this process if it is killed outright."""
     workers = min(len(items), eval_processes())
     if workers <= 1:
         return _reported(items, map(job, items))
-    with ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn")) as pool:
-        return _reported(items, pool.map(job, items))
+    with mp.get_context("spawn").Pool(workers, die_with_parent, (os.getpid(),)) as pool:  # leaving it terminates them
+        return _reported(items, pool.imap(job, items))
 
 
 def _reported(items: list[Any], results: Iterator[dict[str, Any]]) -> list[dict[str, Any]]:
