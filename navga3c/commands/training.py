@@ -149,6 +149,9 @@ def eval_(
             "the nearest safe one (docs/results.md, 'The lidar safety shield')"
         ),
     ] = False,
+    shield_horizon: Annotated[
+        float | None, typer.Option(help="seconds ahead the shield judges each arc (default: its tuned horizon)")
+    ] = None,
     seed: Annotated[int, typer.Option(help="seed of starts and sampling")] = 12345,
     video: Annotated[Path | None, typer.Option(help="video of the first episode (.mp4 or .gif)")] = None,
     device: Annotated[str, typer.Option(help="torch device")] = "cpu",
@@ -170,6 +173,9 @@ def eval_(
         raise fail("give a run folder or --baseline NAME (not both)", 2)
     if baseline is not None and out is None:
         raise fail("--baseline needs --out DIR for its eval.json", 2)
+    if shield_horizon is not None and not shield:
+        raise fail("--shield-horizon sets the shield: give --shield too", 2)
+    from navga3c.envs.shield import HORIZON, ShieldSettings
     from navga3c.evaluation.evaluate import evaluate, evaluate_baseline
     from navga3c.evaluation.pictures import PredictionVideo
     from navga3c.ga3c.checkpoint import CheckpointError
@@ -184,13 +190,14 @@ def eval_(
             raise fail(f"--bag {bag}: the folder is not empty", 2)
         recorder = EpisodeBags(bag)
     try:
+        shielding = ShieldSettings(HORIZON if shield_horizon is None else shield_horizon) if shield else None
         if baseline is not None:
             assert out is not None
             limit = max_steps or TASK_SETTINGS.get(task, {}).get("max_steps", 2000)
             start = random_start if random_start is not None else task == "pointnav"
             metrics = evaluate_baseline(
                 baseline, out, map or "corridor", episodes, start, seed, limit, backend=backend, task=task,
-                recorder=recorder, spin_in_place=spin_in_place, shield=shield,
+                recorder=recorder, spin_in_place=spin_in_place, shield=shielding,
             )  # fmt: skip
             written = out / EVAL_FILE
         else:
@@ -204,7 +211,7 @@ def eval_(
                 metrics = evaluate(
                     run_dir, episodes, greedy, random_policy, random_start, seed, pictures, device,
                     map=map, max_steps=max_steps, backend=backend, recorder=recorder, temperature=temperature,
-                    shield=shield,
+                    shield=shielding,
                 )  # fmt: skip
             finally:
                 if pictures is not None:

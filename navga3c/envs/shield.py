@@ -5,29 +5,48 @@ would drive it into what its scanner sees: the admissibility test of the dynamic
 The lidar sees the camera's 90° ahead, and a robot turning hard meets with its side what it saw a moment
 before. So the shield keeps the obstacle points of the last ``MEMORY_STEPS`` scans in the odometry frame
 (:class:`ScanMemory`, the rolling window of a ROS local costmap) and judges the arcs against them all. An
-action whose arc over the planner's horizon keeps the robot's disc (radius plus margin) clear of every
+action whose arc over the shield's horizon keeps the robot's disc (radius plus margin) clear of every
 point passes unchanged, as do the stop of the PointNav task and, unless the robot already touches (the
 margin left out: a spin sweeps only the robot's own disc), the spins in place. Otherwise the shield drives
 the admissible action nearest in turn rate to the one chosen (the least change to the command; among
 equals the one nearer the scan's most open direction): with the spins, a blocked arc at the fastest turn
 rate becomes the spin that way. With no admissible action (a task without the spins, boxed in) it drives
 the arc that goes furthest before a contact, as the planner does. It knows nothing of the goal: the policy
-decides where to go, the shield only what not to hit. Its horizon and margins are the planner's, chosen
-on the validation maps (``benchmarks/tune_dwa.py``).
+decides where to go, the shield only what not to hit. Its margins are the planner's (chosen on the
+validation maps, ``benchmarks/tune_dwa.py``); its horizon is its own (:class:`ShieldSettings`): the planner
+looks 3 s ahead to choose a way, the shield only needs to see that the robot can still turn in place after
+the step, so a shorter look blocks fewer of the policy's actions (chosen on the validation maps,
+``benchmarks/shield_heldout.py --validation --horizon``).
 """
 
 from __future__ import annotations
 
 import math
 from collections import deque
+from dataclasses import dataclass
 
 import numpy as np
 
-from navga3c.envs.dwa import DynamicWindow, furthest, open_direction, scan_points
+from navga3c.envs.dwa import STEP, DynamicWindow, furthest, open_direction, scan_points
 from navga3c.envs.tasks import action_velocities
 
-MEMORY_STEPS = 30  # scans remembered: 3 s at the default control period, as long as the planner's horizon
-MEMORY_RADIUS = 1.0  # metres around the robot within which remembered points count (the arcs reach 0.6 m)
+HORIZON = 0.3  # seconds of each arc judged: 3 control periods, 6 cm (benchmarks/results/tune-shield.json)
+MEMORY_STEPS = 30  # scans remembered: 3 s at the default control period
+MEMORY_RADIUS = 1.0  # metres around the robot within which remembered points count (arcs of up to 5 s)
+
+
+@dataclass(frozen=True)
+class ShieldSettings:
+    """How far ahead the shield judges the arcs (seconds) and how many scans it remembers."""
+
+    horizon: float = HORIZON
+    memory_steps: int = MEMORY_STEPS
+
+    def __post_init__(self) -> None:
+        if not self.horizon >= STEP:
+            raise ValueError(f"shield horizon {self.horizon!r}: give at least {STEP} s (one sample of the arcs)")
+        if self.memory_steps < 1:
+            raise ValueError(f"shield memory_steps {self.memory_steps!r}: remember at least the current scan")
 
 
 def _frame(pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -64,9 +83,10 @@ class LidarShield:
     its :class:`ScanMemory`), on a task with ``num_actions`` actions (``stop``: one of them is the stop).
     :meth:`reset` it when a new episode starts."""
 
-    def __init__(self, planner: DynamicWindow | None = None) -> None:
-        self.planner = planner or DynamicWindow()
-        self.memory = ScanMemory()
+    def __init__(self, settings: ShieldSettings | None = None) -> None:
+        self.settings = settings or ShieldSettings()
+        self.planner = DynamicWindow(horizon=self.settings.horizon)
+        self.memory = ScanMemory(self.settings.memory_steps)
 
     def reset(self) -> None:
         """Forget the scans of the episode before."""

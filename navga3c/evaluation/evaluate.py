@@ -9,6 +9,7 @@ trajectories CSV beside it. Either may drive behind the lidar safety shield (``s
 from __future__ import annotations
 
 import json
+from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
@@ -16,6 +17,7 @@ import torch
 
 from navga3c.envs.baselines import GOAL_BASELINES, baseline
 from navga3c.envs.pointnav import PointNavConfig
+from navga3c.envs.shield import ShieldSettings
 from navga3c.envs.signals import RewardConfig
 from navga3c.envs.tasks import task_shape
 from navga3c.evaluation.episodes import EpisodeRecorder, measure
@@ -28,6 +30,11 @@ from navga3c.sim.randomization import RandomizationConfig
 
 EVAL_ROBOTS = 10  # episodes driven at once, as one fleet
 BASELINE_IMAGE_SIZE = 32  # the baselines do not look at the camera: a small image is rendered for speed
+
+
+def _shield_header(shield: ShieldSettings | None) -> dict[str, Any] | None:
+    """How the episodes were shielded, for the metrics (None: not at all)."""
+    return None if shield is None else asdict(shield)
 
 
 def _write(path: Path, metrics: dict[str, Any], results: list[dict[str, Any]]) -> None:
@@ -56,7 +63,7 @@ def evaluate(
     recorder: EpisodeRecorder | None = None,
     checkpoint: Path | None = None,
     temperature: float = 1.0,
-    shield: bool = False,
+    shield: ShieldSettings | None = None,
 ) -> dict[str, Any]:
     """Drive ``episodes`` with a run's network and return its metrics (written, with the trajectories CSV
     beside them, when ``write``).
@@ -83,7 +90,7 @@ def evaluate(
     :param recorder: watches every step of every episode (e.g. :class:`navga3c.ros2.bag.EpisodeBags`)
     :param checkpoint: the checkpoint to drive (default: the latest, else the run's ``model.pt``)
     :param temperature: sample from softmax(logits / temperature) (1: the policy as trained)
-    :param shield: drive behind the lidar safety shield (:class:`~navga3c.evaluation.policies.ShieldedPolicy`)
+    :param shield: drive behind the lidar safety shield set so (:class:`~navga3c.evaluation.policies.ShieldedPolicy`)
     """
     net, config = load_trained(run_dir, checkpoint, device=device)
     torch.set_num_threads(config.torch_threads)  # more threads than free cores make small batches crawl
@@ -93,14 +100,14 @@ def evaluate(
     else:
         policy = NetworkPolicy(net, greedy, on_step, device, temperature)
         name = "greedy" if greedy else "sampled" if temperature == 1 else f"sampled at temperature {temperature:g}"
-    if shield:
-        policy = ShieldedPolicy(policy)
+    if shield is not None:
+        policy = ShieldedPolicy(policy, shield)
     metrics, results = measure(
         policy,
         episodes,
         robots,
         seed,
-        {"policy": name, "model": config.model, "shield": shield},
+        {"policy": name, "model": config.model, "shield": _shield_header(shield)},
         map=map or config.map,
         backend=backend,
         recorder=recorder,
@@ -133,7 +140,7 @@ def evaluate_baseline(
     pointnav: PointNavConfig | None = None,
     recorder: EpisodeRecorder | None = None,
     spin_in_place: bool = False,
-    shield: bool = False,
+    shield: ShieldSettings | None = None,
 ) -> dict[str, Any]:
     """Drive ``episodes`` with a scripted baseline (no run folder needed); the metrics in the form of
     :func:`evaluate`'s.
@@ -153,11 +160,11 @@ def evaluate_baseline(
         raise ValueError(f"the {name} baseline drives to a goal: evaluate it on the pointnav task")
     scripted = ScriptedPolicy(baseline(name))
     metrics, results = measure(
-        ShieldedPolicy(scripted) if shield else scripted,
+        scripted if shield is None else ShieldedPolicy(scripted, shield),
         episodes,
         robots,
         seed,
-        {"policy": name, "model": None, "shield": shield},
+        {"policy": name, "model": None, "shield": _shield_header(shield)},
         map=map,
         backend=backend,
         recorder=recorder,

@@ -14,7 +14,7 @@ import numpy as np
 import torch
 
 from navga3c.envs.baselines import Baseline
-from navga3c.envs.shield import LidarShield
+from navga3c.envs.shield import LidarShield, ShieldSettings
 from navga3c.envs.signals import DEPTH_ROWS
 from navga3c.ga3c.link import OBSERVATION_KEYS
 from navga3c.model.aux_tasks import AuxTask
@@ -90,17 +90,17 @@ class ScriptedPolicy:
 
 class ShieldedPolicy:
     """Another policy's actions through the lidar safety shield, a :class:`~navga3c.envs.shield.LidarShield`
-    per robot fed the step's ``info`` (scan and pose); measures how often it overrides
+    per robot fed the step's ``info`` (scan and pose), set by ``settings``; measures how often it overrides
     (``shield_override_rate``: the share of steps driven with another action than the policy's)."""
 
-    def __init__(self, policy: FleetPolicy) -> None:
-        self.policy = policy
+    def __init__(self, policy: FleetPolicy, settings: ShieldSettings | None = None) -> None:
+        self.policy, self.settings = policy, settings or ShieldSettings()
         self.shields: list[LidarShield] = []
         self.steps = self.overrides = 0
 
     def begin(self, robots: int) -> None:
         self.policy.begin(robots)
-        self.shields = [LidarShield() for _ in range(robots)]
+        self.shields = [LidarShield(self.settings) for _ in range(robots)]
 
     def start(self, robot: int) -> None:
         self.policy.start(robot)
