@@ -55,6 +55,9 @@ def test_the_horizon_is_how_far_ahead_a_wall_blocks_and_bad_settings_are_refused
     wall = wall_ahead(0.5)
     assert judge(STRAIGHT, wall) != STRAIGHT, "3 s at 0.2 m/s reach the wall 0.5 m ahead"
     assert judge(STRAIGHT, wall, settings=ShieldSettings(horizon=0.5)) == STRAIGHT, "0.5 s stop 0.15 m short of it"
+    spins = NUM_ACTIONS + 2
+    assert judge(STRAIGHT, wall, spins, settings=ShieldSettings()) == STRAIGHT, "with the spins: 0.3 s ahead"
+    assert judge(STRAIGHT, wall, settings=ShieldSettings()) != STRAIGHT, "without, it must turn in time: 3 s ahead"
     for bad, field in ((dict(horizon=0.0), "horizon"), (dict(memory_steps=0), "memory_steps")):
         with pytest.raises(ValueError, match=field):
             ShieldSettings(**bad)

@@ -150,7 +150,8 @@ def eval_(
         ),
     ] = False,
     shield_horizon: Annotated[
-        float | None, typer.Option(help="seconds ahead the shield judges each arc (default: its tuned horizon)")
+        float | None,
+        typer.Option(help="seconds ahead the shield judges each arc (default: 0.3 with the spins in place, else 3)"),
     ] = None,
     seed: Annotated[int, typer.Option(help="seed of starts and sampling")] = 12345,
     video: Annotated[Path | None, typer.Option(help="video of the first episode (.mp4 or .gif)")] = None,
@@ -175,7 +176,7 @@ def eval_(
         raise fail("--baseline needs --out DIR for its eval.json", 2)
     if shield_horizon is not None and not shield:
         raise fail("--shield-horizon sets the shield: give --shield too", 2)
-    from navga3c.envs.shield import HORIZON, ShieldSettings
+    from navga3c.envs.shield import ShieldSettings
     from navga3c.evaluation.evaluate import evaluate, evaluate_baseline
     from navga3c.evaluation.pictures import PredictionVideo
     from navga3c.ga3c.checkpoint import CheckpointError
@@ -190,7 +191,7 @@ def eval_(
             raise fail(f"--bag {bag}: the folder is not empty", 2)
         recorder = EpisodeBags(bag)
     try:
-        shielding = ShieldSettings(HORIZON if shield_horizon is None else shield_horizon) if shield else None
+        shielding = ShieldSettings(shield_horizon) if shield else None
         if baseline is not None:
             assert out is not None
             limit = max_steps or TASK_SETTINGS.get(task, {}).get("max_steps", 2000)

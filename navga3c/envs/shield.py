@@ -13,10 +13,11 @@ equals the one nearer the scan's most open direction): with the spins, a blocked
 rate becomes the spin that way. With no admissible action (a task without the spins, boxed in) it drives
 the arc that goes furthest before a contact, as the planner does. It knows nothing of the goal: the policy
 decides where to go, the shield only what not to hit. Its margins are the planner's (chosen on the
-validation maps, ``benchmarks/tune_dwa.py``); its horizon is its own (:class:`ShieldSettings`): the planner
-looks 3 s ahead to choose a way, the shield only needs to see that the robot can still turn in place after
-the step, so a shorter look blocks fewer of the policy's actions (chosen on the validation maps,
-``benchmarks/shield_heldout.py --validation --horizon``).
+validation maps, ``benchmarks/tune_dwa.py``); its horizon is its own (:class:`ShieldSettings`). The planner
+looks 3 s ahead to choose a way; with the spins in place the shield need only see that the robot can still
+turn on the spot after the step, so it looks 0.3 s ahead and blocks far fewer of the policy's actions
+(chosen on the validation maps, ``benchmarks/shield_heldout.py --validation --horizon``). A robot without
+the spins cannot stop, and must turn away in time: there it keeps the planner's 3 s.
 """
 
 from __future__ import annotations
@@ -30,23 +31,29 @@ import numpy as np
 from navga3c.envs.dwa import STEP, DynamicWindow, furthest, open_direction, scan_points
 from navga3c.envs.tasks import action_velocities
 
-HORIZON = 0.3  # seconds of each arc judged: 3 control periods, 6 cm (benchmarks/results/tune-shield.json)
+HORIZON = 0.3  # seconds of each arc judged, with the spins: 3 control periods, 6 cm (tune-shield.json)
+FIXED_SPEED_HORIZON = 3.0  # without them: a robot that cannot stop must turn away in time (the planner's)
 MEMORY_STEPS = 30  # scans remembered: 3 s at the default control period
 MEMORY_RADIUS = 1.0  # metres around the robot within which remembered points count (arcs of up to 5 s)
 
 
 @dataclass(frozen=True)
 class ShieldSettings:
-    """How far ahead the shield judges the arcs (seconds) and how many scans it remembers."""
+    """How far ahead the shield judges the arcs (seconds; None: ``HORIZON`` on a task with the spins in
+    place, ``FIXED_SPEED_HORIZON`` without them) and how many scans it remembers."""
 
-    horizon: float = HORIZON
+    horizon: float | None = None
     memory_steps: int = MEMORY_STEPS
 
     def __post_init__(self) -> None:
-        if not self.horizon >= STEP:
+        if self.horizon is not None and not self.horizon >= STEP:
             raise ValueError(f"shield horizon {self.horizon!r}: give at least {STEP} s (one sample of the arcs)")
         if self.memory_steps < 1:
             raise ValueError(f"shield memory_steps {self.memory_steps!r}: remember at least the current scan")
+
+    def horizon_for(self, spins: bool) -> float:
+        """The horizon on a task with (``spins``) or without the spins in place."""
+        return self.horizon if self.horizon is not None else HORIZON if spins else FIXED_SPEED_HORIZON
 
 
 def _frame(pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -85,7 +92,7 @@ class LidarShield:
 
     def __init__(self, settings: ShieldSettings | None = None) -> None:
         self.settings = settings or ShieldSettings()
-        self.planner = DynamicWindow(horizon=self.settings.horizon)
+        self.planners = {spins: DynamicWindow(horizon=self.settings.horizon_for(spins)) for spins in (False, True)}
         self.memory = ScanMemory(self.settings.memory_steps)
 
     def reset(self) -> None:
@@ -95,16 +102,18 @@ class LidarShield:
     def __call__(self, action: int, ranges: np.ndarray, pose: np.ndarray, num_actions: int, stop: bool) -> int:
         scan = np.asarray(ranges, np.float64)
         self.memory.add(scan, pose)
-        actions, rates, distances, contact = self.planner.arcs(self.memory.around(pose), num_actions, stop)
+        velocities = action_velocities(num_actions, stop)
+        planner = self.planners[bool(((velocities[:, 0] == 0) & (velocities[:, 1] != 0)).any())]  # spins?
+        actions, rates, distances, contact = planner.arcs(self.memory.around(pose), num_actions, stop)
         chosen = np.flatnonzero(actions == action)
         admissible = np.logical_not(contact.any(axis=1))
-        spins = action_velocities(num_actions, stop)[actions, 0] == 0  # they sweep only the robot's own disc
-        admissible[spins] = distances[spins].min(axis=1) > self.planner.robot_radius
+        spins = velocities[actions, 0] == 0  # they sweep only the robot's own disc
+        admissible[spins] = distances[spins].min(axis=1) > planner.robot_radius
         if not len(chosen) or admissible[chosen[0]]:  # the stop, or an arc that stays clear
             return action
         if not admissible.any():
             return furthest(actions, contact)
         change = np.abs(rates - rates[chosen[0]])
-        off_open = np.abs(rates * self.planner.horizon - open_direction(scan))
+        off_open = np.abs(rates * planner.horizon - open_direction(scan))
         order = np.lexsort((off_open, change))  # the smallest change first, then the more open
         return int(actions[next(i for i in order if admissible[i])])
