@@ -90,7 +90,8 @@ def evaluate(
     :param recorder: watches every step of every episode (e.g. :class:`navga3c.ros2.bag.EpisodeBags`)
     :param checkpoint: the checkpoint to drive (default: the latest, else the run's ``model.pt``)
     :param temperature: sample from softmax(logits / temperature) (1: the policy as trained)
-    :param shield: drive behind the lidar safety shield set so (:class:`~navga3c.evaluation.policies.ShieldedPolicy`)
+    :param shield: drive behind the lidar safety shield with these settings (None: without it; see
+        :class:`~navga3c.evaluation.policies.ShieldedPolicy`)
     """
     net, config = load_trained(run_dir, checkpoint, device=device)
     torch.set_num_threads(config.torch_threads)  # more threads than free cores make small batches crawl
