@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from navga3c.envs.tasks import ACTIONS, action_velocities
+from navga3c.envs.tasks import ACTIONS, action_velocities, has_spins
 
 HORIZON = 3.0  # seconds of each arc
 STEP = 0.1  # seconds between the arc's samples
@@ -105,7 +105,7 @@ class DynamicWindow:
         if key not in self._windows:
             velocities = action_velocities(num_actions, stop)
             moving = np.flatnonzero(np.abs(velocities).sum(axis=1) > 0)
-            spins = len(moving) > len(ACTIONS)
+            spins = has_spins(num_actions, stop)
             margin = self.margin if self.margin is not None else SPIN_MARGIN if spins else MARGIN
             arcs = arc_points(velocities[moving], self.horizon, STEP)
             self._windows[key] = moving, velocities[moving, 1], arcs, self.robot_radius + margin

@@ -29,7 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from navga3c.envs.dwa import STEP, DynamicWindow, furthest, open_direction, scan_points
-from navga3c.envs.tasks import action_velocities
+from navga3c.envs.tasks import action_velocities, has_spins
 
 HORIZON = 0.3  # seconds of each arc judged, with the spins: 3 control periods, 6 cm (tune-shield.json)
 FIXED_SPEED_HORIZON = 3.0  # without them: a robot that cannot stop must turn away in time (the planner's)
@@ -103,7 +103,7 @@ class LidarShield:
         scan = np.asarray(ranges, np.float64)
         self.memory.add(scan, pose)
         velocities = action_velocities(num_actions, stop)
-        planner = self.planners[bool(((velocities[:, 0] == 0) & (velocities[:, 1] != 0)).any())]  # spins?
+        planner = self.planners[has_spins(num_actions, stop)]
         actions, rates, distances, contact = planner.arcs(self.memory.around(pose), num_actions, stop)
         chosen = np.flatnonzero(actions == action)
         admissible = np.logical_not(contact.any(axis=1))

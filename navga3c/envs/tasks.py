@@ -57,6 +57,11 @@ def task_shape(name: str, spin_in_place: bool = False) -> TaskShape:
     return TaskShape(shape.num_actions + 2, shape.goal_size) if spin_in_place else shape
 
 
+def has_spins(num_actions: int, stop: bool) -> bool:
+    """Whether a task with ``num_actions`` actions (``stop``: one of them is the stop) has the spins in place."""
+    return num_actions > NUM_ACTIONS + stop
+
+
 def action_velocities(num_actions: int, stop: bool) -> np.ndarray:
     """(num_actions, 2): the forward (m/s) and angular (rad/s) velocity of each action of a task with
     ``num_actions`` actions, ``stop`` if it has a stop action: the turn rates at the forward speed, the stop
@@ -65,7 +70,7 @@ def action_velocities(num_actions: int, stop: bool) -> np.ndarray:
     if num_actions not in (base, base + 2):
         raise ValueError(f"{num_actions} actions: a task has {base} (the turns{', stop' * stop}) or {base + 2}")
     rows = [(FORWARD_SPEED, float(rate)) for rate in ACTIONS] + [(0.0, 0.0)] * stop
-    rows += [(0.0, -SPIN_RATE), (0.0, SPIN_RATE)] * (num_actions > base)
+    rows += [(0.0, -SPIN_RATE), (0.0, SPIN_RATE)] * has_spins(num_actions, stop)
     return np.array(rows)
 
 
