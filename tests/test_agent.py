@@ -11,7 +11,7 @@ import torch
 from navga3c.envs.fleets import RobotFleet, SeparateRobots
 from navga3c.envs.mujoco_env import MujocoNavEnv
 from navga3c.ga3c.agent import Agent, robot_streams
-from navga3c.ga3c.config import TrainConfig
+from navga3c.ga3c.config import ShieldTraining, TrainConfig
 from navga3c.ga3c.pipes import PipeServerTransport
 from navga3c.ga3c.stats import Stats
 from navga3c.ga3c.workers import Predictor, SharedModel
@@ -31,10 +31,13 @@ grid: |
 """
 
 
-def collect(fleet: RobotFleet | SeparateRobots, unroll: int, rollouts: int, reports: int = 0):
+def collect(
+    fleet: RobotFleet | SeparateRobots, unroll: int, rollouts: int, reports: int = 0, shield: ShieldTraining | None = None
+):
     """Run the agent loop over a fleet against a real predictor until ``rollouts`` rollouts arrived; then wait
-    (up to 10 s) for ``reports`` episode reports, which trail their rollouts through the agent's sender thread."""
-    config = TrainConfig(model="d2p", image_size=32)
+    (up to 10 s) for ``reports`` episode reports, which trail their rollouts through the agent's sender thread.
+    Behind a ``shield`` the robot has the spins in place."""
+    config = TrainConfig(model="d2p", image_size=32, spin_in_place=shield is not None)
     torch.manual_seed(0)
     shared = SharedModel(config, torch.device("cpu"))
     link = PipeServerTransport()
@@ -55,7 +58,7 @@ def collect(fleet: RobotFleet | SeparateRobots, unroll: int, rollouts: int, repo
 
     consumer = threading.Thread(target=consume)
     consumer.start()
-    Agent(fleet, 0, 0, unroll, tasks_of(config.aux), agent_link, stop).run()
+    Agent(fleet, 0, 0, unroll, tasks_of(config.aux), agent_link, stop, shield).run()
     consumer.join(timeout=10)
     predictor.stop_event.set()
     predictor.join(timeout=10)
@@ -122,6 +125,24 @@ def test_a_collision_ends_the_rollout_with_zero_bootstrap(tmp_path: Path):
         assert len(rollout) < 10 and rollout.bootstrap == 0.0
         assert rollout.rewards[-1] == -env.reward_config.collision_penalty
     assert reports[0].collided
+    env.close()
+
+
+def test_behind_a_training_shield_the_robot_keeps_off_the_wall_and_the_policy_pays_for_each_override(tmp_path: Path):
+    path = tmp_path / "wall.yaml"
+    path.write_text(WALL_AHEAD)
+    env = MujocoNavEnv(path, image_size=32, max_steps=40, spin_in_place=True)
+    penalty = 0.5  # more than any step of the wander reward earns or loses without a collision
+    shield = ShieldTraining(enabled=True, override_penalty=penalty)
+    _, rollouts, reports = collect(SeparateRobots([env]), unroll=10, rollouts=4, reports=1, shield=shield)
+    assert not reports[0].collided and reports[0].steps == 40, "the wall ahead is never hit"
+    chosen = np.concatenate([r.actions for r in rollouts])
+    driven = np.concatenate([r.prev_action for r in rollouts]).argmax(axis=1)[1:]  # each step's, seen a step later
+    rewards = np.concatenate([r.rewards for r in rollouts])
+    overridden = chosen[:-1] != driven
+    assert overridden.any(), "the policy asked to drive into the wall and the shield turned it"
+    assert overridden.sum() <= reports[0].overrides <= overridden.sum() + 1, "the last step's is seen by no rollout"
+    assert np.all(rewards[:-1][overridden] < 0.1 - penalty) and np.all(rewards[:-1][~overridden] > -0.2)
     env.close()
 
 

@@ -177,9 +177,12 @@ def test_the_gymnasium_id_and_a_short_pointnav_training_run(tmp_path: Path):
     assert obs["goal"].shape == (3,) and env.action_space.n == 22
     env.close()
 
+    # Trained behind the lidar safety shield, with the spins in place: the stop and the spins pass through it.
     config = TrainConfig(model="d2", task="pointnav", map="procedural", random_start=True, max_steps=200,
-                         frames=400, image_size=20, agents=1, robots_per_agent=3)  # fmt: skip
+                         frames=400, image_size=20, agents=1, robots_per_agent=3, spin_in_place=True,
+                         shield={"enabled": True})  # fmt: skip
     GA3C(config, tmp_path / "run").run()
+    assert TrainConfig.load(tmp_path / "run" / "config.yaml").shield.enabled
     rows = (tmp_path / "run" / "episodes.csv").read_text().splitlines()
     assert rows[0].endswith(",success,spl") and len(rows) > 1 and rows[1].split(",")[-1] != ""
     (tmp_path / "hall.yaml").write_text(HALL_TEXT)

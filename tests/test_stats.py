@@ -1,6 +1,7 @@
 """Run statistics: counters and trailing means, episodes.csv rows that read back, and the progress line."""
 
 import csv
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
@@ -27,6 +28,9 @@ def test_summary_means_the_recent_episodes_and_updates():
     assert summary["loss"] == 0.25, "the latest losses"
     assert summary["policy_lag"] == 3.0 and summary["episode_reward"] == 2.0 and summary["collision_rate"] == 0.5
     assert summary["episode_path_m"] == 4.0 and "agent_restarts" not in summary
+    assert "shield_override_rate" not in summary, "no training shield, no override rate"
+    stats.add_episode(replace(report(4, 2.0, False), steps=300, overrides=30))
+    assert stats.summary()["shield_override_rate"] == 0.1, "the shielded episodes' share of steps overridden"
 
 
 def test_episodes_csv_rows_read_back_and_the_progress_line_names_the_budget(tmp_path: Path):

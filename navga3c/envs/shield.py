@@ -25,6 +25,7 @@ from __future__ import annotations
 import math
 from collections import deque
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -117,3 +118,8 @@ class LidarShield:
         off_open = np.abs(rates * planner.horizon - open_direction(scan))
         order = np.lexsort((off_open, change))  # the smallest change first, then the more open
         return int(actions[next(i for i in order if admissible[i])])
+
+    def drive(self, action: int, obs: dict[str, np.ndarray], info: dict[str, Any]) -> int:
+        """The action to drive for ``action`` chosen on an environment's observation ``obs`` (its actions and
+        whether it has the stop: the sizes of ``prev_action`` and ``goal``) and ``info`` (scan and pose)."""
+        return self(action, info["lidar"], info["pose"], len(obs["prev_action"]), stop=len(obs["goal"]) > 0)

@@ -119,8 +119,7 @@ class ShieldedPolicy:
             if running[robot] is None:
                 driven.append(action)
                 continue
-            shield = self.shields[robot]
-            safe = shield(action, info["lidar"], info["pose"], len(obs["prev_action"]), stop=len(obs["goal"]) > 0)
+            safe = self.shields[robot].drive(action, obs, info)
             self.steps += 1
             self.overrides += safe != action
             driven.append(safe)

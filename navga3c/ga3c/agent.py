@@ -7,7 +7,10 @@ so the cost of a round trip to the predictors and of a read-back from OpenGL is 
 process and the predictors see larger batches. The agent carries each robot's
 LSTM state: it sends it with each request, stores it at the start of each rollout, and zeroes it when
 an episode ends. A rollout never spans two episodes: it is cut at the episode end, so the
-trainers pad the short ones and mask the padding.
+trainers pad the short ones and mask the padding. With the config's ``shield`` enabled each robot drives
+through its own lidar safety shield (:class:`~navga3c.ga3c.config.ShieldTraining`): the rollout keeps the
+action the policy chose and its probability, the step's reward less the override penalty where the shield
+drove another.
 """
 
 from __future__ import annotations
@@ -20,7 +23,8 @@ import gymnasium as gym
 import numpy as np
 
 from navga3c.envs.fleets import Fleet, FleetFactory, StepResult
-from navga3c.ga3c.config import TrainConfig
+from navga3c.envs.shield import LidarShield
+from navga3c.ga3c.config import ShieldTraining, TrainConfig
 from navga3c.ga3c.link import AgentTransport, EpisodeReport, Observation, Rollout, State, StopEvent
 from navga3c.lifetime import die_with_parent
 from navga3c.model import LSTM1_SIZE, LSTM2_SIZE
@@ -126,10 +130,12 @@ class _RolloutBuffer:
 class _Robot:
     """One robot of an agent: its environment, current observation, rollout and episode so far."""
 
-    def __init__(self, env: gym.Env, robot: int, seed: int, unroll: int, tasks: list[AuxTask]) -> None:
-        self.env, self.robot, self.unroll, self.tasks = env, robot, unroll, tasks
+    def __init__(
+        self, env: gym.Env, robot: int, seed: int, unroll: int, tasks: list[AuxTask], shield: LidarShield | None
+    ) -> None:
+        self.env, self.robot, self.unroll, self.tasks, self.shield = env, robot, unroll, tasks, shield
         self.obs, self.info = env.reset(seed=seed)
-        self.episode_reward, self.episode_length = 0.0, 0
+        self.episode_reward, self.episode_length, self.overrides = 0.0, 0, 0
         self.buffer = self.new_buffer(zero_state(1))
 
     def new_buffer(self, state: State) -> _RolloutBuffer:
@@ -137,8 +143,14 @@ class _Robot:
 
     def restart(self) -> None:
         self.obs, self.info = self.env.reset()
-        self.episode_reward, self.episode_length = 0.0, 0
+        self.episode_reward, self.episode_length, self.overrides = 0.0, 0, 0
         self.buffer = self.new_buffer(zero_state(1))
+        if self.shield is not None:
+            self.shield.reset()
+
+    def driven(self, action: int) -> int:
+        """The action the robot drives for the policy's ``action``: the shield's, where it has one."""
+        return action if self.shield is None else self.shield.drive(action, self.obs, self.info)
 
     def report(self) -> EpisodeReport:
         info = self.info
@@ -152,6 +164,7 @@ class _Robot:
             bool(info["collision"]),
             info.get("success"),
             info.get("spl"),
+            None if self.shield is None else self.overrides,
         )
 
 
@@ -174,7 +187,8 @@ def agent_loop(spec: AgentSpec, link: AgentTransport, stop: StopEvent) -> None:
     """Build the agent's fleet and step it until ``stop`` is set (wherever the agent runs)."""
     fleet = spec.make_fleet()
     try:
-        Agent(fleet, spec.seed, spec.first_robot, spec.config.unroll, spec.tasks, link, stop).run()
+        config = spec.config
+        Agent(fleet, spec.seed, spec.first_robot, config.unroll, spec.tasks, link, stop, config.shield).run()
     finally:
         link.close()
         fleet.close()
@@ -182,7 +196,8 @@ def agent_loop(spec: AgentSpec, link: AgentTransport, stop: StopEvent) -> None:
 
 class Agent:
     """Steps a fleet's robots (numbered ``first``, ``first + 1``, ...) in lockstep, one prediction request per
-    tick, and hands in their rollouts and episode reports through ``link`` until ``stop`` is set."""
+    tick, and hands in their rollouts and episode reports through ``link`` until ``stop`` is set; each robot
+    behind a lidar safety shield where ``shield`` is enabled."""
 
     def __init__(
         self,
@@ -193,12 +208,15 @@ class Agent:
         tasks: list[AuxTask],
         link: AgentTransport,
         stop: StopEvent,
+        shield: ShieldTraining | None = None,
     ) -> None:
         self.fleet, self.unroll, self.link, self.stop = fleet, unroll, link, stop
+        shield = shield or ShieldTraining()
+        self.override_penalty, shielded = shield.override_penalty, shield.enabled
         sampler, *robot_seeds = robot_streams(seed, len(fleet.envs))
         self.rng = np.random.default_rng(sampler)
         self.robots = [
-            _Robot(env, first + i, robot_seed, unroll, tasks)
+            _Robot(env, first + i, robot_seed, unroll, tasks, LidarShield(shield.settings) if shielded else None)
             for i, (env, robot_seed) in enumerate(zip(fleet.envs, robot_seeds, strict=True))
         ]
         self.state = zero_state(len(self.robots))
@@ -215,20 +233,28 @@ class Agent:
                         return
                     robot.buffer = robot.new_buffer(_row(self.state, i))
             actions = sample_actions(prediction.probs, self.rng)
+            driven = [robot.driven(int(action)) for robot, action in zip(self.robots, actions, strict=True)]
             self.state = tuple(s.copy() for s in prediction.state)  # type: ignore[assignment]
-            results = self.fleet.step(actions.tolist())
+            results = self.fleet.step(driven)
             for i, (robot, result) in enumerate(zip(self.robots, results, strict=True)):
                 action = int(actions[i])
-                if not self._record(robot, action, float(prediction.probs[i, action]), result, prediction.version, i):
+                overridden = driven[i] != action
+                robot.overrides += overridden
+                penalty = self.override_penalty * overridden
+                if not self._record(robot, action, float(prediction.probs[i, action]), result, prediction.version, i,
+                                    penalty):  # fmt: skip
                     return
                 if robot.episode_length == 0:  # the episode ended: the robot starts again from zero state
                     for s in self.state:
                         s[i] = 0
 
-    def _record(self, robot: _Robot, action: int, probability: float, result: StepResult, version: int, i: int) -> bool:
-        """Record the step of ``robot`` (row ``i`` of the state); hand in its rollout and episode report if
-        the episode ended. False once stopping."""
+    def _record(
+        self, robot: _Robot, action: int, probability: float, result: StepResult, version: int, i: int, penalty: float
+    ) -> bool:
+        """Record the step of ``robot`` (row ``i`` of the state), its reward less ``penalty``; hand in its
+        rollout and episode report if the episode ended. False once stopping."""
         next_obs, reward, terminated, truncated, next_info = result
+        reward -= penalty
         robot.buffer.add(robot.obs, action, probability, reward, robot.info, version)
         robot.obs, robot.info = next_obs, next_info
         robot.episode_reward += reward

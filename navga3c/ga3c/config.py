@@ -29,6 +29,7 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator, model_valida
 
 from navga3c.envs.fleets import backends
 from navga3c.envs.pointnav import PointNavConfig
+from navga3c.envs.shield import ShieldSettings
 from navga3c.envs.signals import RewardConfig
 from navga3c.envs.tasks import TaskName
 from navga3c.model.presets import MORE_PRESETS, PRESETS, AuxWeights, preset
@@ -76,6 +77,31 @@ def settings(name: str) -> dict[str, Any]:
         raise ValueError(f"unknown settings {name!r}: choose one of {', '.join(SETTINGS)}") from None
 
 
+class ShieldTraining(BaseModel):
+    """The lidar safety shield (:mod:`navga3c.envs.shield`) between the policy and the robot while it learns, as
+    post-posed shielding does (Alshiekh et al. 2018, "Safe Reinforcement Learning via Shielding"): the robot
+    drives the shield's action, the rollout keeps the one the policy chose, and a step whose action the shield
+    replaced pays ``override_penalty`` less, so the policy learns to ask for what the shield lets through."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    enabled: bool = Field(False, description="drive every action through the lidar safety shield while training")
+    horizon: float | None = Field(None, description="seconds of each arc the shield judges (null: the shield's own)")
+    override_penalty: float = Field(
+        0.1, ge=0, description="taken off the reward of a step whose action the shield replaced"
+    )
+
+    @field_validator("horizon")
+    @classmethod
+    def _judged_horizon(cls, horizon: float | None) -> float | None:
+        ShieldSettings(horizon)  # its own check, its own message
+        return horizon
+
+    @property
+    def settings(self) -> ShieldSettings:
+        return ShieldSettings(self.horizon)
+
+
 class TrainConfig(BaseModel):
     """Everything a training run is made of, saved as the run's ``config.yaml``: the task (map, episodes,
     ``sim`` and ``reward``), the model, GA3C's counts, the budget, the ``loss`` and the optimiser."""
@@ -106,6 +132,9 @@ class TrainConfig(BaseModel):
     reward: RewardConfig = Field(default_factory=RewardConfig, description="terms and weights of the wander reward")
     pointnav: PointNavConfig = Field(
         default_factory=PointNavConfig, description="goals, success and reward of the pointnav task"
+    )
+    shield: ShieldTraining = Field(
+        default_factory=ShieldTraining, description="the lidar safety shield between the policy and the robot"
     )
 
     agents: int = Field(2, ge=1, le=64, description="agent processes")

@@ -59,7 +59,7 @@ class Rollout:
 @dataclass
 class EpisodeReport:
     """One finished episode: its return and navigation metrics (see :mod:`navga3c.envs.metrics`); PointNav's
-    ``success`` and ``spl`` too (None for the wander task)."""
+    ``success`` and ``spl`` too (None for the wander task), and how often a training shield overrode it."""
 
     robot: int  # the robot of the run: its agent's first robot number + its index in the agent
     reward: float
@@ -70,6 +70,7 @@ class EpisodeReport:
     collided: bool
     success: bool | None = None
     spl: float | None = None
+    overrides: int | None = None  # steps the lidar safety shield drove another action than the policy's (None: none)
 
 
 class StopEvent(Protocol):

@@ -103,6 +103,10 @@ class Stats:
                 out["episode_coverage_cells"] = sum(e.coverage_cells for e in self.recent) / n
                 out["episode_steps"] = sum(e.steps for e in self.recent) / n
                 out["collision_rate"] = sum(e.collided for e in self.recent) / n
+                shielded = [e for e in self.recent if e.overrides is not None]
+                if shielded:
+                    overrides = sum(e.overrides or 0 for e in shielded)
+                    out["shield_override_rate"] = overrides / sum(e.steps for e in shielded)
                 goals = [e for e in self.recent if e.spl is not None]
                 if goals:
                     out["goal_success_rate"] = sum(bool(e.success) for e in goals) / len(goals)
@@ -179,6 +183,7 @@ class RunLog:
             ("episode_max_displacement_m", "disp"),
             ("episode_coverage_cells", "cells"),
             ("collision_rate", "crash"),
+            ("shield_override_rate", "shield"),
             ("goal_success_rate", "success"),
             ("goal_spl", "SPL"),
             ("policy_loss", "π"),
