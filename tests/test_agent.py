@@ -32,7 +32,11 @@ grid: |
 
 
 def collect(
-    fleet: RobotFleet | SeparateRobots, unroll: int, rollouts: int, reports: int = 0, shield: ShieldTraining | None = None
+    fleet: RobotFleet | SeparateRobots,
+    unroll: int,
+    rollouts: int,
+    reports: int = 0,
+    shield: ShieldTraining | None = None,
 ):
     """Run the agent loop over a fleet against a real predictor until ``rollouts`` rollouts arrived; then wait
     (up to 10 s) for ``reports`` episode reports, which trail their rollouts through the agent's sender thread.

@@ -75,7 +75,7 @@ def test_what_the_lidar_saw_ahead_still_blocks_a_turn_once_it_is_beside_the_robo
     memory = ScanMemory()
     memory.add(wall_ahead(0.3), np.array([2.0, 1.0, 0.0]))  # facing +x, a wall 0.3 m ahead
     turned = np.array([2.0, 1.0, math.pi / 2])  # a quarter turn left on the spot: the wall is on its right
-    beside = memory.around(turned)
+    beside = memory.around(turned, radius=1.0)
     assert len(beside) == RAYS and np.all(beside[:, 1] < -0.29), "the wall, now on the right, in the robot's frame"
     hardest_right, shield = 0, LidarShield(FAR)
     shield.memory.add(wall_ahead(0.3), np.array([2.0, 1.0, 0.0]))
@@ -83,7 +83,7 @@ def test_what_the_lidar_saw_ahead_still_blocks_a_turn_once_it_is_beside_the_robo
     shield.reset()
     assert shield(hardest_right, OPEN, turned, NUM_ACTIONS, False) == hardest_right, "forgotten: nothing seen"
     memory.clear()
-    assert len(memory.around(turned)) == 0
+    assert len(memory.around(turned, radius=1.0)) == 0
 
 
 def test_behind_the_shield_a_random_driver_with_spins_keeps_off_the_walls():

@@ -97,6 +97,7 @@ class DynamicWindow:
         self.horizon, self.margin, self.w_heading, self.w_clearance = horizon, margin, w_heading, w_clearance
         self.robot_radius = robot_radius
         self._windows: dict[tuple[int, bool], tuple[np.ndarray, np.ndarray, np.ndarray, float]] = {}
+        self._extents: dict[tuple[int, bool], float] = {}
 
     def window(self, num_actions: int, stop: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
         """The actions that move (a task's stop left out) of a task with ``num_actions`` actions, their turn
@@ -111,6 +112,14 @@ class DynamicWindow:
             self._windows[key] = moving, velocities[moving, 1], arcs, self.robot_radius + margin
         return self._windows[key]
 
+    def extent(self, num_actions: int, stop: bool) -> float:
+        """The distance from the robot beyond which no obstacle point touches any arc of :meth:`window`."""
+        key = (num_actions, stop)
+        if key not in self._extents:
+            _, _, arcs, reach = self.window(num_actions, stop)
+            self._extents[key] = float(np.linalg.norm(arcs, axis=-1).max()) + reach
+        return self._extents[key]
+
     def arcs(
         self, points: np.ndarray, num_actions: int, stop: bool
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -119,7 +128,8 @@ class DynamicWindow:
         robot touches there."""
         actions, rates, arcs, reach = self.window(num_actions, stop)
         if len(points):
-            distances = np.linalg.norm(arcs[:, :, None, :] - points[None, None, :, :], axis=-1).min(axis=-1)
+            offsets = arcs[:, :, None, :] - points[None, None, :, :]
+            distances = np.sqrt(np.einsum("aspk,aspk->asp", offsets, offsets).min(axis=-1))
         else:  # nothing in view: every arc is clear
             distances = np.full(arcs.shape[:2], np.inf)
         return actions, rates, distances, distances < reach

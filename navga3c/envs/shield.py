@@ -35,7 +35,6 @@ from navga3c.envs.tasks import action_velocities, has_spins
 HORIZON = 0.3  # seconds of each arc judged, with the spins: 3 control periods, 6 cm (tune-shield.json)
 FIXED_SPEED_HORIZON = 3.0  # without them: a robot that cannot stop must turn away in time (the planner's)
 MEMORY_STEPS = 30  # scans remembered: 3 s at the default control period
-MEMORY_RADIUS = 1.0  # metres around the robot within which remembered points count (arcs of up to 5 s)
 
 
 @dataclass(frozen=True)
@@ -78,7 +77,7 @@ class ScanMemory:
         rotation, position = _frame(pose)
         self.scans.append(scan_points(ranges) @ rotation.T + position)
 
-    def around(self, pose: np.ndarray, radius: float = MEMORY_RADIUS) -> np.ndarray:
+    def around(self, pose: np.ndarray, radius: float) -> np.ndarray:
         """The remembered points within ``radius`` of the robot at ``pose``, in its frame (n, 2)."""
         rotation, position = _frame(pose)
         points = np.concatenate([*self.scans, np.zeros((0, 2))]) - position
@@ -105,7 +104,10 @@ class LidarShield:
         self.memory.add(scan, pose)
         velocities = action_velocities(num_actions, stop)
         planner = self.planners[has_spins(num_actions, stop)]
-        actions, rates, distances, contact = planner.arcs(self.memory.around(pose), num_actions, stop)
+        near = self.memory.around(pose, planner.extent(num_actions, stop))  # the only points that can touch
+        if not len(near):  # nothing within reach of any arc
+            return action
+        actions, rates, distances, contact = planner.arcs(near, num_actions, stop)
         chosen = np.flatnonzero(actions == action)
         admissible = np.logical_not(contact.any(axis=1))
         spins = velocities[actions, 0] == 0  # they sweep only the robot's own disc
