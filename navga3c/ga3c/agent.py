@@ -237,12 +237,10 @@ class Agent:
             self.state = tuple(s.copy() for s in prediction.state)  # type: ignore[assignment]
             results = self.fleet.step(driven)
             for i, (robot, result) in enumerate(zip(self.robots, results, strict=True)):
-                action = int(actions[i])
-                overridden = driven[i] != action
+                action, overridden = int(actions[i]), driven[i] != int(actions[i])
                 robot.overrides += overridden
-                penalty = self.override_penalty * overridden
-                if not self._record(robot, action, float(prediction.probs[i, action]), result, prediction.version, i,
-                                    penalty):  # fmt: skip
+                probability, penalty = float(prediction.probs[i, action]), self.override_penalty * overridden
+                if not self._record(robot, action, probability, result, prediction.version, i, penalty):
                     return
                 if robot.episode_length == 0:  # the episode ended: the robot starts again from zero state
                     for s in self.state:
