@@ -102,11 +102,11 @@ class LidarShield:
     def __call__(self, action: int, ranges: np.ndarray, pose: np.ndarray, num_actions: int, stop: bool) -> int:
         scan = np.asarray(ranges, np.float64)
         self.memory.add(scan, pose)
-        velocities = action_velocities(num_actions, stop)
         planner = self.planners[has_spins(num_actions, stop)]
         near = self.memory.around(pose, planner.extent(num_actions, stop))  # the only points that can touch
         if not len(near):  # nothing within reach of any arc
             return action
+        velocities = action_velocities(num_actions, stop)
         actions, rates, distances, contact = planner.arcs(near, num_actions, stop)
         chosen = np.flatnonzero(actions == action)
         admissible = np.logical_not(contact.any(axis=1))

@@ -237,7 +237,8 @@ class Agent:
             self.state = tuple(s.copy() for s in prediction.state)  # type: ignore[assignment]
             results = self.fleet.step(driven)
             for i, (robot, result) in enumerate(zip(self.robots, results, strict=True)):
-                action, overridden = int(actions[i]), driven[i] != int(actions[i])
+                action = int(actions[i])
+                overridden = driven[i] != action
                 robot.overrides += overridden
                 probability, penalty = float(prediction.probs[i, action]), self.override_penalty * overridden
                 if not self._record(robot, action, probability, result, prediction.version, i, penalty):
