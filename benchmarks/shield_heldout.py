@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import argparse
 import json
-from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -28,8 +27,9 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from navga3c.bench.report import report
-from navga3c.envs.shield import HORIZON, ShieldSettings
+from navga3c.envs.shield import HORIZON
 from navga3c.experiments.generalization import BUILDINGS, BUILDINGS_VALIDATION
+from navga3c.experiments.keeping import shielded_set
 from navga3c.experiments.pointnav import POINTNAV
 from navga3c.experiments.studies import HeldOut, baseline_results, run_results
 
@@ -128,9 +128,7 @@ def main() -> None:
         references[name] = json.loads(Path(path).read_text())
         if missing := set(plain.families) - set(references[name]):
             parser.error(f"--reference {given!r} has no results on {', '.join(sorted(missing))}")
-    stem = Path(plain.result_file).stem
-    shielded = {horizon: replace(plain, shield=ShieldSettings(horizon), file=f"{stem}-shield-{horizon:g}s.json")
-                for horizon in args.horizon or [HORIZON]}  # fmt: skip
+    shielded = {horizon: shielded_set(plain, horizon) for horizon in args.horizon or [HORIZON]}
     results: dict[str, tuple[dict[str, Any], dict[float, dict[str, Any]]]] = {}
     for run in args.runs:
         results[str(run)] = run_results(run, plain), {h: run_results(run, held) for h, held in shielded.items()}

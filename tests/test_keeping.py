@@ -84,6 +84,18 @@ def test_keep_run_chooses_on_validation_and_judges_the_kept_run_once(
     assert len(curve) == len(checkpoints) and all(row["validation"] == families for row in curve), "measured anew"
     assert json.loads((again / "kept.json").read_text())["validation"] == families
     assert set(json.loads((again / "val-families.json").read_text())) == set(families)
+    # kept behind the shield: chosen and judged behind it, in files of their own, and so summarised
+    shielded = keep_run(run, checkpoints, tmp_path / "kept-shield", small, shield=True)
+    curve = json.loads((shielded / CHECKPOINT_CURVE).read_text())
+    assert len(curve) == len(checkpoints) and all(row["shield"] for row in curve), "measured anew, behind it"
+    choice = json.loads((shielded / "kept.json").read_text())
+    assert choice["shield"] and not json.loads((again / "kept.json").read_text())["shield"]
+    judged = json.loads(
+        (shielded / ("test-shield-greedy.json" if choice["greedy"] else "test-shield.json")).read_text()
+    )
+    assert "shield_override_rate" in judged[PROCEDURAL], "driven behind the shield"
+    assert not (shielded / "test.json").exists() and not (shielded / "test-greedy.json").exists()
+    assert "shield)" in kept_summary(shielded, tmp_path / "kept-shield", docs, small), "its row says so"
 
 
 def test_a_run_is_chosen_on_the_validation_maps_of_every_family_it_trained_on():

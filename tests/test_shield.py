@@ -112,3 +112,11 @@ def test_eval_refuses_a_shield_horizon_without_the_shield_or_one_not_positive(tm
     argv = ["eval", "--baseline", "random", "--out", str(tmp_path), "--shield", "--shield-horizon", "0"]
     zero = CliRunner().invoke(app, argv)
     assert zero.exit_code == 1 and "shield horizon 0.0" in zero.output and not any(tmp_path.iterdir())
+
+
+def test_experiments_keep_a_run_behind_the_shield_only_given_the_run(tmp_path):
+    root = ["--shield", "--root", str(tmp_path)]
+    for argv in (["experiment", "pointnav", *root], ["experiment", "generalization", "--study", "safe-driving", *root]):
+        refused = CliRunner().invoke(app, argv)
+        assert refused.exit_code == 2 and "give --keep RUN too" in refused.output, refused.output
+    assert not any(tmp_path.iterdir()), "nothing started"

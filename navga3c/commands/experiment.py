@@ -46,6 +46,14 @@ ValidationEpisodesOption = Annotated[
     int | None,
     typer.Option(min=1, help="with --keep: validation episodes per map family for the choice [the study's]"),
 ]
+KeepShieldOption = Annotated[
+    bool,
+    typer.Option(
+        "--shield",
+        help="with --keep: choose and judge the run behind the lidar safety shield, as it is deployed (a run "
+        "trained with --set shield.enabled=true)",
+    ),
+]
 
 
 @experiment_app.command("table1")
@@ -164,6 +172,7 @@ def experiment_generalization(
     from_minute: FromMinuteOption = 0.0,
     kept_name: KeptNameOption = None,
     validation_episodes: ValidationEpisodesOption = None,
+    shield: KeepShieldOption = False,
 ) -> None:
     """Evaluate runs on maps they never trained on (maze, office and the test maps of every procedural family,
     50 episodes each), from random starts, beside the dynamic-window planner, the wall-follower and random:
@@ -197,10 +206,12 @@ def experiment_generalization(
         kept_study = chosen_study in (SAFE_DRIVING, SAFE_DRIVING_SPIN)
         if keep is not None and not kept_study:
             raise fail("--keep keeps a run for --study safe-driving or safe-driving-spin", 2)
+        if shield and keep is None:
+            raise fail("--shield keeps a run behind the shield: give --keep RUN too", 2)
         if keep is not None or (summary_only and kept_study):
             kept_root = root or Path(default_root)
             if keep is not None:
-                _keep(keep, checkpoints, from_minute, kept_root, chosen_study, kept_name, validation_episodes)
+                _keep(keep, checkpoints, from_minute, kept_root, chosen_study, kept_name, validation_episodes, shield)
             typer.echo(safe_driving_summary(kept_root, summary, chosen_study))
             return
         if train or summary_only:
@@ -242,6 +253,7 @@ def experiment_pointnav(
     from_minute: FromMinuteOption = 0.0,
     kept_name: KeptNameOption = None,
     validation_episodes: ValidationEpisodesOption = None,
+    shield: KeepShieldOption = False,
 ) -> None:
     """Train (or resume) the PointNav study's runs into --root (presets × seeds on procedural maps), evaluate
     each finished one on the validation maps and, once, on held-out test maps, maze and office, and summarise:
@@ -250,9 +262,11 @@ def experiment_pointnav(
     from navga3c.ga3c.checkpoint import CheckpointError
 
     chosen = _chosen_presets(presets, POINTNAV.presets)
+    if shield and keep is None:
+        raise fail("--shield keeps a run behind the shield: give --keep RUN too", 2)
     try:
         if keep is not None:
-            kept = _keep(keep, checkpoints, from_minute, root, POINTNAV, kept_name, validation_episodes)
+            kept = _keep(keep, checkpoints, from_minute, root, POINTNAV, kept_name, validation_episodes, shield)
             typer.echo(kept_summary(kept, root, summary))
             return
         _study(POINTNAV, not summary_only, summary, root, seeds, frames, chosen, max_runs, set_, ray, cpus_per_run)
@@ -262,11 +276,11 @@ def experiment_pointnav(
 
 def _keep(
     run_dir: Path, checkpoints: Path | None, from_minute: float, root: Path, study: Study, name: str | None,
-    validation_episodes: int | None,
+    validation_episodes: int | None, shield: bool,
 ) -> Path:  # fmt: skip
     """Keep a run trained by the clock for ``study`` (:func:`navga3c.experiments.keeping.keep_run`) as ``root/name``,
     choosing among its checkpoints written from minute ``from_minute`` of training on, on ``validation_episodes``
-    per family where given."""
+    per family where given, behind the shield where ``shield``."""
     from navga3c.experiments.keeping import keep_run, written_from
 
     found = sorted((checkpoints or run_dir / "checkpoints").glob("ckpt-*.pt"))
@@ -274,8 +288,9 @@ def _keep(
         found = written_from(found, from_minute)
         if not found:
             raise ValueError(f"{run_dir}: no checkpoint was written from minute {from_minute:g} of training on")
-    kept = keep_run(run_dir, found, root, study, name, validation_episodes)
-    typer.echo(f"kept {kept} ({len(found)} checkpoints judged on the validation maps)")
+    kept = keep_run(run_dir, found, root, study, name, validation_episodes, shield)
+    behind = " behind the shield" if shield else ""
+    typer.echo(f"kept {kept} ({len(found)} checkpoints judged on the validation maps{behind})")
     return kept
 
 

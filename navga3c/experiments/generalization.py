@@ -35,7 +35,7 @@ from rich.console import Console
 
 from navga3c.envs.metrics import success_rule
 from navga3c.evaluation.episodes import PROCEDURAL, VALIDATION, generated_set
-from navga3c.experiments.keeping import episode_pictures, kept_curve, kept_held_out, kept_runs
+from navga3c.experiments.keeping import acting_mark, episode_pictures, kept_curve, kept_held_out, kept_runs
 from navga3c.experiments.plots import Panel
 from navga3c.experiments.report import embed_generated
 from navga3c.experiments.studies import HeldOut, Study, baseline_results, run_results
@@ -222,7 +222,7 @@ def safe_driving_summary(root: Path, docs: Path, study: Study = SAFE_DRIVING) ->
         raise FileNotFoundError(f"no kept runs under {root} (navga3c experiment generalization --keep RUN)")
     held_outs = {folder: kept_held_out(folder, study) for folder in kept}
     results = {folder: run_results(folder, held_out) for folder, held_out in held_outs.items()}
-    rows = {folder.name + (" (greedy)" if held_outs[folder].greedy else ""): families
+    rows = {folder.name + acting_mark(held_outs[folder]): families
             for folder, families in results.items()}  # fmt: skip
     mean = over_seeds(list(results.values()))
     if len(kept) > 1:

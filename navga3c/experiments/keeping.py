@@ -1,7 +1,9 @@
 """Keeping a run trained by the clock (``navga3c train --minutes``) for a study, every choice made on the
 study's validation maps (and those of the other families the run trained on): which checkpoint becomes its
 ``model.pt`` and whether it acts by sampling or by its most likely action. The kept copy is then judged
-once on the study's held-out set, as chosen.
+once on the study's held-out set, as chosen. A run may be kept behind the lidar safety shield
+(:mod:`navga3c.envs.shield`), as it would be deployed: then every choice and the judgement are made with
+the shield between the policy and the motors.
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ from typing import Any
 import numpy as np
 from PIL import Image
 
+from navga3c.envs.shield import ShieldSettings
 from navga3c.evaluation.evaluate import evaluate
 from navga3c.evaluation.pictures import LastViews, tiled
 from navga3c.experiments.runs import compress_logs
@@ -41,6 +44,21 @@ def greedy_set(held_out: HeldOut) -> HeldOut:
     return replace(held_out, greedy=True, file=f"{Path(held_out.result_file).stem}-greedy.json")
 
 
+def shielded_set(held_out: HeldOut, horizon: float | None = None) -> HeldOut:
+    """The same maps, the policy driving behind the lidar safety shield (looking ``horizon`` seconds ahead;
+    None: its default), results in their own file (``…-shield.json``, ``…-shield-<horizon>s.json``)."""
+    seconds = "" if horizon is None else f"-{horizon:g}s"
+    stem = Path(held_out.result_file).stem
+    return replace(held_out, shield=ShieldSettings(horizon), file=f"{stem}-shield{seconds}.json")
+
+
+def acting_mark(held_out: HeldOut, greedy: str = "greedy") -> str:
+    """What a table row's run name gets for how it acts on ``held_out``: `` (greedy, shield)`` and the like,
+    ``greedy`` naming the most likely action."""
+    marks = [greedy] * held_out.greedy + ["shield"] * (held_out.shield is not None)
+    return f" ({', '.join(marks)})" if marks else ""
+
+
 def written_from(checkpoints: list[Path], minute: float) -> list[Path]:
     """Those of ``checkpoints`` written from minute ``minute`` of training on, by the training time each holds
     (say, a run's second half, as the safe-driving runs are kept)."""
@@ -56,11 +74,11 @@ def written_from(checkpoints: list[Path], minute: float) -> list[Path]:
 
 def keep_run(
     run_dir: Path, checkpoints: list[Path], root: Path, study: Study, name: str | None = None,
-    validation_episodes: int | None = None,
+    validation_episodes: int | None = None, shield: bool = False,
 ) -> Path:  # fmt: skip
     """Keep ``run_dir`` for ``study``: each of ``checkpoints`` judged on the validation maps
     (:func:`~navga3c.experiments.studies.validation_for` the run's training maps, ``validation_episodes``
-    per family where given), the best (the
+    per family where given; behind the shield where ``shield``), the best (the
     study's first metric, then its second) made its ``model.pt``; then sampled against most likely actions,
     the better by the first metric. The run is copied without checkpoints into ``root/name`` (default
     ``<preset>-s<seed>``; its ``episodes.csv`` compressed) and judged there once on the held-out set in the
@@ -74,6 +92,8 @@ def keep_run(
     if not checkpoints:
         raise ValueError(f"{run_dir}: no checkpoints to choose from")
     validation_set = validation_for(study, config.map, validation_episodes)
+    if shield:
+        validation_set = shielded_set(validation_set)
     curve = checkpoint_curve(run_dir, study, checkpoints, validation_set)
     chosen = keep_checkpoint(run_dir, study, curve, {c.name: c for c in checkpoints})
     kept = root / (name or f"{config.model}-s{config.seed}")
@@ -91,10 +111,10 @@ def keep_run(
     }
     higher_is_better = study.metrics[key][1]
     greedy = (validation["greedy"] - validation["sampled"]) * (1 if higher_is_better else -1) > 0
-    run_results(kept, greedy_set(study.held_out) if greedy else study.held_out)
-    choice = {"checkpoint": chosen, "greedy": greedy, f"validation_{key}": validation,
+    choice = {"checkpoint": chosen, "greedy": greedy, "shield": shield, f"validation_{key}": validation,
               "validation": validation_set.families}  # fmt: skip
     (kept / KEPT_FILE).write_text(json.dumps(choice, indent=2))
+    run_results(kept, kept_held_out(kept, study))
     return kept
 
 
@@ -109,9 +129,11 @@ def kept_curve(kept: Path) -> tuple[list[dict[str, Any]], str]:
 
 
 def kept_held_out(kept: Path, study: Study) -> HeldOut:
-    """The study's held-out set as the kept run acts on it (greedy where chosen so on validation)."""
-    greedy = json.loads((kept / KEPT_FILE).read_text())["greedy"]
-    return greedy_set(study.held_out) if greedy else study.held_out
+    """The study's held-out set as the kept run acts on it (greedy where chosen so on validation, behind the
+    shield where kept so)."""
+    choice = json.loads((kept / KEPT_FILE).read_text())
+    held_out = shielded_set(study.held_out) if choice.get("shield", False) else study.held_out
+    return greedy_set(held_out) if choice["greedy"] else held_out
 
 
 def episode_pictures(
@@ -120,9 +142,10 @@ def episode_pictures(
     """Top-down pictures of the kept run's first ``episodes`` held-out episodes on ``family`` (the same starts
     it was judged on, acting the chosen way): its path, a collision ringed, a PointNav goal and its shortest
     path; ``caption`` writes each episode's line from its metrics."""
-    recorder = LastViews()
-    metrics = evaluate(kept, episodes, greedy=kept_held_out(kept, study).greedy, random_start=True, seed=SEED,
-                       map=family, max_steps=study.held_out.max_steps, write=False, recorder=recorder)  # fmt: skip
+    recorder, held_out = LastViews(), kept_held_out(kept, study)
+    metrics = evaluate(kept, episodes, greedy=held_out.greedy, random_start=True, seed=SEED, map=family,
+                       max_steps=held_out.max_steps, write=False, recorder=recorder,
+                       shield=held_out.shield)  # fmt: skip
     views = [(caption(episode), recorder.views[index]) for index, episode in enumerate(metrics["per_episode"])]
     out.parent.mkdir(parents=True, exist_ok=True)
     Image.fromarray(tiled(views)).save(out)

@@ -17,7 +17,7 @@ from typing import Any
 
 from navga3c.envs.pointnav import PointNavConfig
 from navga3c.evaluation.episodes import PROCEDURAL, VALIDATION
-from navga3c.experiments.keeping import episode_pictures, kept_curve, kept_held_out, kept_runs
+from navga3c.experiments.keeping import acting_mark, episode_pictures, kept_curve, kept_held_out, kept_runs
 from navga3c.experiments.plots import GOAL_PANELS, plot_checkpoint_curves
 from navga3c.experiments.report import embed_generated
 from navga3c.experiments.studies import HeldOut, Study, baseline_results, run_results
@@ -106,7 +106,7 @@ def kept_summary(kept: Path, root: Path, docs: Path, study: Study = POINTNAV) ->
     rows = {}
     for run in runs:
         held_out = kept_held_out(run, study)
-        rows[run.name + (f" ({GREEDY_MARK})" if held_out.greedy else "")] = run_results(run, held_out)
+        rows[run.name + acting_mark(held_out, GREEDY_MARK)] = run_results(run, held_out)
     rows |= {
         f"baseline: {name}": baseline_results(name, root, study.held_out, task="pointnav") for name in study.baselines
     }

@@ -166,12 +166,14 @@ def checkpoint_curve(run_dir: Path, study: Study, checkpoints: list[Path], valid
     """Each of a run's ``checkpoints`` on ``validation`` (the study's validation maps or more, see
     :func:`validation_for`): its frames, minutes of training and the study's metrics (mean over the
     validation families), in ``CHECKPOINT_CURVE``; checkpoints measured before on the same maps are read
-    from there (rows that name no maps were measured on the study's), the others are judged in parallel
-    over the cores, and the file then holds this curve alone (rows of other maps are measured anew when
-    asked for)."""
+    from there (rows that name no maps were measured on the study's; rows that do not say were driven
+    without the shield), the others are judged in parallel over the cores, and the file then holds this
+    curve alone (rows of other maps, or driven otherwise, are measured anew when asked for)."""
     path = run_dir / CHECKPOINT_CURVE
     rows = json.loads(path.read_text()) if path.is_file() else []
-    same = [r for r in rows if r.get("validation", study.validation.families) == validation.families]
+    shield = validation.shield is not None
+    same = [r for r in rows if r.get("validation", study.validation.families) == validation.families
+            and r.get("shield", False) == shield]  # fmt: skip
     curve = {row["checkpoint"]: row for row in same}
     jobs = [(c, family) for c in checkpoints if c.name not in curve for family in validation.families]
     results = _in_parallel(partial(_checkpoint_family, run_dir, validation), jobs)
@@ -181,7 +183,7 @@ def checkpoint_curve(run_dir: Path, study: Study, checkpoints: list[Path], valid
         curve[checkpoint.name] = {
             "checkpoint": checkpoint.name, "frames": int(payload["frames"]), "minutes": payload["seconds"] / 60,
             **{key: float(np.mean([r[key] for r in mine])) for key in study.metrics},
-            "validation": validation.families,
+            "validation": validation.families, "shield": shield,
         }  # fmt: skip
     path.write_text(json.dumps(sorted(curve.values(), key=lambda row: row["frames"]), indent=2))
     return sorted(curve.values(), key=lambda row: row["frames"])
