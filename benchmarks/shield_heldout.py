@@ -5,7 +5,7 @@ shield overrode the policy, for each shield horizon given (``--horizon``, second
 ``--validation`` drives the validation maps instead (20 per family), where any choice is made, the horizon
 among them. ``--task pointnav`` drives the PointNav study's held-out (or validation) episodes instead, to a
 goal, success and SPL beside the rest. ``--figure`` draws the table: per family the runs' mean (each run a dot)
-and each baseline, on their own and behind the shield, and in grey the ``--reference`` results files (another
+and each baseline, on their own and behind the shield, and in greys the ``--reference`` results files (another
 policy's results on the same families, on its own: the planner's row of a study, say).
 
     .venv/bin/python benchmarks/shield_heldout.py [RUN_DIR...] [--baseline random --baseline dwa]
@@ -56,7 +56,7 @@ PANELS = {"no collision": "episodes without a collision", "per km": "collisions 
 
 def figure(rows: list[dict[str, Any]], references: dict[str, dict[str, Any]], out: Path) -> None:
     """Per family and panel a bar for the runs' mean (their spread as an error bar, each run a dot) and for
-    each baseline, on their own and behind each horizon, and the reference results in grey."""
+    each baseline, on their own and behind each horizon, and the reference results in greys (one shade each)."""
     families = list(dict.fromkeys(row["maps"] for row in rows))
     groups: dict[str, dict[str, list[dict[str, Any]]]] = {}  # bar → family → rows (a run each)
     runs = {row["policy"] for row in rows if not row["policy"].startswith("baseline:")}
@@ -65,6 +65,8 @@ def figure(rows: list[dict[str, Any]], references: dict[str, dict[str, Any]], ou
         label = f"{who}, on its own" if row["shield"] == "no" else f"{who}, shield {row['shield']}"
         groups.setdefault(label, {}).setdefault(row["maps"], []).append(row)
     bars = [*groups, *references]
+    shades = np.linspace(0.35, 0.8, len(references)) if len(references) > 1 else [0.6] * len(references)
+    greys = dict(zip(references, shades, strict=True))
     width = 0.8 / len(bars)
     fig = Figure(figsize=(17, 4.8))
     axes = fig.subplots(1, len(PANELS))
@@ -73,7 +75,7 @@ def figure(rows: list[dict[str, Any]], references: dict[str, dict[str, Any]], ou
             x = np.arange(len(families)) + (i - (len(bars) - 1) / 2) * width
             if bar in references:
                 heights = [references[bar][family][RESULT_KEYS[key]] for family in families]
-                ax.bar(x, heights, width, color="0.6", label=bar)
+                ax.bar(x, heights, width, color=str(greys[bar]), label=bar)
                 continue
             values = [np.array([row[key] for row in groups[bar][family]], float) for family in families]
             spread = [v.std(ddof=1) if len(v) > 1 else 0.0 for v in values]
@@ -112,7 +114,7 @@ def main() -> None:
     parser.add_argument("--json", type=Path, default=Path("benchmarks/results/shield-heldout.json"))
     parser.add_argument("--figure", type=Path, help="draw the results into this PNG")
     parser.add_argument("--reference", action="append", default=[], metavar="NAME=RESULTS.json",
-                        help="another policy's results on the same families, drawn in grey in the figure")  # fmt: skip
+                        help="another policy's results on the same families, drawn in a grey of its own")  # fmt: skip
     args = parser.parse_args()
     if not args.runs and not args.baseline:
         parser.error("give run folders or --baseline NAME")
