@@ -6,11 +6,14 @@ shield overrode the policy, for each shield horizon given (``--horizon``, second
 among them. ``--task pointnav`` drives the PointNav study's held-out (or validation) episodes instead, to a
 goal, success and SPL beside the rest. ``--figure`` draws the table: per family the runs' mean (each run a dot)
 and each baseline, on their own and behind the shield, and in greys the ``--reference`` results files (another
-policy's results on the same families, on its own: the planner's row of a study, say).
+policy's results on the same families, on its own: the planner's row of a study, say). ``--bar PLANNER.json``
+judges the runs' mean by the safe-driving bar (≥ 95% of episodes without a collision, ≤ 2 collisions per km,
+coverage at least the planner's of that file, per family), on their own and behind each horizon.
 
     .venv/bin/python benchmarks/shield_heldout.py [RUN_DIR...] [--baseline random --baseline dwa]
         [--spin-in-place] [--validation] [--horizon 1 --horizon 3] [--task pointnav] [--out benchmarks/results/shield]
         [--json benchmarks/results/shield-heldout.json] [--figure FIG.png] [--reference NAME=RESULTS.json]
+        [--bar experiments/safe-driving-spin/baselines/dwa-buildings-spin.json]
 
 A run's results go into its folder (``buildings.json`` and ``buildings-shield-<horizon>s.json``, as the
 study's), a baseline's into ``OUT/baselines/``; each is evaluated once and read back after.
@@ -28,7 +31,7 @@ from matplotlib.figure import Figure
 
 from navga3c.bench.report import report
 from navga3c.envs.shield import HORIZON
-from navga3c.experiments.generalization import BUILDINGS, BUILDINGS_VALIDATION
+from navga3c.experiments.generalization import BUILDINGS, BUILDINGS_VALIDATION, bar_lines, over_seeds
 from navga3c.experiments.keeping import shielded_set
 from navga3c.experiments.pointnav import POINTNAV
 from navga3c.experiments.studies import HeldOut, baseline_results, run_results
@@ -99,6 +102,20 @@ def figure(rows: list[dict[str, Any]], references: dict[str, dict[str, Any]], ou
     fig.savefig(out, dpi=110)
 
 
+def bar(
+    results: dict[str, tuple[dict[str, Any], dict[float, dict[str, Any]]]], runs: list[Path], planner: dict[str, Any]
+) -> dict[str, list[str]]:
+    """The safe-driving bar (:func:`navga3c.experiments.generalization.bar_lines`) on the mean over ``runs``, on
+    their own and behind each horizon, against the ``planner``'s coverage; printed, and returned by shield."""
+    mine = [results[str(run)] for run in runs]
+    sets = {"no": [alone for alone, _ in mine]}
+    sets |= {f"{h:g} s": [behind[h] for _, behind in mine] for h in mine[0][1]}
+    lines = {shield: bar_lines(over_seeds(each), planner, len(runs)) for shield, each in sets.items()}
+    for shield, text in lines.items():
+        print(f"shield {shield}: " + "\n".join(text))
+    return lines
+
+
 RESULT_KEYS = {"no collision": "collision_free_rate", "per km": "collisions_per_km", "cells": "mean_coverage_cells"}
 
 
@@ -113,11 +130,15 @@ def main() -> None:
     parser.add_argument("--out", type=Path, default=Path("benchmarks/results/shield"))
     parser.add_argument("--json", type=Path, default=Path("benchmarks/results/shield-heldout.json"))
     parser.add_argument("--figure", type=Path, help="draw the results into this PNG")
+    parser.add_argument("--bar", type=Path, metavar="PLANNER.json",
+                        help="judge the runs' mean by the safe-driving bar against this planner's results")  # fmt: skip
     parser.add_argument("--reference", action="append", default=[], metavar="NAME=RESULTS.json",
                         help="another policy's results on the same families, drawn in a grey of its own")  # fmt: skip
     args = parser.parse_args()
     if not args.runs and not args.baseline:
         parser.error("give run folders or --baseline NAME")
+    if args.bar is not None and (args.task != "wander" or not args.runs or not args.bar.is_file()):
+        parser.error("--bar judges runs on the wander task: give run folders and the planner's results file")
     if args.task == "pointnav":
         plain: HeldOut = POINTNAV.validation if args.validation else POINTNAV.held_out
     else:
@@ -142,6 +163,8 @@ def main() -> None:
     rows = [row for policy, (alone, behind) in results.items() for row in _rows(policy, alone, behind)]
     summary = {"task": args.task, "maps": "validation" if args.validation else "held-out", "episodes": plain.families,
                "max_steps": plain.max_steps, "horizons_s": list(shielded)}  # fmt: skip
+    if args.bar is not None:
+        summary["bar"] = bar(results, args.runs, json.loads(args.bar.read_text()))
     report("the lidar safety shield: without and with it, the same episodes", rows, summary, args.json)
     if args.figure:
         figure(rows, references, args.figure)
