@@ -106,7 +106,8 @@ def bar(
     results: dict[str, tuple[dict[str, Any], dict[float, dict[str, Any]]]], runs: list[Path], planner: dict[str, Any]
 ) -> dict[str, list[str]]:
     """The safe-driving bar (:func:`navga3c.experiments.generalization.bar_lines`) on the mean over ``runs``, on
-    their own and behind each horizon, against the ``planner``'s coverage; printed, and returned by shield."""
+    their own and behind each horizon, against the ``planner``'s coverage: printed, and returned per shield
+    setting (``no``, ``0.3 s``, ...)."""
     mine = [results[str(run)] for run in runs]
     sets = {"no": [alone for alone, _ in mine]}
     sets |= {f"{h:g} s": [behind[h] for _, behind in mine] for h in mine[0][1]}

@@ -206,8 +206,7 @@ def experiment_generalization(
         kept_study = chosen_study in (SAFE_DRIVING, SAFE_DRIVING_SPIN)
         if keep is not None and not kept_study:
             raise fail("--keep keeps a run for --study safe-driving or safe-driving-spin", 2)
-        if shield and keep is None:
-            raise fail("--shield keeps a run behind the shield: give --keep RUN too", 2)
+        _shield_needs_keep(shield, keep)
         if keep is not None or (summary_only and kept_study):
             kept_root = root or Path(default_root)
             if keep is not None:
@@ -262,8 +261,7 @@ def experiment_pointnav(
     from navga3c.ga3c.checkpoint import CheckpointError
 
     chosen = _chosen_presets(presets, POINTNAV.presets)
-    if shield and keep is None:
-        raise fail("--shield keeps a run behind the shield: give --keep RUN too", 2)
+    _shield_needs_keep(shield, keep)
     try:
         if keep is not None:
             kept = _keep(keep, checkpoints, from_minute, root, POINTNAV, kept_name, validation_episodes, shield)
@@ -272,6 +270,12 @@ def experiment_pointnav(
         _study(POINTNAV, not summary_only, summary, root, seeds, frames, chosen, max_runs, set_, ray, cpus_per_run)
     except (CheckpointError, FileNotFoundError, ValueError) as err:
         raise fail(str(err)) from None
+
+
+def _shield_needs_keep(shield: bool, keep: Path | None) -> None:
+    """Refuse ``--shield`` without ``--keep RUN``: it says how a kept run is chosen and judged."""
+    if shield and keep is None:
+        raise fail("--shield keeps a run behind the shield: give --keep RUN too", 2)
 
 
 def _keep(
