@@ -15,6 +15,7 @@ from navga3c.evaluation.episodes import PROCEDURAL, VALIDATION
 from navga3c.experiments.generalization import (
     COLUMNS,
     SAFE_DRIVING,
+    SAFE_DRIVING_SHIELD,
     SAFE_DRIVING_SPIN,
     bar_lines,
     over_seeds,
@@ -166,6 +167,30 @@ def test_a_safe_driving_run_kept_and_summarised_with_the_bar_per_family(
     (kept / "model.pt").unlink()
     assert "| d1d2n-long-s0" in safe_driving_summary(tmp_path / "kept", docs, small)
     assert "has its model.pt to drive" in capsys.readouterr().err and pictures.read_bytes() == before
+    # the shield study keeps only runs trained behind the shield, chooses and judges them behind it, and
+    # compares them with the baselines of the spin study's folder
+    shielded = replace(small, name="safe-driving-shield", shield=True, baselines_root=tmp_path / "spin-study",
+                       settings=SAFE_DRIVING_SHIELD.settings)  # fmt: skip
+    with pytest.raises(ValueError, match="trained without the lidar safety shield, not one of the safe-driving-shield"):
+        keep_run(spin_run, sorted((spin_run / "checkpoints").glob("ckpt-*.pt")), tmp_path / "kept-shield", shielded)
+    shield_run = tmp_path / "shield-run"
+    GA3C(TrainConfig(**{**config.model_dump(), "spin_in_place": True, "shield": {"enabled": True}}), shield_run).run()
+    checkpoints = sorted((shield_run / "checkpoints").glob("ckpt-*.pt"))
+    kept = keep_run(shield_run, checkpoints, tmp_path / "kept-shield", shielded)
+    assert json.loads((kept / "kept.json").read_text())["shield"], "behind the shield without being told"
+    assert all(row["shield"] for row in json.loads((kept / CHECKPOINT_CURVE).read_text()))
+    table = safe_driving_summary(tmp_path / "kept-shield", docs, shielded)
+    assert "shield)" in table and (docs / "safe-driving-shield.md").is_file()
+    assert [path.name for path in (tmp_path / "spin-study" / "baselines").iterdir()] == ["dwa-test-spin.json"]
+    assert not (tmp_path / "kept-shield" / "baselines").exists(), "the spin study's baselines, not its own"
+
+
+def test_a_checkpoint_is_chosen_by_the_study_metrics_in_order_a_tie_decided_by_the_next():
+    safe = {"collision_free_rate": 1.0, "collisions_per_km": 0.0}
+    curve = [{**safe, "mean_coverage_cells": 30.0}, {**safe, "mean_coverage_cells": 41.0},
+             {"collision_free_rate": 0.95, "collisions_per_km": 2.0, "mean_coverage_cells": 60.0}]  # fmt: skip
+    assert max(curve, key=SAFE_DRIVING_SHIELD.rank) is curve[1], "behind the shield every one is safe: coverage"
+    assert SAFE_DRIVING.rank(curve[0]) == (1.0, -0.0, 30.0), "fewer collisions per km rank higher"
 
 
 def test_the_safe_driving_bar_is_judged_per_family_on_the_mean_over_seeds():

@@ -139,8 +139,8 @@ def experiment_generalization(
     summary_only: Annotated[
         bool,
         typer.Option(
-            help="only summarise the study's finished runs (runs.csv, table, figure); for safe-driving and "
-            "safe-driving-spin, the kept runs (their table, figures and episode pictures)"
+            help="only summarise the study's finished runs (runs.csv, table, figure); for the safe-driving "
+            "studies, the kept runs (their table, figures and episode pictures)"
         ),
     ] = False,
     summary: Annotated[
@@ -150,8 +150,9 @@ def experiment_generalization(
         str,
         typer.Option(
             help="generalization (trained on corridors, judged on maze, office, corridor test maps), safe-driving "
-            "(trained on every map family, judged on all of them, 50 episodes each) or safe-driving-spin (the "
-            "same with the spins in place)"
+            "(trained on every map family, judged on all of them, 50 episodes each), safe-driving-spin (the "
+            "same with the spins in place) or safe-driving-shield (those trained behind the lidar safety shield, "
+            "kept behind it)"
         ),
     ] = "generalization",
     root: Annotated[
@@ -180,7 +181,9 @@ def experiment_generalization(
     first train (or resume) a study's runs into --root, evaluate its finished ones and summarise the study
     (mean ± s.d. per preset and map family, each preset against NavGA3C, a figure). With --study safe-driving
     --keep RUN, keep a run trained by the clock instead and summarise every kept one (docs/safe-driving.md;
-    --study safe-driving-spin: runs trained with --set spin_in_place=true, docs/safe-driving-spin.md); with
+    --study safe-driving-spin: runs trained with --set spin_in_place=true, docs/safe-driving-spin.md; --study
+    safe-driving-shield: those trained behind the shield too, chosen and judged behind it,
+    docs/safe-driving-shield.md); with
     --summary-only, summarise the kept ones again without keeping another."""
     from dataclasses import replace
 
@@ -188,6 +191,7 @@ def experiment_generalization(
         BUILDINGS,
         GENERALIZATION,
         SAFE_DRIVING,
+        SAFE_DRIVING_SHIELD,
         SAFE_DRIVING_SPIN,
         generalization,
         safe_driving_summary,
@@ -197,15 +201,16 @@ def experiment_generalization(
 
     studies = {"generalization": (GENERALIZATION, "experiments/generalization-study"),
                "safe-driving": (SAFE_DRIVING, "experiments/generalization"),
-               "safe-driving-spin": (SAFE_DRIVING_SPIN, "experiments/safe-driving-spin")}  # fmt: skip
+               "safe-driving-spin": (SAFE_DRIVING_SPIN, "experiments/safe-driving-spin"),
+               "safe-driving-shield": (SAFE_DRIVING_SHIELD, "experiments/safe-driving-shield")}  # fmt: skip
     if study not in studies:
         raise fail(f"--study {study}: choose one of {', '.join(studies)}", 2)
     chosen_study, default_root = studies[study]
     chosen = _chosen_presets(presets, chosen_study.presets)
     try:
-        kept_study = chosen_study in (SAFE_DRIVING, SAFE_DRIVING_SPIN)
+        kept_study = chosen_study in (SAFE_DRIVING, SAFE_DRIVING_SPIN, SAFE_DRIVING_SHIELD)
         if keep is not None and not kept_study:
-            raise fail("--keep keeps a run for --study safe-driving or safe-driving-spin", 2)
+            raise fail("--keep keeps a run for --study safe-driving, safe-driving-spin or safe-driving-shield", 2)
         _shield_needs_keep(shield, keep)
         if keep is not None or (summary_only and kept_study):
             kept_root = root or Path(default_root)

@@ -22,6 +22,9 @@ domain randomization and random starts, one frame budget for all:
 - :data:`SAFE_DRIVING_SPIN`: the same with the robot's spins in place (``spin_in_place``), its runs kept
   into ``experiments/safe-driving-spin/`` and its baselines (the dynamic-window planner among them) given
   the spins too.
+- :data:`SAFE_DRIVING_SHIELD`: runs of that recipe trained behind the lidar safety shield
+  (``shield.enabled``), kept into ``experiments/safe-driving-shield/``, each checkpoint chosen and judged
+  behind the shield (as the robot is deployed), against the spin study's baselines on their own.
 """
 
 from __future__ import annotations
@@ -119,6 +122,9 @@ SAFE_DRIVING = Study(
 )
 SAFE_DRIVING_SPIN = replace(
     SAFE_DRIVING, name="safe-driving-spin", settings={**SAFE_DRIVING.settings, "spin_in_place": True}
+)
+SAFE_DRIVING_SHIELD = replace(
+    SAFE_DRIVING_SPIN, name="safe-driving-shield", shield=True, baselines_root=Path("experiments/safe-driving-spin")
 )
 
 
@@ -227,7 +233,8 @@ def safe_driving_summary(root: Path, docs: Path, study: Study = SAFE_DRIVING) ->
     mean = over_seeds(list(results.values()))
     if len(kept) > 1:
         rows[f"mean of {len(kept)} runs"] = mean
-    baselines = {name: baseline_results(name, root, study.held_out, spin_in_place=study.spin_in_place)
+    baselines = {name: baseline_results(name, study.baselines_root or root, study.held_out,
+                                        spin_in_place=study.spin_in_place)
                  for name in study.baselines}  # fmt: skip
     rows |= {f"baseline: {name}": families for name, families in baselines.items()}
     table = markdown(rows, study.held_out, acting="each run acting as chosen on the validation maps (greedy: "

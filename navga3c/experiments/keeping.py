@@ -78,9 +78,9 @@ def keep_run(
 ) -> Path:  # fmt: skip
     """Keep ``run_dir`` for ``study``: each of ``checkpoints`` judged on the validation maps
     (:func:`~navga3c.experiments.studies.validation_for` the run's training maps, ``validation_episodes``
-    per family where given; behind the shield where ``shield``), the best (the
-    study's first metric, then its second) made its ``model.pt``; then sampled against most likely actions,
-    the better by the first metric. The run is copied without checkpoints into ``root/name`` (default
+    per family where given; behind the shield where ``shield`` or the study says so), the best by
+    :meth:`~navga3c.experiments.studies.Study.rank` made its ``model.pt``; then sampled against most likely
+    actions, the better by the same rank. The run is copied without checkpoints into ``root/name`` (default
     ``<preset>-s<seed>``; its ``episodes.csv`` compressed) and judged there once on the held-out set in the
     chosen way; ``KEPT_FILE`` records the choices. The kept folder."""
     config = TrainConfig.load(RunFolder(run_dir).config)
@@ -89,9 +89,13 @@ def keep_run(
     if "spin_in_place" in study.settings and config.spin_in_place != study.spin_in_place:  # kept apart
         has = "has" if config.spin_in_place else "has no"
         raise ValueError(f"{run_dir}: a run that {has} spins in place, not one of the {study.name} study")
+    if study.shield and not config.shield.enabled:
+        raise ValueError(f"{run_dir}: trained without the lidar safety shield, not one of the {study.name} study "
+                         "(--set shield.enabled=true)")  # fmt: skip
     if not checkpoints:
         raise ValueError(f"{run_dir}: no checkpoints to choose from")
     validation_set = validation_for(study, config.map, validation_episodes)
+    shield = shield or study.shield
     if shield:
         validation_set = shielded_set(validation_set)
     curve = checkpoint_curve(run_dir, study, checkpoints, validation_set)
@@ -104,13 +108,13 @@ def keep_run(
     if sittings.is_file():  # runs from before sittings were recorded have none
         shutil.copy2(sittings, kept / sittings.name)
     compress_logs(kept)
+    means = {}
+    for mode, held_out in (("sampled", validation_set), ("greedy", greedy_set(validation_set))):
+        families = run_results(kept, held_out).values()
+        means[mode] = {key: float(np.mean([m[key] for m in families])) for key in study.metrics}
+    greedy = study.rank(means["greedy"]) > study.rank(means["sampled"])
     key = next(iter(study.metrics))
-    validation = {
-        mode: float(np.mean([m[key] for m in run_results(kept, held_out).values()]))
-        for mode, held_out in (("sampled", validation_set), ("greedy", greedy_set(validation_set)))
-    }
-    higher_is_better = study.metrics[key][1]
-    greedy = (validation["greedy"] - validation["sampled"]) * (1 if higher_is_better else -1) > 0
+    validation = {mode: values[key] for mode, values in means.items()}
     choice = {"checkpoint": chosen, "greedy": greedy, "shield": shield, f"validation_{key}": validation,
               "validation": validation_set.families}  # fmt: skip
     (kept / KEPT_FILE).write_text(json.dumps(choice, indent=2))

@@ -195,10 +195,9 @@ def _checkpoint_family(run_dir: Path, held_out: HeldOut, job: tuple[Path, str]) 
 
 
 def keep_checkpoint(run_dir: Path, study: Study, curve: list[dict[str, Any]], checkpoints: dict[str, Path]) -> str:
-    """Make the best checkpoint of ``curve`` on the validation maps (the study's first metric, then its second)
-    the run's ``model.pt`` and ``trained.json`` (its frames and seconds); the checkpoint's name."""
-    (first, (_, first_up, _)), (second, (_, second_up, _)) = list(study.metrics.items())[:2]
-    best = max(curve, key=lambda r: (r[first] if first_up else -r[first], r[second] if second_up else -r[second]))
+    """Make the best checkpoint of ``curve`` on the validation maps (:meth:`Study.rank`) the run's ``model.pt``
+    and ``trained.json`` (its frames and seconds); the checkpoint's name."""
+    best = max(curve, key=study.rank)
     write_trained(run_dir, load_checkpoint(checkpoints[best["checkpoint"]]))
     return str(best["checkpoint"])
 
@@ -230,10 +229,18 @@ class Study:
     presets: tuple[str, ...]
     held_out: HeldOut
     validation: HeldOut  # the maps every choice is made on
-    metrics: dict[str, Metric]  # metrics key → how the table shows it (the first two choose the kept runs)
+    metrics: dict[str, Metric]  # metrics key → how the table shows it (in order, they choose the kept runs)
     baselines: tuple[str, ...]
     task: str = "wander"
     footnote: Callable[[list[dict[str, Any]]], str] = lambda rows: ""  # what success means, for the table
+    shield: bool = False  # its runs are kept (chosen and judged) behind the lidar safety shield, as deployed
+    baselines_root: Path | None = None  # another study's folder whose baselines it shares (same maps and robot)
+
+    def rank(self, metrics: dict[str, Any]) -> tuple[float, ...]:
+        """How good a checkpoint is by its ``metrics`` (key → value): the study's metrics in order, each the
+        larger the better, a tie on one decided by the next (behind the shield, where every checkpoint is
+        collision-free, coverage decides)."""
+        return tuple(metrics[key] if higher else -metrics[key] for key, (_, higher, _) in self.metrics.items())
 
     @property
     def spin_in_place(self) -> bool:
