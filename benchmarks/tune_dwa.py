@@ -28,7 +28,7 @@ from navga3c.envs.signals import RewardConfig
 from navga3c.evaluation.episodes import measure
 from navga3c.evaluation.evaluate import BASELINE_IMAGE_SIZE, EVAL_ROBOTS
 from navga3c.evaluation.policies import ScriptedPolicy
-from navga3c.sim.procedural import FAMILIES
+from navga3c.sim.procedural import ALL_FAMILIES
 
 GRID = {"horizon": (1.5, 3.0), "margin": (0.03, 0.1), "w_clearance": (0.5, 1.5)}
 
@@ -36,7 +36,7 @@ GRID = {"horizon": (1.5, 3.0), "margin": (0.03, 0.1), "w_clearance": (0.5, 1.5)}
 def drive(planner: DynamicWindow, episodes: int, max_steps: int, spin_in_place: bool = False) -> dict[str, Any]:
     """The planner on the first ``episodes`` validation maps of every family, from random starts."""
     per_family = {}
-    for family in FAMILIES:
+    for family in ALL_FAMILIES:
         metrics, _ = measure(ScriptedPolicy(planner), episodes, EVAL_ROBOTS, 12345, {"policy": "dwa"},
                              map=f"validation:{family}", image_size=BASELINE_IMAGE_SIZE, max_steps=max_steps,
                              random_start=True, reward=RewardConfig(), spin_in_place=spin_in_place)  # fmt: skip
@@ -65,7 +65,7 @@ def main() -> None:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps({"rows": rows, "partial": True}, indent=2))
     best = max(rows, key=lambda r: (r["success_rate"], -r["collisions_per_km"], r["mean_coverage_cells"]))
-    summary = {"episodes_per_family": args.episodes, "max_steps": args.max_steps, "families": list(FAMILIES),
+    summary = {"episodes_per_family": args.episodes, "max_steps": args.max_steps, "families": list(ALL_FAMILIES),
                "spin_in_place": args.spin_in_place, "chosen": {k: best[k] for k in GRID}}  # fmt: skip
     report("dynamic-window settings on the validation maps", rows, summary, args.json)
 

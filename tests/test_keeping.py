@@ -106,6 +106,9 @@ def test_a_run_is_chosen_on_the_validation_maps_of_every_family_it_trained_on():
     assert every.families == {VALIDATION: 20, **{f"{VALIDATION}:{f}": 20 for f in ("slots", "halls", "rooms", "mixed")}}
     assert every.file == "pointnav-validation-families.json" and every.max_steps == POINTNAV.validation.max_steps
     assert validation_for(SAFE_DRIVING, "procedural:all") == SAFE_DRIVING.validation, "it has every family already"
+    with_mazes = validation_for(SAFE_DRIVING, "procedural:all+mazes")
+    assert with_mazes.families == {**SAFE_DRIVING.validation.families, "validation:mazes": 20}, "and the mazes'"
+    assert with_mazes.file == "buildings-validation-families.json"
 
 
 def test_a_choice_can_be_made_on_more_validation_episodes_per_family_in_a_file_of_their_own():

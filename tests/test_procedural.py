@@ -14,9 +14,10 @@ from navga3c.evaluation.episodes import map_blocks
 from navga3c.experiments.runs import read_episodes
 from navga3c.ga3c.config import TrainConfig
 from navga3c.ga3c.server import GA3C
-from navga3c.sim.map_sources import FIRST_TRAINING_SEED, MapSource
+from navga3c.sim.map_sources import FIRST_TRAINING_SEED, MapSource, procedural_families
 from navga3c.sim.maps import MapError, load_map, parse_map
 from navga3c.sim.procedural import (
+    ALL_FAMILIES,
     CELL_SIZE,
     FAMILIES,
     GeneratorConfig,
@@ -145,7 +146,32 @@ def test_every_family_generates_reachable_maps_of_its_own_kind():
         assert 2 in _widths(free["mixed"]) and max(_widths(free["mixed"])) >= 5, "narrow and wide corridors"
         text = generate_text(seed, GeneratorConfig(family="rooms"))
         assert re.search(r"\d+ rooms, \d+ doorways 0\.8 m wide", text), text.splitlines()[0]
+        assert _one_cell_wide(free["mazes"]) == 0 and max(_widths(free["mazes"])) >= 7, "1.2 m passages, joined"
     assert generate_text(3, GeneratorConfig(family="halls")) == generate_text(3, GeneratorConfig(family="halls"))
+
+
+def test_two_hundred_mazes_of_each_seed_range_are_mazes_of_the_shipped_kind():
+    """Passages three cells (1.2 m) wide between one-cell walls on a pitch of four cells, as the shipped maze;
+    a spanning tree of the maze's cells, so with no loops every pair of cells has one way between them."""
+    for seed in [*range(100), *range(1000, 1100)]:  # test and validation seeds
+        world = generate(seed, GeneratorConfig(family="mazes"))  # checks that every free cell is reachable
+        free = world.free_mask()
+        assert 8.4 <= world.width <= 20 and 8.4 <= world.height <= 20
+        assert _widths(free) <= {3, *range(7, 80, 4)}, f"seed {seed}: runs of whole passages only"
+
+    def walls_all_joined(free: np.ndarray) -> bool:
+        """Whether every wall cell is joined to the outer wall: the free space has no island of wall in it,
+        so it has no loop."""
+        walls = np.pad(np.pad(~free, 1, constant_values=True), 1, constant_values=False)
+        return bool(reachable(walls, (1, 1))[walls].all())
+
+    for seed in range(10):
+        perfect = GeneratorConfig(family="mazes", maze_loop_chance=0.0)
+        assert walls_all_joined(generate(seed, perfect).free_mask()), f"seed {seed}: a perfect maze, no loop"
+        assert ", 0 loops." in generate_text(seed, perfect).splitlines()[0]
+    loops = GeneratorConfig(family="mazes", maze_loop_chance=1.0)
+    assert not walls_all_joined(generate(5, loops).free_mask()), "every wall opened: posts stand alone"
+    assert generate(5, GeneratorConfig(family="mazes")).name == "procedural-mazes-5"
 
 
 def test_a_sliver_room_at_the_map_edge_gets_a_doorway():
@@ -162,14 +188,21 @@ def test_family_map_arguments_train_on_training_seeds_and_evaluate_on_held_out_o
     assert all(n.startswith("procedural-halls-") and int(n.rsplit("-", 1)[1]) >= FIRST_TRAINING_SEED for n in drawn)
     mixture = {MapSource("procedural:all").draw(rng).name.split("-")[1] for _ in range(40)}
     assert {"slots", "halls", "rooms", "mixed"} <= mixture, "procedural:all draws every family"
+    assert "mazes" not in mixture, "but the mazes: runs trained on procedural:all before them mean what they meant"
+    assert procedural_families("procedural:all+mazes") == (*ALL_FAMILIES, "mazes") == FAMILIES
+    assert procedural_families("procedural:corridors+mazes+corridors") == ("corridors", "mazes")
+    joined = {MapSource("procedural:corridors+mazes").draw(rng).name.split("-")[1] for _ in range(20)}
+    assert "mazes" in joined and joined - {"mazes"} and all(n.isdigit() for n in joined - {"mazes"}), joined
     blocks = map_blocks("validation:slots", 3)
     assert [world.name for world, _ in blocks] == [f"procedural-slots-{s}" for s in (1000, 1001, 1002)]
     assert [world.name for world, _ in map_blocks("procedural:rooms", 2)] == [
         "procedural-rooms-0",
         "procedural-rooms-1",
     ]
-    with pytest.raises(MapError, match="no procedural family 'caves': choose corridors, slots, halls, rooms, mixed"):
+    with pytest.raises(MapError, match="no procedural family 'caves': choose corridors, slots, halls, rooms, mixed, m"):
         MapSource("procedural:caves")
+    with pytest.raises(MapError, match="no procedural family 'caves'"):
+        MapSource("procedural:all+caves")
     with pytest.raises(ValueError, match="evaluate one family at a time"):
         map_blocks("procedural:all", 2)
 

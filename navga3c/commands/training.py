@@ -129,7 +129,8 @@ def eval_(
         str | None,
         typer.Option(
             help="map name or .yaml path, procedural (episode i on test map i) or validation (on validation map i), "
-            "either as procedural:FAMILY for the slots, halls, rooms or mixed maps; default: the run's, or corridor"
+            "either as procedural:FAMILY for the slots, halls, rooms, mixed or mazes maps; default: the run's, or "
+            "corridor"
         ),
     ] = None,
     max_steps: Annotated[

@@ -2,11 +2,11 @@
 
 The held-out set :data:`BUILDINGS` (a :class:`~navga3c.experiments.studies.HeldOut`): the shipped ``maze``
 and ``office`` and the test maps (seeds 0, 1, ...; no training ever draws them) of every procedural family
-(corridors, slots, halls, rooms, mixed: docs/maps.md), 50 episodes each, every episode from a random start
-pose and at most 1,000 steps. Each run (and, as reference rows, the dynamic-window planner, the
-wall-follower and random) is evaluated on each map family, the families in parallel over the cores; the
-table gives success rate, the collision-free rate with its 95% interval, coverage, collisions per km with
-its interval and the largest displacement per family. Each run's results are written to its folder as
+(corridors, slots, halls, rooms, mixed: docs/maps.md; not the later mazes: the set is as it was defined),
+50 episodes each, every episode from a random start pose and at most 1,000 steps. Each run (and, as
+reference rows, the dynamic-window planner, the wall-follower and random) is evaluated on each map family,
+the families in parallel over the cores; the table gives success rate, the collision-free rate with its 95%
+interval, coverage, collisions per km with its interval and the largest displacement per family. Each run's results are written to its folder as
 ``buildings.json``, the baselines' to ``<out folder>/baselines/<name>-buildings.json``; what is there
 already is not driven again.
 
@@ -45,7 +45,7 @@ from navga3c.experiments.studies import HeldOut, Study, baseline_results, run_re
 from navga3c.ga3c.checkpoint import FINAL_WEIGHTS
 from navga3c.ga3c.config import TrainConfig
 from navga3c.ga3c.run_folder import RunFolder
-from navga3c.sim.procedural import FAMILIES
+from navga3c.sim.procedural import ALL_FAMILIES
 
 STUDY = "generalization"  # the study's rows in runs.csv
 RESULT_FILE = "generalization.json"
@@ -66,11 +66,11 @@ EPISODES_PER_FAMILY = 50
 # The held-out set of the safe-driving bar and of the table of given runs, and the maps its choices are made on.
 BUILDINGS = HeldOut(
     {"maze": EPISODES_PER_FAMILY, "office": EPISODES_PER_FAMILY,
-     **{generated_set(PROCEDURAL, family): EPISODES_PER_FAMILY for family in FAMILIES}},
+     **{generated_set(PROCEDURAL, family): EPISODES_PER_FAMILY for family in ALL_FAMILIES}},
     file="buildings.json",
 )  # fmt: skip
 BUILDINGS_VALIDATION = HeldOut(
-    {generated_set(VALIDATION, family): 20 for family in FAMILIES}, file="buildings-validation.json"
+    {generated_set(VALIDATION, family): 20 for family in ALL_FAMILIES}, file="buildings-validation.json"
 )
 CORRIDORS = HeldOut()  # the first held-out set: maze and office 10 episodes each, 20 corridor test maps
 

@@ -115,7 +115,8 @@ class TrainConfig(BaseModel):
     map: str = Field(
         "corridor",
         description="shipped map name, map .yaml path, folder or comma list of maps, procedural, "
-        "procedural:FAMILY (slots, halls, rooms, mixed) or procedural:all",
+        "procedural:FAMILY (slots, halls, rooms, mixed, mazes), procedural:all (all but mazes) or families "
+        "joined by + (procedural:all+mazes)",
     )
     map_every: int = Field(10, ge=1, description="episodes a robot drives one map before drawing the next")
     image_size: int = Field(84, ge=20, le=256, description="square camera image side in pixels (the CNN needs 20)")

@@ -5,8 +5,9 @@
 - a shipped map name or a map file: that map, always;
 - ``procedural``: procedural corridor maps (:mod:`navga3c.sim.procedural`) of training seeds, 2000 and
   up, drawn at random (the test seeds 0–999 and the validation seeds 1000–1999 never are);
-  ``procedural:FAMILY`` the same in another family (``slots``, ``halls``, ``rooms``, ``mixed``), and
-  ``procedural:all`` a family drawn at random for each map;
+  ``procedural:FAMILY`` the same in another family (``slots``, ``halls``, ``rooms``, ``mixed``, ``mazes``),
+  ``procedural:all`` a family drawn at random for each map (every one but ``mazes``), and families joined
+  by ``+`` (``procedural:all+mazes``, ``procedural:corridors+mazes``) a family drawn among those;
 - a folder of ``.yaml`` maps, or a comma-separated list of maps: one of them at random;
 - a list of :class:`~navga3c.sim.maps.Map`: one of them at random (an evaluation names each episode's).
 
@@ -22,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from navga3c.sim.maps import Map, MapError, load_map
-from navga3c.sim.procedural import FAMILIES, VALIDATION_SEEDS, Family, GeneratorConfig, generate
+from navga3c.sim.procedural import ALL_FAMILIES, FAMILIES, VALIDATION_SEEDS, Family, GeneratorConfig, generate
 
 PROCEDURAL = "procedural"
 EVERY_FAMILY = "all"
@@ -69,21 +70,29 @@ class MapSource:
 
 
 def procedural_families(spec: str) -> tuple[Family, ...] | None:
-    """The families a ``procedural[:FAMILY|:all]`` argument names, or None for any other argument.
+    """The families a ``procedural[:FAMILY|:all][+FAMILY...]`` argument names (in order, each once), or None
+    for any other argument.
 
     :raises MapError: an unknown family
     """
-    name, sep, family = spec.partition(":")
+    name, sep, names = spec.partition(":")
     if name != PROCEDURAL:
         return None
     if not sep:
         return ("corridors",)
-    if family == EVERY_FAMILY:
-        return FAMILIES
-    for known in FAMILIES:
-        if family == known:
-            return (known,)
-    raise MapError(f"{spec!r}: no procedural family {family!r}: choose {', '.join(FAMILIES)} or {EVERY_FAMILY}")
+    families: list[Family] = []
+    for family in names.split("+"):
+        if family == EVERY_FAMILY:
+            families += ALL_FAMILIES
+            continue
+        known = [f for f in FAMILIES if f == family]
+        if not known:
+            raise MapError(
+                f"{spec!r}: no procedural family {family!r}: choose {', '.join(FAMILIES)} or {EVERY_FAMILY} "
+                "(several joined by '+')"
+            )
+        families += known
+    return tuple(dict.fromkeys(families))
 
 
 def _names(spec: str) -> list[str | Path]:

@@ -36,11 +36,15 @@ WALL_CELLS = 2  # the thinnest wall between two corridors
 PALETTE = "ABCDEFGHJKLMNPQRSTUWXYZ"  # wall characters (no '.', no start arrows)
 
 
-Family = Literal["corridors", "slots", "halls", "rooms", "mixed"]
-FAMILIES: tuple[Family, ...] = ("corridors", "slots", "halls", "rooms", "mixed")
+Family = Literal["corridors", "slots", "halls", "rooms", "mixed", "mazes"]
+FAMILIES: tuple[Family, ...] = ("corridors", "slots", "halls", "rooms", "mixed", "mazes")  # every family
+# What ``procedural:all`` draws: every family but ``mazes``, which came after runs had been trained on ``all``
+# (a run's config means what it meant; ``procedural:all+mazes`` draws all six).
+ALL_FAMILIES: tuple[Family, ...] = FAMILIES[:5]
 SAFE_MARGIN_M = 0.1  # a gap is safe to drive only if it is the robot's width plus this much on each side
 ROBOT_WIDTH_M = 0.3
 DOOR_CELLS = 2  # 0.8 m doorways between rooms
+MAZE_PASSAGE_CELLS = 3  # 1.2 m passages between walls one cell (0.4 m) thick, as in the shipped maze
 
 
 class GeneratorConfig(BaseModel):
@@ -48,7 +52,7 @@ class GeneratorConfig(BaseModel):
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    family: Family = Field("corridors", description="corridors, slots, halls, rooms or mixed (docs/maps.md)")
+    family: Family = Field("corridors", description="corridors, slots, halls, rooms, mixed or mazes (docs/maps.md)")
 
     min_size_m: float = Field(8.0, ge=4.0, le=40.0, description="smallest side of a map")
     max_size_m: float = Field(20.0, ge=4.0, le=40.0, description="largest side of a map")
@@ -56,6 +60,9 @@ class GeneratorConfig(BaseModel):
     max_corridor_m: float = Field(2.0, ge=0.8, le=4.0, description="widest corridor")
     loop_chance: float = Field(0.3, ge=0, le=1, description="chance that a lattice edge outside the tree is added")
     room_chance: float = Field(0.2, ge=0, le=1, description="chance that a lattice point becomes a room")
+    maze_loop_chance: float = Field(
+        0.1, ge=0, le=1, description="mazes: chance that a wall between two maze cells outside the tree is opened"
+    )
     regions: int = Field(3, ge=1, le=8, description="wall colour regions along each side")
 
     @model_validator(mode="after")
@@ -261,8 +268,33 @@ def _mixed(rows: int, cols: int, config: GeneratorConfig, rng: np.random.Generat
     return free, "corridors 0.8 m and 2.0-2.8 m wide"
 
 
-CARVERS = {"corridors": _corridors, "slots": _slots, "halls": _halls, "rooms": _rooms, "mixed": _mixed}
-MIN_SIDE_M = {"corridors": 0.0, "slots": 0.0, "halls": 8.0, "rooms": 8.0, "mixed": 12.0}  # what a family needs
+def _mazes(rows: int, cols: int, config: GeneratorConfig, rng: np.random.Generator) -> tuple[np.ndarray, str]:
+    """A maze of the shipped maze's kind: passages ``MAZE_PASSAGE_CELLS`` wide (1.2 m) between walls one cell
+    thick, along a random spanning tree of its cells (dead ends, U-turns round thin wall ends), each other
+    wall opened with ``maze_loop_chance`` (a loop); the cells that do not make a whole maze cell stay wall."""
+    pitch = MAZE_PASSAGE_CELLS + 1
+    shape = ((rows - 1) // pitch, (cols - 1) // pitch)
+    top, left = ((rows - 1) % pitch) // 2, ((cols - 1) % pitch) // 2  # the spare cells split round the maze
+    free = np.zeros((rows, cols), dtype=bool)
+
+    def carve(i0: int, j0: int, i1: int, j1: int) -> None:
+        """Free maze cells (i0, j0) to (i1, j1) and the wall between them."""
+        rows_ = slice(top + 1 + i0 * pitch, top + 1 + i1 * pitch + MAZE_PASSAGE_CELLS)
+        free[rows_, left + 1 + j0 * pitch : left + 1 + j1 * pitch + MAZE_PASSAGE_CELLS] = True
+
+    for i in range(shape[0]):
+        for j in range(shape[1]):
+            carve(i, j, i, j)
+    edges = _spanning_tree_and_loops(shape, config.maze_loop_chance, rng)
+    for (i, j), (k, m) in edges:
+        carve(min(i, k), min(j, m), max(i, k), max(j, m))
+    loops = len(edges) - (shape[0] * shape[1] - 1)
+    return free, f"a {shape[1]} x {shape[0]} maze of {MAZE_PASSAGE_CELLS * CELL_SIZE:.1f} m passages, {loops} loops"
+
+
+CARVERS = {"corridors": _corridors, "slots": _slots, "halls": _halls, "rooms": _rooms, "mixed": _mixed,
+           "mazes": _mazes}  # fmt: skip
+MIN_SIDE_M = {"corridors": 0.0, "slots": 0.0, "halls": 8.0, "rooms": 8.0, "mixed": 12.0, "mazes": 8.4}  # 5 x 5 up
 
 
 def map_name(seed: int, family: Family = "corridors") -> str:
