@@ -6,9 +6,9 @@ and ``office`` and the test maps (seeds 0, 1, ...; no training ever draws them) 
 50 episodes each, every episode from a random start pose and at most 1,000 steps. Each run (and, as
 reference rows, the dynamic-window planner, the wall-follower and random) is evaluated on each map family,
 the families in parallel over the cores; the table gives success rate, the collision-free rate with its 95%
-interval, coverage, collisions per km with its interval and the largest displacement per family. Each run's results are written to its folder as
-``buildings.json``, the baselines' to ``<out folder>/baselines/<name>-buildings.json``; what is there
-already is not driven again.
+interval, coverage, collisions per km with its interval and the largest displacement per family. Each run's
+results are written to its folder as ``buildings.json``, the baselines' to
+``<out folder>/baselines/<name>-buildings.json``; what is there already is not driven again.
 
 Two studies (run by :mod:`navga3c.experiments.studies`), presets × seeds on procedural training maps with
 domain randomization and random starts, one frame budget for all:
@@ -251,8 +251,9 @@ def safe_driving_summary(root: Path, docs: Path, study: Study = SAFE_DRIVING) ->
     panels = {key: title for key, (title, _, _) in study.metrics.items()}
     plot_study(study_rows, presets, list(study.held_out.families), baselines, figures / f"{study.name}.png", panels)
     spins = " with the spins in place" if study.spin_in_place else ""
+    shield = ", trained and judged behind the lidar safety shield" if study.shield else ""
     plot_checkpoint_curves([(folder, *kept_curve(folder)) for folder in kept], SAFE_PANELS,
-                           f"safe driving{spins}: runs on every procedural family, checkpoints judged on "
+                           f"safe driving{spins}{shield}: runs on every procedural family, checkpoints judged on "
                            "validation maps", figures / f"{study.name}-curve.png")  # fmt: skip
     pictured = next((folder for folder in kept if RunFolder(folder).final_weights.is_file()), None)
     if pictured is None:
