@@ -13,8 +13,10 @@ from PIL import Image
 
 from navga3c.evaluation.episodes import PROCEDURAL, VALIDATION
 from navga3c.experiments.generalization import (
+    BUILDINGS,
     COLUMNS,
     SAFE_DRIVING,
+    SAFE_DRIVING_MAZES,
     SAFE_DRIVING_SHIELD,
     SAFE_DRIVING_SPIN,
     bar_lines,
@@ -186,6 +188,15 @@ def test_a_safe_driving_run_kept_and_summarised_with_the_bar_per_family(
     assert "shield)" in table and (docs / "safe-driving-shield.md").is_file()
     assert [path.name for path in (tmp_path / "spin-study" / "baselines").iterdir()] == ["dwa-test-spin.json"]
     assert not (tmp_path / "kept-shield" / "baselines").exists(), "the spin study's baselines, not its own"
+
+
+def test_the_mazes_study_chooses_on_the_validation_mazes_and_judges_on_the_test_mazes_too():
+    study = SAFE_DRIVING_MAZES
+    assert study.held_out.families == {**BUILDINGS.families, "procedural:mazes": 50}, "the buildings and 50 mazes"
+    assert study.held_out.file == "buildings-mazes.json" != BUILDINGS.file, "results of their own"
+    validation = validation_for(study, study.settings["map"])
+    assert validation.families == {**SAFE_DRIVING.validation.families, "validation:mazes": 20}
+    assert study.shield and study.spin_in_place and study.baselines_root is None, "baselines of its own set"
 
 
 def test_a_checkpoint_is_chosen_by_the_study_metrics_in_order_a_tie_decided_by_the_next():

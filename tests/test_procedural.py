@@ -195,6 +195,8 @@ def test_family_map_arguments_train_on_training_seeds_and_evaluate_on_held_out_o
     assert "mazes" in joined and joined - {"mazes"} and all(n.isdigit() for n in joined - {"mazes"}), joined
     blocks = map_blocks("validation:slots", 3)
     assert [world.name for world, _ in blocks] == [f"procedural-slots-{s}" for s in (1000, 1001, 1002)]
+    mazes = [world.name for world, _ in map_blocks("validation:mazes", 2)]
+    assert mazes == ["procedural-mazes-1000", "procedural-mazes-1001"]
     assert [world.name for world, _ in map_blocks("procedural:rooms", 2)] == [
         "procedural-rooms-0",
         "procedural-rooms-1",

@@ -151,8 +151,8 @@ def experiment_generalization(
         typer.Option(
             help="generalization (trained on corridors, judged on maze, office, corridor test maps), safe-driving "
             "(trained on every map family, judged on all of them, 50 episodes each), safe-driving-spin (the "
-            "same with the spins in place) or safe-driving-shield (those trained behind the lidar safety shield, "
-            "kept behind it)"
+            "same with the spins in place), safe-driving-shield (those trained behind the lidar safety shield, "
+            "kept behind it) or safe-driving-mazes (those trained on the mazes too, judged on test mazes too)"
         ),
     ] = "generalization",
     root: Annotated[
@@ -183,7 +183,8 @@ def experiment_generalization(
     --keep RUN, keep a run trained by the clock instead and summarise every kept one (docs/safe-driving.md;
     --study safe-driving-spin: runs trained with --set spin_in_place=true, docs/safe-driving-spin.md; --study
     safe-driving-shield: those trained behind the shield too, chosen and judged behind it,
-    docs/safe-driving-shield.md); with
+    docs/safe-driving-shield.md; --study safe-driving-mazes: those trained on procedural:all+mazes, judged on
+    the test mazes too, docs/safe-driving-mazes.md); with
     --summary-only, summarise the kept ones again without keeping another."""
     from dataclasses import replace
 
@@ -191,6 +192,7 @@ def experiment_generalization(
         BUILDINGS,
         GENERALIZATION,
         SAFE_DRIVING,
+        SAFE_DRIVING_MAZES,
         SAFE_DRIVING_SHIELD,
         SAFE_DRIVING_SPIN,
         generalization,
@@ -202,15 +204,16 @@ def experiment_generalization(
     studies = {"generalization": (GENERALIZATION, "experiments/generalization-study"),
                "safe-driving": (SAFE_DRIVING, "experiments/generalization"),
                "safe-driving-spin": (SAFE_DRIVING_SPIN, "experiments/safe-driving-spin"),
-               "safe-driving-shield": (SAFE_DRIVING_SHIELD, "experiments/safe-driving-shield")}  # fmt: skip
+               "safe-driving-shield": (SAFE_DRIVING_SHIELD, "experiments/safe-driving-shield"),
+               "safe-driving-mazes": (SAFE_DRIVING_MAZES, "experiments/safe-driving-mazes")}  # fmt: skip
     if study not in studies:
         raise fail(f"--study {study}: choose one of {', '.join(studies)}", 2)
     chosen_study, default_root = studies[study]
     chosen = _chosen_presets(presets, chosen_study.presets)
     try:
-        kept_study = chosen_study in (SAFE_DRIVING, SAFE_DRIVING_SPIN, SAFE_DRIVING_SHIELD)
+        kept_study = chosen_study.name.startswith("safe-driving")
         if keep is not None and not kept_study:
-            raise fail("--keep keeps a run for --study safe-driving, safe-driving-spin or safe-driving-shield", 2)
+            raise fail("--keep keeps a run for one of the safe-driving studies", 2)
         _shield_needs_keep(shield, keep)
         if keep is not None or (summary_only and kept_study):
             kept_root = root or Path(default_root)

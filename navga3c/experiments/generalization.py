@@ -24,7 +24,10 @@ domain randomization and random starts, one frame budget for all:
   the spins too.
 - :data:`SAFE_DRIVING_SHIELD`: runs of that recipe trained behind the lidar safety shield
   (``shield.enabled``), kept into ``experiments/safe-driving-shield/``, each checkpoint chosen and judged
-  behind the shield (as the robot is deployed), against the spin study's baselines on their own.
+  behind the shield (as the robot is deployed), against the spin study's baselines on their own;
+- :data:`SAFE_DRIVING_MAZES`: the same recipe trained on the mazes too (``procedural:all+mazes``), kept into
+  ``experiments/safe-driving-mazes/``, chosen on the validation maps of all six families and judged on
+  :data:`BUILDINGS_AND_MAZES` (the held-out buildings and 50 test mazes), beside baselines of its own.
 """
 
 from __future__ import annotations
@@ -45,6 +48,7 @@ from navga3c.experiments.studies import HeldOut, Study, baseline_results, run_re
 from navga3c.ga3c.checkpoint import FINAL_WEIGHTS
 from navga3c.ga3c.config import TrainConfig
 from navga3c.ga3c.run_folder import RunFolder
+from navga3c.sim.map_sources import procedural_families
 from navga3c.sim.procedural import ALL_FAMILIES
 
 STUDY = "generalization"  # the study's rows in runs.csv
@@ -126,6 +130,14 @@ SAFE_DRIVING_SPIN = replace(
 SAFE_DRIVING_SHIELD = replace(
     SAFE_DRIVING_SPIN, name="safe-driving-shield", shield=True, baselines_root=Path("experiments/safe-driving-spin")
 )
+BUILDINGS_AND_MAZES = replace(
+    BUILDINGS, families={**BUILDINGS.families, generated_set(PROCEDURAL, "mazes"): EPISODES_PER_FAMILY},
+    file="buildings-mazes.json",
+)  # fmt: skip
+SAFE_DRIVING_MAZES = replace(
+    SAFE_DRIVING_SHIELD, name="safe-driving-mazes", held_out=BUILDINGS_AND_MAZES, baselines_root=None,
+    settings={**SAFE_DRIVING_SHIELD.settings, "map": "procedural:all+mazes"},
+)  # fmt: skip
 
 
 def markdown(rows: dict[str, dict[str, dict[str, Any]]], held_out: HeldOut, acting: str | None = None) -> str:
@@ -252,8 +264,9 @@ def safe_driving_summary(root: Path, docs: Path, study: Study = SAFE_DRIVING) ->
     plot_study(study_rows, presets, list(study.held_out.families), baselines, figures / f"{study.name}.png", panels)
     spins = " with the spins in place" if study.spin_in_place else ""
     shield = ", trained and judged behind the lidar safety shield" if study.shield else ""
+    families = ", ".join(procedural_families(study.settings["map"]) or ())
     plot_checkpoint_curves([(folder, *kept_curve(folder)) for folder in kept], SAFE_PANELS,
-                           f"safe driving{spins}{shield}: runs on every procedural family, checkpoints judged on "
+                           f"safe driving{spins}{shield}: runs on the {families} maps, checkpoints judged on "
                            "validation maps", figures / f"{study.name}-curve.png")  # fmt: skip
     pictured = next((folder for folder in kept if RunFolder(folder).final_weights.is_file()), None)
     if pictured is None:
