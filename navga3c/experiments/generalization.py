@@ -10,7 +10,7 @@ interval, coverage, collisions per km with its interval and the largest displace
 results are written to its folder as ``buildings.json``, the baselines' to
 ``<out folder>/baselines/<name>-buildings.json``; what is there already is not driven again.
 
-Two studies (run by :mod:`navga3c.experiments.studies`), presets × seeds on procedural training maps with
+The studies (run by :mod:`navga3c.experiments.studies`), presets × seeds on procedural training maps with
 domain randomization and random starts, one frame budget for all:
 
 - :data:`GENERALIZATION`: trained on corridor maps into ``experiments/generalization-study/``, chosen on
