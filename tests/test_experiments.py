@@ -157,7 +157,8 @@ def test_the_kept_run_of_each_preset_is_chosen_on_validation_maps_alone():
 
     def row(preset, seed, validation, test):
         return {"preset": preset, "seed": seed, "validation_success_rate": validation,
-                "validation_collisions_per_km": 10.0 - seed, "procedural_success_rate": test}  # fmt: skip
+                "validation_collisions_per_km": 10.0 - seed, "validation_mean_coverage_cells": 30.0,
+                "procedural_success_rate": test}  # fmt: skip
 
     rows = [row("d2", 0, 0.4, 0.9), row("d2", 1, 0.6, 0.1), row("d2", 2, 0.6, 0.2), row("none", 0, None, 1.0)]
     assert chosen_runs(GENERALIZATION, rows, ("none", "d2")) == {"d2": "d2-s2"}, "validation success, then fewer /km"
@@ -171,6 +172,7 @@ def test_the_pointnav_study_judges_by_spl_and_keeps_the_run_best_on_validation_s
     assert TrainConfig(**POINTNAV.settings).random_start and sum(POINTNAV.held_out.families.values()) >= 50
     rows = [
         {"preset": preset, "seed": seed, "hours": 3.0, "validation_spl": spl, "validation_collisions_per_km": 2.0,
+         "validation_success_rate": 0.9,
          "procedural_spl": spl, "procedural_collisions_per_km": 1.0, "procedural_success_rate": 0.9}
         for preset, seed, spl in (("d2", 0, 0.5), ("d2", 1, 0.7), ("d2", 2, 0.6), ("none", 0, 0.4))
     ]  # fmt: skip

@@ -211,7 +211,7 @@ def experiment_generalization(
     chosen_study, default_root = studies[study]
     chosen = _chosen_presets(presets, chosen_study.presets)
     try:
-        kept_study = chosen_study.name.startswith("safe-driving")
+        kept_study = chosen_study is not GENERALIZATION  # the safe-driving studies keep runs trained by the clock
         if keep is not None and not kept_study:
             raise fail("--keep keeps a run for one of the safe-driving studies", 2)
         _shield_needs_keep(shield, keep)

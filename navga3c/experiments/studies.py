@@ -237,7 +237,7 @@ class Study:
     baselines_root: Path | None = None  # another study's folder whose baselines it shares (same maps and robot)
 
     def rank(self, metrics: dict[str, Any]) -> tuple[float, ...]:
-        """How good a checkpoint is by its ``metrics`` (key → value): the study's metrics in order, each the
+        """How good a checkpoint or run is by its ``metrics`` (key → value): the study's metrics in order, each the
         larger the better, a tie on one decided by the next (behind the shield, where every checkpoint is
         collision-free, coverage decides)."""
         return tuple(metrics[key] if higher else -metrics[key] for key, (_, higher, _) in self.metrics.items())
@@ -257,16 +257,13 @@ def held_out_evaluation(folder: Path, seed: int, study: Study, held_out: HeldOut
 
 
 def chosen_runs(study: Study, rows: list[dict[str, Any]], presets: tuple[str, ...]) -> dict[str, str]:
-    """The run of each preset whose weights the study keeps, chosen on the validation maps alone: the best
-    validation value of the study's first metric, then of its second. Runs without validation results are
-    not candidates."""
-    (first, (_, first_higher, _)), (second, (_, second_higher, _)) = list(study.metrics.items())[:2]
-    signs = (1 if first_higher else -1), (1 if second_higher else -1)
+    """The run of each preset whose weights the study keeps, chosen on the validation maps alone: the best by
+    :meth:`Study.rank` of its validation values. Runs without validation results are not candidates."""
 
-    def rank(row: dict[str, Any]) -> tuple[float, float]:
-        return signs[0] * row[f"validation_{first}"], signs[1] * row[f"validation_{second}"]
+    def rank(row: dict[str, Any]) -> tuple[float, ...]:
+        return study.rank({key: row[f"validation_{key}"] for key in study.metrics})
 
-    chosen = {}
+    first, chosen = next(iter(study.metrics)), {}
     for preset in presets:
         candidates = [row for row in rows if row["preset"] == preset and row.get(f"validation_{first}") is not None]
         if candidates:
