@@ -1,6 +1,8 @@
 """The GA3C system for real: agent processes, predictor and trainer threads, checkpoints, faults."""
 
 import contextlib
+import ctypes
+import multiprocessing as mp
 import os
 import re
 import signal
@@ -10,6 +12,7 @@ import threading
 import time
 from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -19,7 +22,7 @@ from procs import alive, descendants, own_descendants, wait_for
 from navga3c.bench.train_bench import synthetic_rollout, training_run
 from navga3c.ga3c.checkpoint import Checkpoints, load_checkpoint
 from navga3c.ga3c.config import TrainConfig
-from navga3c.ga3c.launch import AgentRuntime
+from navga3c.ga3c.launch import AgentRuntime, SharedStopFlag
 from navga3c.ga3c.pipes import PipeServerTransport
 from navga3c.ga3c.server import GA3C, CountAdjuster, Counts, TrainingError
 from navga3c.ga3c.stats import Stats
@@ -76,6 +79,39 @@ def training_in_background(run_dir: Path) -> Iterator[GA3C]:
         ga3c.request_stop()
         thread.join(timeout=30)
     assert not thread.is_alive()
+
+
+def _read_until_stopped(stop: SharedStopFlag, ready: Any) -> None:
+    ready.value = True
+    while not stop.is_set():
+        pass
+
+
+def _stop_of_a_reader_killed_while_reading(ctx: Any) -> SharedStopFlag:
+    stop, ready = SharedStopFlag(ctx), ctx.RawValue(ctypes.c_bool, False)
+    reader = ctx.Process(target=_read_until_stopped, args=(stop, ready), daemon=True)
+    reader.start()
+    assert wait_for(lambda: bool(ready.value), 30), "the reader started"
+    time.sleep(0.05)
+    os.kill(reader.pid, signal.SIGKILL)
+    reader.join()
+    return stop
+
+
+def _look_then_set(stop: SharedStopFlag) -> None:
+    if not stop.is_set():
+        stop.set()
+
+
+def test_an_agent_killed_while_it_reads_its_stop_flag_leaves_nothing_for_the_server_to_wait_on():
+    """A multiprocessing Event read in this loop and SIGKILLed left its lock held 4 times in 5: set() hung."""
+    ctx = mp.get_context("spawn")
+    for _ in range(3):
+        stop = _stop_of_a_reader_killed_while_reading(ctx)
+        server = threading.Thread(target=_look_then_set, args=(stop,), daemon=True)
+        server.start()
+        server.join(timeout=2.0)
+        assert not server.is_alive() and stop.is_set()
 
 
 @pytest.mark.alone

@@ -11,6 +11,7 @@ Ray cluster, :func:`navga3c.cluster.agents.ray_agents`, registered by ``import n
 
 from __future__ import annotations
 
+import ctypes
 import multiprocessing as mp
 import os
 from collections.abc import Callable
@@ -50,6 +51,22 @@ class AgentHandle(Protocol):
 
 class AgentLauncher(Protocol):
     def start(self, spec: AgentSpec, link: AgentTransport) -> AgentHandle: ...
+
+
+class SharedStopFlag:
+    """An agent process's stop flag: one byte of shared memory, set by the server, read by the agent, with no
+    lock. A ``multiprocessing.Event`` has one, which an agent killed while reading it (``SIGKILL``, the OOM
+    killer) leaves held: the server's next look at that agent's event, to replace it or to stop it, would
+    wait for ever."""
+
+    def __init__(self, ctx: SpawnContext) -> None:
+        self._flag = ctx.RawValue(ctypes.c_bool, False)
+
+    def is_set(self) -> bool:
+        return bool(self._flag.value)
+
+    def set(self) -> None:
+        self._flag.value = True
 
 
 class ProcessHandle:
@@ -94,7 +111,7 @@ class ProcessLauncher:
         self.ctx = ctx or mp.get_context("spawn")
 
     def start(self, spec: AgentSpec, link: AgentTransport) -> ProcessHandle:
-        stop = self.ctx.Event()
+        stop = SharedStopFlag(self.ctx)
         process = self.ctx.Process(
             target=run_agent, args=(spec, link, stop, os.getpid()), name=f"navga3c-agent-{spec.key}", daemon=True
         )

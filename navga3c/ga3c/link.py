@@ -74,7 +74,8 @@ class EpisodeReport:
 
 
 class StopEvent(Protocol):
-    """What tells an agent's loop to stop: a ``threading.Event`` or a ``multiprocessing`` one."""
+    """What tells an agent's loop to stop: a ``threading.Event``, or for an agent process a lock-free
+    :class:`navga3c.ga3c.launch.SharedStopFlag`."""
 
     def is_set(self) -> bool: ...
 
