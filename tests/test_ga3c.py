@@ -1,7 +1,6 @@
 """The GA3C system for real: agent processes, predictor and trainer threads, checkpoints, faults."""
 
 import contextlib
-import ctypes
 import multiprocessing as mp
 import os
 import re
@@ -11,8 +10,8 @@ import sys
 import threading
 import time
 from collections.abc import Iterator
+from multiprocessing.context import SpawnContext
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 import pytest
@@ -81,17 +80,17 @@ def training_in_background(run_dir: Path) -> Iterator[GA3C]:
     assert not thread.is_alive()
 
 
-def _read_until_stopped(stop: SharedStopFlag, ready: Any) -> None:
-    ready.value = True
+def _read_until_stopped(stop: SharedStopFlag, ready: SharedStopFlag) -> None:
+    ready.set()
     while not stop.is_set():
         pass
 
 
-def _stop_of_a_reader_killed_while_reading(ctx: Any) -> SharedStopFlag:
-    stop, ready = SharedStopFlag(ctx), ctx.RawValue(ctypes.c_bool, False)
+def _stop_of_a_reader_killed_while_reading(ctx: SpawnContext) -> SharedStopFlag:
+    stop, ready = SharedStopFlag(ctx), SharedStopFlag(ctx)
     reader = ctx.Process(target=_read_until_stopped, args=(stop, ready), daemon=True)
     reader.start()
-    assert wait_for(lambda: bool(ready.value), 30), "the reader started"
+    assert wait_for(ready.is_set, 30), "the reader started"
     time.sleep(0.05)
     os.kill(reader.pid, signal.SIGKILL)
     reader.join()
