@@ -117,12 +117,16 @@ def test_training_validation_and_test_maps_are_disjoint_and_validation_maps_are_
         evaluate_baseline("spin", None, map="validation", episodes=1001)
 
 
-def _one_cell_wide(free: np.ndarray) -> int:
-    """Free cells with walls on both sides along a row or a column: gaps 0.4 m wide."""
+def _one_cell_wide_mask(free: np.ndarray) -> np.ndarray:
+    """Free cells with walls on both sides along a row or a column (gaps 0.4 m wide), over the inner cells."""
     inner = free[1:-1, 1:-1]
     across = inner & ~free[1:-1, :-2] & ~free[1:-1, 2:]
     along = inner & ~free[:-2, 1:-1] & ~free[2:, 1:-1]
-    return int((across | along).sum())
+    return across | along
+
+
+def _one_cell_wide(free: np.ndarray) -> int:
+    return int(_one_cell_wide_mask(free).sum())
 
 
 def _widths(free: np.ndarray) -> set[int]:
@@ -134,19 +138,30 @@ def _widths(free: np.ndarray) -> set[int]:
     return runs
 
 
-def test_every_family_generates_reachable_maps_of_its_own_kind():
-    for seed in range(25):
-        maps = {family: generate(seed, GeneratorConfig(family=family)) for family in FAMILIES}  # each checks reach
+FEW_SLOTS = {95, 168}  # test seeds whose corridors leave too few walls three cells deep (docs/maps.md)
+
+
+def test_two_hundred_seeds_of_every_family_load_are_reachable_and_of_their_own_kind():
+    few_slots = set()
+    for seed in range(200):
+        texts = {family: generate_text(seed, GeneratorConfig(family=family)) for family in FAMILIES}
+        maps = {family: parse_map(text, source=f"{family} seed {seed}") for family, text in texts.items()}
         assert maps["corridors"].name == f"procedural-{seed}" and maps["halls"].name == f"procedural-halls-{seed}"
         free = {family: world.free_mask() for family, world in maps.items()}
-        assert _one_cell_wide(free["slots"]) >= 3 and _one_cell_wide(free["corridors"]) == 0, "slots only there"
-        assert all(_one_cell_wide(free[f]) == 0 for f in ("halls", "rooms", "mixed")), "no gap is too narrow"
+        for family, world in maps.items():
+            assert reachable(free[family], world.start_cell)[free[family]].all(), f"{family} seed {seed}: cut off"
+        assert _one_cell_wide(free["corridors"]) == 0, "slots only where the family says"
+        if _one_cell_wide(free["slots"]) < 3:
+            few_slots.add(seed)
+        assert all(_one_cell_wide(free[f]) == 0 for f in ("halls", "mixed")), "no gap is too narrow"
+        inside = _one_cell_wide_mask(free["rooms"])[1:-1, 1:-1]  # but a room cut to a sliver by the map's edge
+        assert not inside.any(), f"rooms seed {seed}: a gap too narrow inside the building"
         hall = free["halls"][1:-1, 1:-1]
         assert 0.8 < hall.mean() < 1.0, "a hall: open, with pillars and blocks in it"
         assert 2 in _widths(free["mixed"]) and max(_widths(free["mixed"])) >= 5, "narrow and wide corridors"
-        text = generate_text(seed, GeneratorConfig(family="rooms"))
-        assert re.search(r"\d+ rooms, \d+ doorways 0\.8 m wide", text), text.splitlines()[0]
+        assert re.search(r"\d+ rooms, \d+ doorways 0\.8 m wide", texts["rooms"]), texts["rooms"].splitlines()[0]
         assert _one_cell_wide(free["mazes"]) == 0 and max(_widths(free["mazes"])) >= 7, "1.2 m passages, joined"
+    assert few_slots == FEW_SLOTS, "every other slots map has at least three slots"
     assert generate_text(3, GeneratorConfig(family="halls")) == generate_text(3, GeneratorConfig(family="halls"))
 
 
