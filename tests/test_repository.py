@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-TREE_BUDGET_BYTES = 75 * 10**6  # 75 MB, as `git ls-files -z | xargs -0 du -cb` counts
+TREE_BUDGET_BYTES = 60 * 10**6  # 60 MB, as `git ls-files -z | xargs -0 du -cb` counts
 FILE_LIMIT_BYTES = 7 * 10**6
 
 
