@@ -7,6 +7,7 @@ from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
+import pytest
 from PIL import Image
 
 from navga3c.evaluation.episodes import VALIDATION
@@ -71,6 +72,19 @@ def test_table1_pipeline_trains_skips_summarises_and_plots(tmp_path: Path):
     assert written[-1].stat().st_size > 1000
 
 
+def test_a_kept_run_short_of_the_budget_without_checkpoints_is_refused_before_anything_trains(tmp_path: Path):
+    from navga3c.experiments.sweep import plan_runs, run_folder
+
+    kept = run_folder(tmp_path, "d2", 1)
+    kept.mkdir(parents=True)
+    (kept / "trained.json").write_text(json.dumps({"frames": 300, "updates": 5, "episodes": 2, "seconds": 9.0}))
+    refused = r"d2-s1: holds a run of 300 frames without checkpoints, short of the budget of 400,"
+    with pytest.raises(ValueError, match=refused):
+        plan_runs(tmp_path, 2, 400, TINY, ("none", "d2"), lambda folder, seed: None)
+    planned = plan_runs(tmp_path, 2, 300, TINY, ("none", "d2"), lambda folder, seed: None)
+    assert [run.folder.name for run in planned] == ["none-s0", "d2-s0", "none-s1"], "at its own budget it is finished"
+
+
 def test_table_cells_round_the_mean_to_the_place_of_the_spread():
     assert _mean_and_spread(np.array([171.0, 183.6])) == "177 ± 9"
     assert _mean_and_spread(np.array([0.0, 0.1])) == "0.050 ± 0.071"
@@ -103,13 +117,24 @@ def test_generalization_study_trains_on_procedural_maps_evaluates_held_out_and_s
     rows = summarize_study(study, root, 2, 300, ("none", "d2"), docs, held_out)
     assert [(r["preset"], r["seed"]) for r in rows] == [("none", 0), ("d2", 0), ("none", 1), ("d2", 1)]
     assert all(0 <= r["maze_success_rate"] <= 1 and r["procedural_collisions_per_km"] >= 0 for r in rows)
-    study = (docs / "generalization-study.md").read_text()
-    assert "| NavGA3C | 2 |" in study and "| NavGA3C+D2 | 2 |" in study and "| baseline: wall-follower | – |" in study
-    assert "| NavGA3C+D2 better than NavGA3C, collisions/km | procedural |" in study
-    assert study in (docs / "results.md").read_text()
+    table = (docs / "generalization-study.md").read_text()
+    assert "| NavGA3C | 2 |" in table and "| NavGA3C+D2 | 2 |" in table and "| baseline: wall-follower | – |" in table
+    assert "| NavGA3C+D2 better than NavGA3C, collisions/km | procedural |" in table
+    assert table in (docs / "results.md").read_text()
     assert Image.open(docs / "figures" / "generalization.png").size[0] > 800
     with (docs / "runs.csv").open() as f:
         assert {r["study"] for r in csv.DictReader(f)} == {"generalization"}
+    # A study whose baselines live in another study's folder reads them there and evaluates none anew.
+    shared = tmp_path / "shared"
+    shutil.move(root / "baselines", shared / "baselines")
+    summarize_study(replace(study, baselines_root=shared), root, 2, 300, ("none", "d2"), docs, held_out)
+    assert not (root / "baselines").exists() and (docs / "generalization-study.md").read_text() == table
+
+    from navga3c.experiments.pointnav import study_curves
+
+    curves = study_curves(root, 2, 300, ("none", "d2"), docs / "figures" / "curves.png")
+    assert curves is not None and Image.open(curves).size[0] > 800
+    assert study_curves(root, 2, 10**9, ("none", "d2"), docs / "figures" / "none.png") is None, "no run finished"
 
 
 def test_runs_csv_keeps_each_study_s_rows(tmp_path: Path):

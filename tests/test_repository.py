@@ -1,5 +1,6 @@
 """What the repository carries (docs/architecture.md, "What the repository keeps"): a size budget, weights only
-where weights.json lists them, trajectories and kept episode logs compressed, and every picture the docs show."""
+where weights.json lists them, no per-step trajectories, kept episode logs compressed, and every picture the docs
+show."""
 
 import hashlib
 import json
@@ -39,10 +40,11 @@ def test_weights_are_kept_exactly_where_the_manifest_lists_them():
         assert entry["command"] and entry["result"] and entry["used_by"]
 
 
-def test_per_step_trajectories_and_kept_runs_episode_logs_are_kept_compressed():
-    plain = [path for path in tracked() if path.name.endswith("-trajectories.csv")]
+def test_no_per_step_trajectories_are_tracked_and_kept_runs_episode_logs_are_compressed():
+    trajectories = [path for path in tracked() if "-trajectories.csv" in path.name]
+    assert not trajectories, f"per-step trajectories stay in their run folders: {trajectories[:3]}"
     kept_runs = [path for path in tracked() if path.relative_to(ROOT).parts[0] == "experiments"]
-    plain += [path for path in kept_runs if path.name == "episodes.csv"]
+    plain = [path for path in kept_runs if path.name == "episodes.csv"]
     assert not plain, f"compress with navga3c.experiments.runs.compress_logs: {plain[:3]}"
 
 

@@ -245,7 +245,10 @@ def experiment_pointnav(
     summary: Annotated[
         Path, typer.Option(help="folder for the study's runs.csv rows, pointnav-study.md and figure")
     ] = Path("docs"),
-    root: RootOption = Path("experiments/pointnav"),
+    root: Annotated[
+        Path | None,
+        typer.Option(help="folder of the runs [the study's: experiments/pointnav-study; --keep: experiments/pointnav]"),
+    ] = None,
     seeds: SeedsOption = 3,
     frames: Annotated[int, typer.Option(help="frame budget of every run (docs/pointnav.md)")] = 4_000_000,
     presets: Annotated[
@@ -264,18 +267,25 @@ def experiment_pointnav(
 ) -> None:
     """Train (or resume) the PointNav study's runs into --root (presets × seeds on procedural maps), evaluate
     each finished one on the validation maps and, once, on held-out test maps, maze and office, and summarise:
-    success, SPL, collisions/km, mean ± s.d. per preset beside the oracle and the classical baselines."""
-    from navga3c.experiments.pointnav import POINTNAV, kept_summary
+    success, SPL, collisions/km, mean ± s.d. per preset beside the oracle and the classical baselines, and the
+    finished runs' learning curves (success and SPL of the training episodes against frames and minutes).
+    With --keep RUN, keep a run trained by the clock into experiments/pointnav instead (docs/results.md)."""
+    from navga3c.experiments.pointnav import KEPT_ROOT, POINTNAV, STUDY_ROOT, kept_summary, study_curves
     from navga3c.ga3c.checkpoint import CheckpointError
 
     chosen = _chosen_presets(presets, POINTNAV.presets)
     _shield_needs_keep(shield, keep)
     try:
         if keep is not None:
-            kept = _keep(keep, checkpoints, from_minute, root, POINTNAV, kept_name, validation_episodes, shield)
-            typer.echo(kept_summary(kept, root, summary))
+            kept_root = root or KEPT_ROOT
+            kept = _keep(keep, checkpoints, from_minute, kept_root, POINTNAV, kept_name, validation_episodes, shield)
+            typer.echo(kept_summary(kept, kept_root, summary))
             return
-        _study(POINTNAV, not summary_only, summary, root, seeds, frames, chosen, max_runs, set_, ray, cpus_per_run)
+        runs = root or STUDY_ROOT
+        _study(POINTNAV, not summary_only, summary, runs, seeds, frames, chosen, max_runs, set_, ray, cpus_per_run)
+        curves = study_curves(runs, seeds, frames, chosen, summary / "figures" / "pointnav-study-curves.png")
+        if curves is not None:
+            typer.echo(f"learning curves of the finished study runs: {curves}")
     except (CheckpointError, FileNotFoundError, ValueError) as err:
         raise fail(str(err)) from None
 

@@ -3,11 +3,12 @@ to a goal on maps it never trained on? The paper's question on the PointNav task
 
 The study (:data:`POINTNAV`, run by :mod:`navga3c.experiments.studies`): NavGA3C, +D2, +D1D2 and +D1D2P ×
 seeds, one frame budget for all, trained on procedural training maps with domain randomization and random
-starts into ``experiments/pointnav/<preset>-s<seed>/``; each run is judged on the 20 procedural
-validation maps (every choice) and, once, on the held-out set: 50 procedural test maps, 25 episodes on
-``maze`` and 25 on ``office``, all of at most 1,000 steps; the shortest-path oracle, the dynamic-window
-planner, straight-to-goal and random as reference rows. Success, SPL and collisions per km, mean ± s.d.
-over seeds.
+starts into ``experiments/pointnav-study/<preset>-s<seed>/`` (:data:`STUDY_ROOT`); each run is judged on
+the 20 procedural validation maps (every choice) and, once, on the held-out set: 50 procedural test maps,
+25 episodes on ``maze`` and 25 on ``office``, all of at most 1,000 steps; the shortest-path oracle, the
+dynamic-window planner, straight-to-goal and random as reference rows. Success, SPL and collisions per km,
+mean ± s.d. over seeds. The runs trained by the clock and kept with ``--keep`` (:func:`kept_summary`) are
+in ``experiments/pointnav/`` (:data:`KEPT_ROOT`), beside the baselines both share.
 """
 
 from __future__ import annotations
@@ -18,13 +19,16 @@ from typing import Any
 from navga3c.envs.pointnav import PointNavConfig
 from navga3c.evaluation.episodes import PROCEDURAL, VALIDATION
 from navga3c.experiments.keeping import acting_mark, episode_pictures, kept_curve, kept_held_out, kept_runs
-from navga3c.experiments.plots import GOAL_PANELS, plot_checkpoint_curves
+from navga3c.experiments.plots import GOAL_PANELS, plot_checkpoint_curves, plot_runs
 from navga3c.experiments.report import embed_generated
 from navga3c.experiments.studies import HeldOut, Study, baseline_results, run_results
+from navga3c.experiments.sweep import runs_at_budget
 from navga3c.ga3c.config import TASK_SETTINGS, merged
 
 GREEDY_MARK = "most likely action"  # beside a run that acts so on the held-out set
 POINTNAV_STEPS = TASK_SETTINGS["pointnav"]["max_steps"]
+STUDY_ROOT = Path("experiments/pointnav-study")  # the study's runs, <preset>-s<seed>
+KEPT_ROOT = Path("experiments/pointnav")  # runs trained by the clock and kept (--keep), and the baselines
 SETTINGS: dict[str, Any] = merged(
     TASK_SETTINGS["pointnav"],
     {"task": "pointnav", "map": PROCEDURAL, "sim": {"randomize": {"enabled": True}}},
@@ -52,6 +56,7 @@ POINTNAV = Study(
     baselines=("oracle", "dwa", "straight-to-goal", "random"),
     task="pointnav",
     footnote=_success_note,
+    baselines_root=KEPT_ROOT,
 )
 
 
@@ -90,6 +95,13 @@ def pointnav_markdown(rows: dict[str, dict[str, dict[str, Any]]], max_steps: int
               f"so, else by sampled actions; in brackets the 95% interval of the success rate; "
               f"{_success_note([])}"]  # fmt: skip
     return "\n".join(lines) + "\n"
+
+
+def study_curves(root: Path, seeds: int, frames: int, presets: tuple[str, ...], out: Path) -> Path | None:
+    """The learning curves of the study's runs that have trained ``frames`` (reward, success, SPL and the crash
+    rate of their training episodes against frames and minutes) at ``out``; None while none has."""
+    runs = [folder for folder, _ in runs_at_budget(root, seeds, frames, presets)]
+    return plot_runs(runs, out, window=200) if runs else None
 
 
 def _caption(episode: dict[str, Any]) -> str:

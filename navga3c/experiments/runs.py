@@ -118,8 +118,9 @@ def read_eval(run_dir: Path, name: str = EVAL_FILE) -> dict[str, Any] | None:
 
 def compress_logs(folder: Path) -> list[Path]:
     """Replace each per-step trajectories CSV of a run folder and its ``episodes.csv`` by an xz-compressed copy
-    (``.csv.xz``, a third to a fifth of the size; the readers take both), as a run kept in git holds them
-    (docs/architecture.md, "What the repository keeps"). Returns the compressed files."""
+    (``.csv.xz``, a third to a fifth of the size; the readers take both): the episode log as a run kept in git
+    holds it, the trajectories to stay small in the folder, out of git (docs/architecture.md, "What the
+    repository keeps"). Returns the compressed files."""
     written = []
     for plain in sorted([*folder.glob("*-trajectories.csv"), *folder.glob(EPISODES_FILE)]):
         packed = plain.with_name(plain.name + ".xz")

@@ -387,12 +387,14 @@ def summarize_study(
 ) -> list[dict[str, Any]]:  # fmt: skip
     """Write the study's rows into ``out/runs.csv``, its table and comparisons to ``out/<name>-study.md`` (and
     into ``out/results.md`` where it has the section) and its figure to ``out/figures/<name>.png``; the
-    baselines are evaluated once into ``root/baselines/``. Returns the rows."""
+    baselines are evaluated once into ``baselines/`` of the study's ``baselines_root``, else of ``root``.
+    Returns the rows."""
     from navga3c.experiments.plots import plot_study
 
     held_out = held_out or study.held_out
     rows = study_rows(study, root, seeds, frames, presets, held_out)
-    baselines = {name: baseline_results(name, root, held_out, study.task) for name in study.baselines}
+    baselines_root = study.baselines_root or root
+    baselines = {name: baseline_results(name, baselines_root, held_out, study.task) for name in study.baselines}
     families = (*held_out.families, "validation")
     columns = [f"{family}_{key}" for family in families for key in study.metrics]
     write_study_rows(out / "runs.csv", study.name, rows, ("preset", "seed", "frames", "episodes", "hours", *columns))

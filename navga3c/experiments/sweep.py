@@ -45,12 +45,19 @@ def run_folder(root: Path, preset: str, seed: int) -> Path:
 def plan_runs(
     root: Path, seeds: int, frames: int, overrides: dict[str, Any], presets: tuple[str, ...], evaluation: Evaluation
 ) -> list[PlannedRun]:
-    """The runs of ``presets`` × ``seeds`` under ``root`` that have not trained ``frames`` yet, seed by seed."""
+    """The runs of ``presets`` × ``seeds`` under ``root`` that have not trained ``frames`` yet, seed by seed.
+    A folder that holds a run kept short of the budget without its checkpoints (another experiment's, or this
+    one's under a smaller budget) is refused before anything trains: it cannot be resumed."""
     planned = []
     for seed in range(seeds):
         for preset in presets:
             folder = run_folder(root, preset, seed)
             done = trained_frames(folder)
+            if done and done < frames and not RunFolder(folder).checkpoints().paths():
+                raise ValueError(
+                    f"{folder}: holds a run of {done:,} frames without checkpoints, short of the budget of "
+                    f"{frames:,}, which cannot be resumed; train into another --root"
+                )
             if done < frames:
                 config = TrainConfig(**merged(overrides, {"model": preset, "seed": seed, "frames": frames}))
                 planned.append(PlannedRun(folder, config, done, evaluation))
