@@ -130,12 +130,6 @@ def test_generalization_study_trains_on_procedural_maps_evaluates_held_out_and_s
     summarize_study(replace(study, baselines_root=shared), root, 2, 300, ("none", "d2"), docs, held_out)
     assert not (root / "baselines").exists() and (docs / "generalization-study.md").read_text() == table
 
-    from navga3c.experiments.pointnav import study_curves
-
-    curves = study_curves(root, 2, 300, ("none", "d2"), docs / "figures" / "curves.png")
-    assert curves is not None and Image.open(curves).size[0] > 800
-    assert study_curves(root, 2, 10**9, ("none", "d2"), docs / "figures" / "none.png") is None, "no run finished"
-
 
 def test_runs_csv_keeps_each_study_s_rows(tmp_path: Path):
     from navga3c.experiments.runs import write_study_rows
@@ -205,6 +199,23 @@ def test_the_pointnav_study_judges_by_spl_and_keeps_the_run_best_on_validation_s
     table = study_markdown(POINTNAV, rows, ("none", "d2"), {}, POINTNAV.held_out.__class__({"procedural": 50}), 10)
     assert "| NavGA3C+D2 | 3 | 0.60 ± 0.10 | 1.0 ± 0.0 | 0.90 ± 0.00 |" in table
     assert "| NavGA3C+D2 better than NavGA3C, SPL | procedural |" in table and "stopping within 0.3 m" in table
+
+
+def test_the_pointnav_study_draws_its_runs_learning_curves_and_episodes_of_each_preset_s_chosen_run(tmp_path: Path):
+    from navga3c.experiments.pointnav import POINTNAV, study_figures
+    from navga3c.experiments.studies import HeldOut, train_study
+
+    root, tiny = tmp_path / "pointnav-study", HeldOut({VALIDATION: 1}, max_steps=30, file="pointnav-validation.json")
+    study = replace(POINTNAV, validation=tiny)
+    trained, finished = train_study(study, root, 1, 300, TINY, ("none", "d2"), held_out=replace(tiny, file="p.json"))
+    assert trained == 2 and [f.name for f in finished] == ["none-s0", "d2-s0"]
+    rows = [{"preset": preset, "seed": 0, "validation_spl": 0.1, "validation_collisions_per_km": 9.0,
+             "validation_success_rate": 0.0} for preset in ("none", "d2")]  # fmt: skip
+    figures = study_figures(rows, root, 1, 300, ("none", "d2"), tmp_path / "figures")
+    names = ["pointnav-study-curves.png", "pointnav-study-episodes-none.png", "pointnav-study-episodes-d2.png"]
+    assert [figure.name for figure in figures] == names
+    assert all(Image.open(figure).size[0] > 300 for figure in figures)
+    assert study_figures(rows, root, 1, 10**9, ("none", "d2"), tmp_path / "later") == [], "no run at that budget"
 
 
 def test_learning_curves_of_pointnav_runs_add_success_and_spl(tmp_path: Path):

@@ -268,9 +268,10 @@ def experiment_pointnav(
     """Train (or resume) the PointNav study's runs into --root (presets × seeds on procedural maps), evaluate
     each finished one on the validation maps and, once, on held-out test maps, maze and office, and summarise:
     success, SPL, collisions/km, mean ± s.d. per preset beside the oracle and the classical baselines, and the
-    finished runs' learning curves (success and SPL of the training episodes against frames and minutes).
+    finished runs' learning curves (success and SPL of the training episodes against frames and minutes) and
+    episodes of each preset's chosen run.
     With --keep RUN, keep a run trained by the clock into experiments/pointnav instead (docs/results.md)."""
-    from navga3c.experiments.pointnav import KEPT_ROOT, POINTNAV, STUDY_ROOT, kept_summary, study_curves
+    from navga3c.experiments.pointnav import KEPT_ROOT, POINTNAV, STUDY_ROOT, kept_summary, study_figures
     from navga3c.ga3c.checkpoint import CheckpointError
 
     chosen = _chosen_presets(presets, POINTNAV.presets)
@@ -282,10 +283,10 @@ def experiment_pointnav(
             typer.echo(kept_summary(kept, kept_root, summary))
             return
         runs = root or STUDY_ROOT
-        _study(POINTNAV, not summary_only, summary, runs, seeds, frames, chosen, max_runs, set_, ray, cpus_per_run)
-        curves = study_curves(runs, seeds, frames, chosen, summary / "figures" / "pointnav-study-curves.png")
-        if curves is not None:
-            typer.echo(f"learning curves of the finished study runs: {curves}")
+        rows = _study(POINTNAV, not summary_only, summary, runs, seeds, frames, chosen, max_runs, set_, ray,
+                      cpus_per_run)  # fmt: skip
+        for figure in study_figures(rows, runs, seeds, frames, chosen, summary / "figures"):
+            typer.echo(f"wrote {figure}")
     except (CheckpointError, FileNotFoundError, ValueError) as err:
         raise fail(str(err)) from None
 
@@ -319,8 +320,9 @@ def _keep(
 def _study(
     study: Study, train: bool, summary: Path, root: Path, seeds: int, frames: int, presets: tuple[str, ...],
     max_runs: int | None, set_: list[str] | None, ray: str | None, cpus_per_run: float | None,
-) -> None:  # fmt: skip
-    """Train a study's unfinished runs (with ``train``), then summarise its finished ones into ``summary``."""
+) -> list[dict[str, Any]]:  # fmt: skip
+    """Train a study's unfinished runs (with ``train``), then summarise its finished ones into ``summary``;
+    their rows."""
     from navga3c.experiments.studies import summarize_study, train_study
 
     if train:
@@ -328,6 +330,7 @@ def _study(
             train_study(study, root, seeds, frames, parse_sets(set_), presets, max_runs, executor)
     rows = summarize_study(study, root, seeds, frames, presets, summary)
     typer.echo(f"{len(rows)} study runs summarised in {summary}: runs.csv, {study.name}-study.md, figures")
+    return rows
 
 
 def _chosen_presets(presets: list[str] | None, default: tuple[str, ...], table1: bool = False) -> tuple[str, ...]:

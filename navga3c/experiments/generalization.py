@@ -277,5 +277,5 @@ def safe_driving_summary(root: Path, docs: Path, study: Study = SAFE_DRIVING) ->
         )
     else:
         worst = min(results[pictured], key=lambda family: results[pictured][family]["collision_free_rate"])
-        episode_pictures(pictured, study, worst, 8, figures / f"{study.name}-episodes.png", _caption)
+        episode_pictures(pictured, held_outs[pictured], worst, 8, figures / f"{study.name}-episodes.png", _caption)
     return table

@@ -141,13 +141,14 @@ def kept_held_out(kept: Path, study: Study) -> HeldOut:
 
 
 def episode_pictures(
-    kept: Path, study: Study, family: str, episodes: int, out: Path, caption: Callable[[dict[str, Any]], str]
+    run: Path, held_out: HeldOut, family: str, episodes: int, out: Path, caption: Callable[[dict[str, Any]], str]
 ) -> Path:
-    """Top-down pictures of the kept run's first ``episodes`` held-out episodes on ``family`` (the same starts
-    it was judged on, acting the chosen way): its path, a collision ringed, a PointNav goal and its shortest
-    path; ``caption`` writes each episode's line from its metrics."""
-    recorder, held_out = LastViews(), kept_held_out(kept, study)
-    metrics = evaluate(kept, episodes, greedy=held_out.greedy, random_start=True, seed=SEED, map=family,
+    """Top-down pictures of a run's first ``episodes`` episodes of ``held_out`` on ``family`` (the same starts
+    it was judged on, acting as ``held_out`` says: for a kept run, :func:`kept_held_out`): its path, a
+    collision ringed, a PointNav goal and its shortest path; ``caption`` writes each episode's line from its
+    metrics."""
+    recorder = LastViews()
+    metrics = evaluate(run, episodes, greedy=held_out.greedy, random_start=True, seed=SEED, map=family,
                        max_steps=held_out.max_steps, write=False, recorder=recorder,
                        shield=held_out.shield)  # fmt: skip
     views = [(caption(episode), recorder.views[index]) for index, episode in enumerate(metrics["per_episode"])]

@@ -21,7 +21,7 @@ from navga3c.evaluation.episodes import PROCEDURAL, VALIDATION
 from navga3c.experiments.keeping import acting_mark, episode_pictures, kept_curve, kept_held_out, kept_runs
 from navga3c.experiments.plots import GOAL_PANELS, plot_checkpoint_curves, plot_runs
 from navga3c.experiments.report import embed_generated
-from navga3c.experiments.studies import HeldOut, Study, baseline_results, run_results
+from navga3c.experiments.studies import HeldOut, Study, baseline_results, chosen_runs, run_results
 from navga3c.experiments.sweep import runs_at_budget
 from navga3c.ga3c.config import TASK_SETTINGS, merged
 
@@ -97,11 +97,22 @@ def pointnav_markdown(rows: dict[str, dict[str, dict[str, Any]]], max_steps: int
     return "\n".join(lines) + "\n"
 
 
-def study_curves(root: Path, seeds: int, frames: int, presets: tuple[str, ...], out: Path) -> Path | None:
-    """The learning curves of the study's runs that have trained ``frames`` (reward, success, SPL and the crash
-    rate of their training episodes against frames and minutes) at ``out``; None while none has."""
+def study_figures(
+    rows: list[dict[str, Any]], root: Path, seeds: int, frames: int, presets: tuple[str, ...], figures: Path
+) -> list[Path]:
+    """Beside the study's table (``rows``, :func:`navga3c.experiments.studies.summarize_study`): the learning
+    curves of its runs that have trained ``frames`` (reward, success, SPL and the crash rate of their training
+    episodes against frames and minutes, ``pointnav-study-curves.png``) and, for the run of each preset chosen
+    on the validation maps, pictures of its first eight procedural test-map episodes
+    (``pointnav-study-episodes-<preset>.png``); nothing while no run has finished."""
     runs = [folder for folder, _ in runs_at_budget(root, seeds, frames, presets)]
-    return plot_runs(runs, out, window=200) if runs else None
+    if not runs:
+        return []
+    written = [plot_runs(runs, figures / "pointnav-study-curves.png", window=200)]
+    for preset, run in chosen_runs(POINTNAV, rows, presets).items():
+        out = figures / f"pointnav-study-episodes-{preset}.png"
+        written.append(episode_pictures(root / run, POINTNAV.held_out, PROCEDURAL, 8, out, _caption))
+    return written
 
 
 def _caption(episode: dict[str, Any]) -> str:
@@ -129,5 +140,6 @@ def kept_summary(kept: Path, root: Path, docs: Path, study: Study = POINTNAV) ->
                            "PointNav on procedural training maps, checkpoints judged on validation maps",
                            docs / "figures" / "pointnav-curve.png")  # fmt: skip
     embed_generated(docs / "results.md", {"pointnav-run": docs / "pointnav-run.md"})
-    episode_pictures(kept, study, PROCEDURAL, 8, docs / "figures" / f"pointnav-episodes-{kept.name}.png", _caption)
+    pictures = docs / "figures" / f"pointnav-episodes-{kept.name}.png"
+    episode_pictures(kept, kept_held_out(kept, study), PROCEDURAL, 8, pictures, _caption)
     return table
