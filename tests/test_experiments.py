@@ -218,6 +218,15 @@ def test_the_pointnav_study_draws_its_runs_learning_curves_and_episodes_of_each_
     assert study_figures(rows, root, 1, 10**9, ("none", "d2"), tmp_path / "later") == [], "no run at that budget"
 
 
+def test_a_study_figure_draws_any_number_of_baselines(tmp_path: Path):
+    from navga3c.experiments.plots import plot_study
+
+    rows = [{"preset": "none", "seed": seed, "maze_spl": 0.5 + seed / 10} for seed in range(3)]
+    baselines = {name: {"maze": {"spl": value}} for name, value in (("a", 0.9), ("b", 0.5), ("c", 0.2), ("d", 0.0))}
+    out = plot_study(rows, ("none", "d2"), ["maze"], baselines, tmp_path / "study.png", {"spl": "SPL"})
+    assert Image.open(out).size[0] > 800
+
+
 def test_learning_curves_of_pointnav_runs_add_success_and_spl(tmp_path: Path):
     from navga3c.experiments.plots import plot_runs
 

@@ -217,13 +217,14 @@ def plot_study(
     present = [p for p in presets if any(r["preset"] == p for r in rows)]
     bars = [*present, *baselines]
     width = 0.8 / len(bars)
-    fig, axes = plt.subplots(1, len(panels), figsize=(16, 4.5))
-    for ax, (key, title) in zip(axes, panels.items(), strict=True):
+    fig, axes = plt.subplots(1, len(panels), figsize=(16, 4.5), squeeze=False)
+    for ax, (key, title) in zip(axes[0], panels.items(), strict=True):
         for i, bar in enumerate(bars):
             x = np.arange(len(families)) + (i - (len(bars) - 1) / 2) * width
             if bar in baselines:
                 heights = [baselines[bar][family][key] for family in families]
-                ax.bar(x, heights, width, color=str(0.55 + 0.2 * (i - len(present))), label=f"baseline: {bar}")
+                grey = 0.35 + 0.5 * (i - len(present)) / max(len(baselines) - 1, 1)  # dark to light, any number
+                ax.bar(x, heights, width, color=str(grey), label=f"baseline: {bar}")
                 continue
             seeds = [np.array([r[f"{f}_{key}"] for r in rows if r["preset"] == bar], dtype=float) for f in families]
             spread = [v.std(ddof=1) if len(v) > 1 else 0.0 for v in seeds]
@@ -246,7 +247,7 @@ def plot_study(
         else:
             ax.set_ylim(0, 1.05)
         ax.set_ylabel(title)
-    handles, labels = axes[0].get_legend_handles_labels()
+    handles, labels = axes[0, 0].get_legend_handles_labels()
     fig.legend(handles, labels, loc="lower center", ncol=len(labels), fontsize=8, frameon=False)
     fig.suptitle("driving maps never trained on: mean ± s.d. over seeds, dots: seeds")
     fig.tight_layout(rect=(0, 0.06, 1, 1))
