@@ -211,11 +211,11 @@ def test_the_pointnav_study_draws_its_runs_learning_curves_and_episodes_of_each_
     assert trained == 2 and [f.name for f in finished] == ["none-s0", "d2-s0"]
     rows = [{"preset": preset, "seed": 0, "validation_spl": 0.1, "validation_collisions_per_km": 9.0,
              "validation_success_rate": 0.0} for preset in ("none", "d2")]  # fmt: skip
-    figures = study_figures(rows, root, 1, 300, ("none", "d2"), tmp_path / "figures")
+    figures = study_figures(rows, root, ("none", "d2"), tmp_path / "figures")
     names = ["pointnav-study-curves.png", "pointnav-study-episodes-none.png", "pointnav-study-episodes-d2.png"]
     assert [figure.name for figure in figures] == names
     assert all(Image.open(figure).size[0] > 300 for figure in figures)
-    assert study_figures(rows, root, 1, 10**9, ("none", "d2"), tmp_path / "later") == [], "no run at that budget"
+    assert study_figures([], root, ("none", "d2"), tmp_path / "later") == [], "no run is in the table yet"
 
 
 def test_a_study_figure_draws_any_number_of_baselines(tmp_path: Path):

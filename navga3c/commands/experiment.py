@@ -285,7 +285,7 @@ def experiment_pointnav(
         runs = root or STUDY_ROOT
         rows = _study(POINTNAV, not summary_only, summary, runs, seeds, frames, chosen, max_runs, set_, ray,
                       cpus_per_run)  # fmt: skip
-        for figure in study_figures(rows, runs, seeds, frames, chosen, summary / "figures"):
+        for figure in study_figures(rows, runs, chosen, summary / "figures"):
             typer.echo(f"wrote {figure}")
     except (CheckpointError, FileNotFoundError, ValueError) as err:
         raise fail(str(err)) from None

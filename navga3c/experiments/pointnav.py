@@ -22,7 +22,7 @@ from navga3c.experiments.keeping import acting_mark, episode_pictures, kept_curv
 from navga3c.experiments.plots import GOAL_PANELS, plot_checkpoint_curves, plot_runs
 from navga3c.experiments.report import embed_generated
 from navga3c.experiments.studies import HeldOut, Study, baseline_results, chosen_runs, run_results
-from navga3c.experiments.sweep import runs_at_budget
+from navga3c.experiments.sweep import run_folder
 from navga3c.ga3c.config import TASK_SETTINGS, merged
 
 GREEDY_MARK = "most likely action"  # beside a run that acts so on the held-out set
@@ -97,15 +97,13 @@ def pointnav_markdown(rows: dict[str, dict[str, dict[str, Any]]], max_steps: int
     return "\n".join(lines) + "\n"
 
 
-def study_figures(
-    rows: list[dict[str, Any]], root: Path, seeds: int, frames: int, presets: tuple[str, ...], figures: Path
-) -> list[Path]:
+def study_figures(rows: list[dict[str, Any]], root: Path, presets: tuple[str, ...], figures: Path) -> list[Path]:
     """Beside the study's table (``rows``, :func:`navga3c.experiments.studies.summarize_study`): the learning
-    curves of its runs that have trained ``frames`` (reward, success, SPL and the crash rate of their training
-    episodes against frames and minutes, ``pointnav-study-curves.png``) and, for the run of each preset chosen
-    on the validation maps, pictures of its first eight procedural test-map episodes
-    (``pointnav-study-episodes-<preset>.png``); nothing while no run has finished."""
-    runs = [folder for folder, _ in runs_at_budget(root, seeds, frames, presets)]
+    curves of the runs in its rows (reward, success, SPL and the crash rate of their training episodes against
+    frames and minutes, ``pointnav-study-curves.png``) and, for the run of each preset chosen on the validation
+    maps, pictures of its first eight procedural test-map episodes (``pointnav-study-episodes-<preset>.png``);
+    nothing while no row is in."""
+    runs = [run_folder(root, row["preset"], row["seed"]) for row in rows]
     if not runs:
         return []
     written = [plot_runs(runs, figures / "pointnav-study-curves.png", window=200)]
