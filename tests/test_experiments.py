@@ -167,7 +167,7 @@ def test_study_compares_each_preset_with_navga3c_and_with_the_preset_before_it()
     assert verdicts["NavGA3C+D1D2P better than NavGA3C+D1D2, success"] == "contradicts"
     assert verdicts["NavGA3C+D1D2P better than NavGA3C+D1D2, collisions/km"] == "within the spread"
     assert "NavGA3C+D1D2P better than NavGA3C+D2, success" not in verdicts
-    assert "whose weights are kept: none (no run has validation results)" in table
+    assert "the run of each preset to use: none (no run has validation results)" in table
 
 
 def test_the_kept_run_of_each_preset_is_chosen_on_validation_maps_alone():
@@ -216,6 +216,17 @@ def test_the_pointnav_study_draws_its_runs_learning_curves_and_episodes_of_each_
     assert [figure.name for figure in figures] == names
     assert all(Image.open(figure).size[0] > 300 for figure in figures)
     assert study_figures([], root, ("none", "d2"), tmp_path / "later") == [], "no run is in the table yet"
+
+
+def test_a_pointnav_episode_picture_says_how_the_episode_ended():
+    from navga3c.experiments.pointnav import _caption
+
+    episode = {"map": "procedural-6", "spl": 0.0, "path_m": 10.0, "success": 0.0, "collided": False,
+               "stopped": True, "goal_distance_m": 1.24}  # fmt: skip
+    assert _caption(episode) == "procedural-6: stopped 1.2 m short, SPL 0.00, 10.0 m"
+    assert _caption({**episode, "stopped": False}).startswith("procedural-6: time-out 1.2 m short")
+    assert _caption({**episode, "collided": True}).startswith("procedural-6: collision,")
+    assert _caption({**episode, "success": 1.0, "spl": 0.9}).startswith("procedural-6: success, SPL 0.90")
 
 
 def test_a_study_figure_draws_any_number_of_baselines(tmp_path: Path):

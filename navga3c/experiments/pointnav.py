@@ -114,7 +114,10 @@ def study_figures(rows: list[dict[str, Any]], root: Path, presets: tuple[str, ..
 
 
 def _caption(episode: dict[str, Any]) -> str:
-    outcome = "success" if episode["success"] else ("collision" if episode["collided"] else "no success")
+    if episode["success"] or episode["collided"]:
+        outcome = "success" if episode["success"] else "collision"
+    else:
+        outcome = f"{'stopped' if episode['stopped'] else 'time-out'} {episode['goal_distance_m']:.1f} m short"
     return f"{episode['map']}: {outcome}, SPL {episode['spl']:.2f}, {episode['path_m']:.1f} m"
 
 

@@ -257,8 +257,8 @@ def held_out_evaluation(folder: Path, seed: int, study: Study, held_out: HeldOut
 
 
 def chosen_runs(study: Study, rows: list[dict[str, Any]], presets: tuple[str, ...]) -> dict[str, str]:
-    """The run of each preset whose weights the study keeps, chosen on the validation maps alone: the best by
-    :meth:`Study.rank` of its validation values. Runs without validation results are not candidates."""
+    """The run of each preset to use (the study's pick among its seeds), chosen on the validation maps alone: the
+    best by :meth:`Study.rank` of its validation values. Runs without validation results are not candidates."""
 
     def rank(row: dict[str, Any]) -> tuple[float, ...]:
         return study.rank({key: row[f"validation_{key}"] for key in study.metrics})
@@ -376,7 +376,7 @@ def study_markdown(
     chosen = chosen_runs(study, rows, presets)
     kept = ", ".join(f"{model_name(p)}: `{run}`" for p, run in chosen.items()) or "none (no run has validation results)"
     lines += ["", f"Chosen on {sum(study.validation.families.values())} validation episodes "
-              f"({first_title}, then {second_title} there), the run of each preset whose weights are kept: "
+              f"({first_title}, then {second_title} there), the run of each preset to use: "
               f"{kept}."]  # fmt: skip
     return "\n".join(lines) + "\n"
 
