@@ -201,7 +201,9 @@ def test_the_pointnav_study_judges_by_spl_and_keeps_the_run_best_on_validation_s
     assert "| NavGA3C+D2 better than NavGA3C, SPL | procedural |" in table and "stopping within 0.3 m" in table
 
 
-def test_the_pointnav_study_draws_its_runs_learning_curves_and_episodes_of_each_preset_s_chosen_run(tmp_path: Path):
+def test_the_pointnav_study_draws_its_runs_learning_curves_and_episodes_of_each_preset_s_chosen_run(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+):
     from navga3c.experiments.pointnav import POINTNAV, study_figures
     from navga3c.experiments.studies import HeldOut, train_study
 
@@ -216,6 +218,12 @@ def test_the_pointnav_study_draws_its_runs_learning_curves_and_episodes_of_each_
     assert [figure.name for figure in figures] == names
     assert all(Image.open(figure).size[0] > 300 for figure in figures)
     assert study_figures([], root, ("none", "d2"), tmp_path / "later") == [], "no run is in the table yet"
+    # a clone keeps the study's results, not its runs' weights: that run's pictures stay as they were
+    shutil.rmtree(root / "d2-s0" / "checkpoints")
+    (root / "d2-s0" / "model.pt").unlink()
+    before = figures[2].read_bytes()
+    assert [figure.name for figure in study_figures(rows, root, ("none", "d2"), tmp_path / "figures")] == names[:2]
+    assert "d2-s0 has no weights here to drive" in capsys.readouterr().err and figures[2].read_bytes() == before
 
 
 def test_a_pointnav_episode_picture_says_how_the_episode_ended():

@@ -171,7 +171,10 @@ def test_a_safe_driving_run_kept_and_summarised_with_the_bar_per_family(
     before = pictures.read_bytes()
     (kept / "model.pt").unlink()
     assert "| d1d2n-long-s0" in safe_driving_summary(tmp_path / "kept", docs, small)
-    assert "has its model.pt to drive" in capsys.readouterr().err and pictures.read_bytes() == before
+    assert (
+        "has no weights here to drive (its model.pt or a checkpoint)" in capsys.readouterr().err
+        and pictures.read_bytes() == before
+    )
     # the shield study keeps only runs trained behind the shield, chooses and judges them behind it, and
     # compares them with the baselines of the spin study's folder
     shielded = replace(small, name="safe-driving-shield", shield=True, baselines_root=tmp_path / "spin-study",

@@ -37,7 +37,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from rich.console import Console
 
 from navga3c.envs.metrics import success_rule
 from navga3c.evaluation.episodes import PROCEDURAL, VALIDATION, generated_set
@@ -45,9 +44,9 @@ from navga3c.experiments.keeping import acting_mark, episode_pictures, kept_curv
 from navga3c.experiments.plots import Panel
 from navga3c.experiments.report import embed_generated
 from navga3c.experiments.studies import HeldOut, Study, baseline_results, run_results
-from navga3c.ga3c.checkpoint import FINAL_WEIGHTS
 from navga3c.ga3c.config import TrainConfig
 from navga3c.ga3c.run_folder import RunFolder
+from navga3c.ga3c.trained import has_weights
 from navga3c.sim.map_sources import procedural_families
 from navga3c.sim.procedural import ALL_FAMILIES
 
@@ -268,14 +267,8 @@ def safe_driving_summary(root: Path, docs: Path, study: Study = SAFE_DRIVING) ->
     plot_checkpoint_curves([(folder, *kept_curve(folder)) for folder in kept], SAFE_PANELS,
                            f"safe driving{spins}{shield}: runs on the {families} maps, checkpoints judged on "
                            "validation maps", figures / f"{study.name}-curve.png")  # fmt: skip
-    pictured = next((folder for folder in kept if RunFolder(folder).final_weights.is_file()), None)
-    if pictured is None:
-        Console(stderr=True, highlight=False).print(
-            f"no kept run under {root} has its {FINAL_WEIGHTS} to drive: "
-            f"figures/{study.name}-episodes.png left as it was",
-            soft_wrap=True,
-        )
-    else:
+    pictured = next((folder for folder in kept if has_weights(folder)), kept[0] if kept else None)
+    if pictured is not None:
         worst = min(results[pictured], key=lambda family: results[pictured][family]["collision_free_rate"])
         episode_pictures(pictured, held_outs[pictured], worst, 8, figures / f"{study.name}-episodes.png", _caption)
     return table

@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 from PIL import Image
+from rich.console import Console
 
 from navga3c.envs.shield import ShieldSettings
 from navga3c.evaluation.evaluate import evaluate
@@ -35,6 +36,7 @@ from navga3c.experiments.studies import (
 from navga3c.ga3c.checkpoint import FINAL_WEIGHTS, CheckpointError, load_checkpoint
 from navga3c.ga3c.config import TrainConfig
 from navga3c.ga3c.run_folder import RunFolder
+from navga3c.ga3c.trained import has_weights
 
 KEPT_FILE = "kept.json"  # what keep_run chose, on the validation maps
 
@@ -142,11 +144,17 @@ def kept_held_out(kept: Path, study: Study) -> HeldOut:
 
 def episode_pictures(
     run: Path, held_out: HeldOut, family: str, episodes: int, out: Path, caption: Callable[[dict[str, Any]], str]
-) -> Path:
+) -> Path | None:
     """Top-down pictures of a run's first ``episodes`` episodes of ``held_out`` on ``family`` (the same starts
     it was judged on, acting as ``held_out`` says: for a kept run, :func:`kept_held_out`): its path, a
     collision ringed, a PointNav goal and its shortest path; ``caption`` writes each episode's line from its
-    metrics."""
+    metrics. None, and ``out`` left as it was, where the run has no weights here to drive (said on stderr)."""
+    if not has_weights(run):
+        Console(stderr=True, highlight=False).print(
+            f"{run} has no weights here to drive (its {FINAL_WEIGHTS} or a checkpoint): {out} left as it was",
+            soft_wrap=True,
+        )
+        return None
     recorder = LastViews()
     metrics = evaluate(run, episodes, greedy=held_out.greedy, random_start=True, seed=SEED, map=family,
                        max_steps=held_out.max_steps, write=False, recorder=recorder,

@@ -101,15 +101,16 @@ def study_figures(rows: list[dict[str, Any]], root: Path, presets: tuple[str, ..
     """Beside the study's table (``rows``, :func:`navga3c.experiments.studies.summarize_study`): the learning
     curves of the runs in its rows (reward, success, SPL and the crash rate of their training episodes against
     frames and minutes, ``pointnav-study-curves.png``) and, for the run of each preset chosen on the validation
-    maps, pictures of its first eight procedural test-map episodes (``pointnav-study-episodes-<preset>.png``);
-    nothing while no row is in."""
+    maps, pictures of its first eight procedural test-map episodes (``pointnav-study-episodes-<preset>.png``,
+    left as they were where that run's weights are not here); nothing while no row is in."""
     runs = [run_folder(root, row["preset"], row["seed"]) for row in rows]
     if not runs:
         return []
     written = [plot_runs(runs, figures / "pointnav-study-curves.png", window=200)]
     for preset, run in chosen_runs(POINTNAV, rows, presets).items():
         out = figures / f"pointnav-study-episodes-{preset}.png"
-        written.append(episode_pictures(root / run, POINTNAV.held_out, PROCEDURAL, 8, out, _caption))
+        if (pictures := episode_pictures(root / run, POINTNAV.held_out, PROCEDURAL, 8, out, _caption)) is not None:
+            written.append(pictures)
     return written
 
 

@@ -20,6 +20,13 @@ def network(config: TrainConfig) -> NavGA3CNet:
     )
 
 
+def has_weights(run_dir: Path) -> bool:
+    """Whether ``run_dir`` holds weights to drive with (a checkpoint or its final ``model.pt``): a clone keeps
+    the results of most finished runs, not their weights."""
+    folder = RunFolder(run_dir)
+    return folder.final_weights.is_file() or bool(folder.checkpoints().paths())
+
+
 def load_trained(run_dir: Path, checkpoint: Path | None = None, device: str = "cpu") -> tuple[NavGA3CNet, TrainConfig]:
     """The network of a run, in eval mode, and the run's config.
 
