@@ -267,6 +267,7 @@ def safe_driving_summary(root: Path, docs: Path, study: Study = SAFE_DRIVING) ->
     plot_checkpoint_curves([(folder, *kept_curve(folder)) for folder in kept], SAFE_PANELS,
                            f"safe driving{spins}{shield}: runs on the {families} maps, checkpoints judged on "
                            "validation maps", figures / f"{study.name}-curve.png")  # fmt: skip
+    # the first kept run with weights here to drive; else the first, whose pictures then stay as they were
     pictured = next((folder for folder in kept if has_weights(folder)), kept[0] if kept else None)
     if pictured is not None:
         worst = min(results[pictured], key=lambda family: results[pictured][family]["collision_free_rate"])
