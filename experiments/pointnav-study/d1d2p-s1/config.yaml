@@ -1,0 +1,90 @@
+model: d1d2p
+map: procedural
+map_every: 10
+image_size: 84
+max_steps: 1000
+random_start: true
+backend: embedded
+sim:
+  image_width: 84
+  image_height: 84
+  fov_deg: 90.0
+  lidar_rays: 64
+  lidar_range: 10.0
+  control_period: 0.1
+  physics_timestep: 0.01
+  robot_radius: 0.15
+  camera_height: 0.25
+  camera_forward: 0.1
+  max_depth: 10.0
+  randomize:
+    enabled: true
+    wall_colour: 0.25
+    floor_tint: 0.2
+    light: 0.3
+    camera_height: 0.03
+    camera_pitch_deg: 4.0
+    fov_deg: 5.0
+    image_noise: 3.0
+task: pointnav
+spin_in_place: false
+reward:
+  kind: coverage
+  coverage_radius: 0.75
+  coverage_resolution: 0.025
+  coverage_memory: 1000
+  novelty_cell: 0.4
+  novelty_fresh: 30
+  novelty_memory: 0
+  progress_weight: 0.1
+  proximity_weight: 0.1
+  safe_distance: 0.45
+  collision_penalty: 2.0
+pointnav:
+  goal_min_m: 2.0
+  goal_max_m: 10.0
+  success_radius: 0.3
+  distance_weight: 5.0
+  slack: 0.005
+  success_reward: 5.0
+  collision_penalty: 2.0
+  failed_stop_penalty: 0.5
+shield:
+  enabled: false
+  horizon: null
+  override_penalty: 0.1
+agents: 2
+robots_per_agent: 12
+queued_rollouts: null
+predictors: 1
+trainers: 1
+dynamic: false
+adjust_period: 20.0
+frames: 4000000
+time_limit: null
+unroll: 20
+train_batch: 50
+predict_batch: null
+loss:
+  gamma: 0.99
+  gae_lambda: 1.0
+  entropy_beta: 0.001
+  value_weight: 0.5
+  log_epsilon: 1.0e-06
+  log_floor: add
+  reduction: mean
+  correction: none
+  vtrace_rho: 1.0
+  vtrace_c: 1.0
+optimizer: rmsprop
+lr: 0.0005
+rmsprop_alpha: 0.99
+rmsprop_eps: 1.0e-05
+grad_clip: 40.0
+seed: 1
+device: cpu
+torch_threads: 1
+checkpoint_every: 300.0
+keep_checkpoints: 3
+log_every: 10.0
+stall_seconds: 300.0
