@@ -201,6 +201,31 @@ def test_the_pointnav_study_judges_by_spl_and_keeps_the_run_best_on_validation_s
     assert "| NavGA3C+D2 better than NavGA3C, SPL | procedural |" in table and "stopping within 0.3 m" in table
 
 
+def test_a_study_run_that_reaches_the_cap_of_hours_before_its_frames_is_finished_there(tmp_path: Path):
+    from navga3c.experiments.pointnav import POINTNAV
+    from navga3c.experiments.runs import trained_progress
+    from navga3c.experiments.studies import HeldOut, study_markdown, study_rows, train_study
+    from navga3c.experiments.sweep import plan_runs
+
+    assert POINTNAV.hours == 3.0
+    root, tiny = tmp_path / "study", HeldOut({VALIDATION: 1}, max_steps=30, file="pointnav-validation.json")
+    held_out, cap, budget = replace(tiny, file="p.json"), 20 / 3600, 10**9
+    study = replace(POINTNAV, validation=tiny, hours=cap)
+    trained, finished = train_study(study, root, 1, budget, TINY, ("none",), held_out=held_out)
+    frames, seconds = trained_progress(root / "none-s0")
+    assert trained == 1 and [f.name for f in finished] == ["none-s0"], "stopped by the clock, then judged"
+    assert 0 < frames < budget and seconds >= 20 and (root / "none-s0" / "model.pt").is_file()
+    assert train_study(study, root, 1, budget, TINY, ("none",), held_out=held_out)[0] == 0, "finished at the cap"
+    rows = study_rows(study, root, 1, budget, ("none",), held_out)
+    assert [(row["preset"], row["frames"]) for row in rows] == [("none", frames)]
+    table = study_markdown(study, rows, ("none",), {}, held_out, budget)
+    assert f"(or {cap:g} hours of training, whichever came first); stopped by the clock: none-s0 ({frames:,})" in table
+    # under a longer cap the run resumes with what is left of it as this sitting's time limit
+    (resumed,) = plan_runs(root, 1, budget, TINY, ("none",), lambda folder, seed: None, hours=60 / 3600)
+    assert resumed.done == frames and resumed.config.time_limit == pytest.approx(60 - seconds)
+    assert plan_runs(root, 1, budget, TINY, ("none",), lambda folder, seed: None) != [], "no cap: not finished"
+
+
 def test_the_pointnav_study_draws_its_runs_learning_curves_and_episodes_of_each_preset_s_chosen_run(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ):

@@ -2,13 +2,14 @@
 to a goal on maps it never trained on? The paper's question on the PointNav task (docs/pointnav.md).
 
 The study (:data:`POINTNAV`, run by :mod:`navga3c.experiments.studies`): NavGA3C, +D2, +D1D2 and +D1D2P ×
-seeds, one frame budget for all, trained on procedural training maps with domain randomization and random
-starts into ``experiments/pointnav-study/<preset>-s<seed>/`` (:data:`STUDY_ROOT`); each run is judged on
-the 20 procedural validation maps (every choice) and, once, on the held-out set: 50 procedural test maps,
+seeds, one frame budget for all (a run that has not trained it after three hours, as one stuck in a collapse,
+stops there and is judged as it stands), trained on procedural training maps with domain randomization and
+random starts into ``experiments/pointnav-study/<preset>-s<seed>/`` (:data:`STUDY_ROOT`); each run is judged
+on the 20 procedural validation maps (every choice) and, once, on the held-out set: 50 procedural test maps,
 25 episodes on ``maze`` and 25 on ``office``, all of at most 1,000 steps; the shortest-path oracle, the
 dynamic-window planner, straight-to-goal and random as reference rows. Success, SPL and collisions per km,
-mean ± s.d. over seeds. The runs trained by the clock and kept with ``--keep`` (:func:`kept_summary`) are
-in ``experiments/pointnav/`` (:data:`KEPT_ROOT`), beside the baselines both share.
+mean ± s.d. over seeds. The runs trained by the clock and kept with ``--keep`` (:func:`kept_summary`) are in
+``experiments/pointnav/`` (:data:`KEPT_ROOT`), beside the baselines both share.
 """
 
 from __future__ import annotations
@@ -57,6 +58,7 @@ POINTNAV = Study(
     task="pointnav",
     footnote=_success_note,
     baselines_root=KEPT_ROOT,
+    hours=3.0,  # the bar's training time: a run stuck in a collapse is judged where it stands after it
 )
 
 

@@ -64,13 +64,19 @@ def read_seconds(run_dir: Path) -> np.ndarray:
     return read_column(run_dir, "seconds")
 
 
-def trained_frames(run_dir: Path) -> int:
-    """Frames in the run's latest checkpoint, else in its ``trained.json`` (a finished run kept without
-    checkpoints); 0 if it has neither."""
+def trained_progress(run_dir: Path) -> tuple[int, float]:
+    """Frames and wall-clock seconds of training (over all sittings) in the run's latest checkpoint, else in
+    its ``trained.json`` (a finished run kept without checkpoints); (0, 0.0) if it has neither."""
     try:
-        return int(load_checkpoint(RunFolder(run_dir).checkpoints().latest())["frames"])
+        payload = load_checkpoint(RunFolder(run_dir).checkpoints().latest())
     except CheckpointError:
-        return int(read_trained(run_dir).get("frames", 0))
+        payload = read_trained(run_dir)
+    return int(payload.get("frames", 0)), float(payload.get("seconds", 0.0))
+
+
+def trained_frames(run_dir: Path) -> int:
+    """Frames of training in the run's latest checkpoint, else in its ``trained.json``; 0 if it has neither."""
+    return trained_progress(run_dir)[0]
 
 
 def read_trained(run_dir: Path) -> dict[str, Any]:

@@ -235,6 +235,7 @@ class Study:
     footnote: Callable[[list[dict[str, Any]]], str] = lambda rows: ""  # what success means, for the table
     shield: bool = False  # its runs are kept (chosen and judged) behind the lidar safety shield, as deployed
     baselines_root: Path | None = None  # another study's folder whose baselines it shares (same maps and robot)
+    hours: float | None = None  # a run that has not trained its frames after this many hours is finished there
 
     def rank(self, metrics: dict[str, Any]) -> tuple[float, ...]:
         """How good a checkpoint or run is by its ``metrics`` (key → value): the study's metrics in order, each the
@@ -288,7 +289,7 @@ def train_study(
     held_out = held_out or study.held_out
     evaluation = partial(held_out_evaluation, study=study, held_out=held_out)
     trained, _ = train_and_evaluate(
-        root, seeds, frames, merged(study.settings, overrides), presets, evaluation, max_runs, executor
+        root, seeds, frames, merged(study.settings, overrides), presets, evaluation, max_runs, executor, study.hours
     )
     folders = [run_folder(root, preset, seed) for seed in range(seeds) for preset in presets]
     return trained, [folder for folder in folders if (folder / held_out.result_file).is_file()]
@@ -297,11 +298,12 @@ def train_study(
 def study_rows(
     study: Study, root: Path, seeds: int, frames: int, presets: tuple[str, ...], held_out: HeldOut
 ) -> list[dict[str, Any]]:
-    """One row per study run that has trained ``frames`` and been evaluated on the held-out set: its
+    """One row per study run that has reached its budget (``frames``, or the study's cap of hours) and been
+    evaluated on the held-out set: its
     training counts and, per map family, the held-out metrics (``<family>_<metric>``), and the validation
     ones (``validation_<metric>``: the mean over the validation set's families)."""
     rows = []
-    for folder, seed in runs_at_budget(root, seeds, frames, presets):
+    for folder, seed in runs_at_budget(root, seeds, frames, presets, study.hours):
         path = folder / held_out.result_file
         if not path.is_file():
             continue
@@ -355,7 +357,11 @@ def study_markdown(
         cells = [f"{results[f][key]:.{d}f}" for f in families for key, (_, _, d) in study.metrics.items()]
         lines.append(f"| baseline: {name} | – | " + " | ".join(cells) + " |")
     hours = sum(row["hours"] for row in rows)
-    lines += ["", f"{len(rows)} finished runs of {frames:,} frames; {hours:.1f} hours of training in all. "
+    cap = f" (or {study.hours:g} hours of training, whichever came first)" if study.hours is not None else ""
+    short = [f"{r['preset']}-s{r['seed']} ({r['frames']:,})" for r in rows if r.get("frames", frames) < frames]
+    stopped = f"; stopped by the clock: {', '.join(short)}" if short else ""
+    lines += ["", f"{len(rows)} finished runs of {frames:,} frames{cap}{stopped}; {hours:.1f} hours of training "
+              "in all. "
               f"Held-out episodes of at most {held_out.max_steps} steps from random start poses, actions sampled; "
               f"{study.footnote(rows)}", ""]  # fmt: skip
     lines += ["| comparison | maps | first | second | difference ± s.e. | verdict |", "|---|---|---|---|---|---|"]
