@@ -299,9 +299,9 @@ def study_rows(
     study: Study, root: Path, seeds: int, frames: int, presets: tuple[str, ...], held_out: HeldOut
 ) -> list[dict[str, Any]]:
     """One row per study run that has reached its budget (``frames``, or the study's cap of hours) and been
-    evaluated on the held-out set: its
-    training counts and, per map family, the held-out metrics (``<family>_<metric>``), and the validation
-    ones (``validation_<metric>``: the mean over the validation set's families)."""
+    evaluated on the held-out set: its training counts and, per map family, the held-out metrics
+    (``<family>_<metric>``), and the validation ones (``validation_<metric>``: the mean over the validation
+    set's families)."""
     rows = []
     for folder, seed in runs_at_budget(root, seeds, frames, presets, study.hours):
         path = folder / held_out.result_file

@@ -47,7 +47,11 @@ def run_folder(root: Path, preset: str, seed: int) -> Path:
 
 def budget_reached(folder: Path, frames: int, hours: float | None = None) -> bool:
     """Whether the run in ``folder`` has trained ``frames``, or ``hours`` of training over all its sittings."""
-    done, seconds = trained_progress(folder)
+    return _reached(trained_progress(folder), frames, hours)
+
+
+def _reached(progress: tuple[int, float], frames: int, hours: float | None) -> bool:
+    done, seconds = progress
     return done >= frames or (hours is not None and seconds >= hours * 3600)
 
 
@@ -63,9 +67,10 @@ def plan_runs(
     for seed in range(seeds):
         for preset in presets:
             folder = run_folder(root, preset, seed)
-            if budget_reached(folder, frames, hours):
+            progress = trained_progress(folder)
+            if _reached(progress, frames, hours):
                 continue
-            done, seconds = trained_progress(folder)
+            done, seconds = progress
             if done and not RunFolder(folder).checkpoints().paths():
                 raise ValueError(
                     f"{folder}: holds a run of {done:,} frames without checkpoints, short of the budget of "
